@@ -1,0 +1,1 @@
+"""Benchmarks of shipcolav: run them all with ``python -m benchmarks`` (see benchmarks/README)."""

@@ -1,0 +1,81 @@
+"""Simulator speed: decisions and simulation steps per second under a random policy, against the
+same Eq. 6-10 dynamics stepped with ``scipy.integrate.solve_ivp`` as the reference.
+
+A decision is a whole ``env.step``: the action simulated to completion plus one 84 x 84 render.
+Target (simulator issue): at most 1 ms per decision, so the learner, not the simulator, sets the
+pace. Run: ``python -m benchmarks.sim``.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+
+import numpy as np
+
+from shipcolav import CASE_NAMES, config
+from shipcolav.dynamics import BASE_SHIP, nomoto_rhs, rudder_command
+from shipcolav.env import ShipEnv
+
+REPEATS = 5
+
+
+def random_policy_rate(case: str, decisions: int = 400, seed: int = 0) -> dict[str, float]:
+    """Decisions/s and simulation steps/s of ``case`` under a uniform random policy."""
+    env = ShipEnv(case)
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    env.step(3)  # first render initialises pygame; keep it out of the timing
+    env.reset(seed=seed)
+    steps = 0
+    t0 = time.perf_counter()
+    for _ in range(decisions):
+        _, _, terminated, truncated, info = env.step(int(rng.integers(7)))
+        steps += info["sim_steps"]
+        if terminated or truncated:
+            env.reset()
+    wall = time.perf_counter() - t0
+    env.close()
+    return {"decisions_per_s": decisions / wall, "sim_steps_per_s": steps / wall,
+            "ms_per_decision": 1e3 * wall / decisions, "sim_steps_per_decision": steps / decisions}
+
+
+def solve_ivp_rate(steps: int = 300) -> float:
+    """Simulation steps/s of the own ship's Eq. 6-10 under Eq. 11, one solve_ivp call per SIM_DT."""
+    from scipy.integrate import solve_ivp
+
+    commanded = math.radians(25.0)
+
+    def rhs(_t: float, x: list[float]) -> list[float]:
+        return nomoto_rhs(x, rudder_command(commanded - x[1], BASE_SHIP.rudder_gain), BASE_SHIP)
+
+    x = [0.0, 0.0, 0.0, 0.0, config.SPEED]
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        x = solve_ivp(rhs, (0.0, config.SIM_DT), x, rtol=1e-6, atol=1e-9).y[:, -1].tolist()
+    return steps / (time.perf_counter() - t0)
+
+
+def run() -> list[dict[str, object]]:
+    """Every simulator figure as rows (name, value, unit, target, met), medians over REPEATS."""
+    rows: list[dict[str, object]] = []
+    per_case = {c: [random_policy_rate(c, seed=s) for s in range(REPEATS)] for c in CASE_NAMES}
+    ref = statistics.median(solve_ivp_rate() for _ in range(REPEATS))
+    for case, runs in per_case.items():
+        ms = statistics.median(r["ms_per_decision"] for r in runs)
+        sps = statistics.median(r["sim_steps_per_s"] for r in runs)
+        rows.append({"name": f"sim/{case}/ms_per_decision", "value": ms, "unit": "ms",
+                     "target": "<= 1", "met": ms <= 1.0})
+        rows.append({"name": f"sim/{case}/sim_steps_per_s", "value": sps, "unit": "1/s",
+                     "target": "", "met": None})
+        rows.append({"name": f"sim/{case}/speedup_vs_solve_ivp", "value": sps / ref, "unit": "x",
+                     "target": "", "met": None})
+    rows.append({"name": "sim/solve_ivp/sim_steps_per_s", "value": ref, "unit": "1/s",
+                 "target": "reference", "met": None})
+    return rows
+
+
+if __name__ == "__main__":
+    for row in run():
+        print(f"{row['name']:<40} {row['value']:>12.3f} {row['unit']:<4} {row['target']}")

@@ -1,0 +1,248 @@
+"""The Gymnasium environment: one step is one decision of the own ship (§3.2.2, Fig. 2).
+
+**Action space** ``Discrete(7)``: Table 1's heading changes -25, -20, -15, 0, 15, 20, 25 deg from
+the current heading (index 3 keeps course, higher indices turn to starboard).
+
+**Observation** ``Box(0, 255, (84, 84, 3), uint8)``: the gameplay window of Fig. 5 drawn with
+Pygame, own ship at the centre heading up (see ``shipcolav.render``). It is drawn only at decision
+points: the frames between the start and the completion of an action are never rendered.
+
+**Step.** The commanded heading is the current heading plus the action's change. The simulation
+then runs in SIM_DT steps until the action completes (|e| < 1 deg, yaw rate < 0.05 deg/s and at
+least MIN_ACTION_DURATION elapsed) or the episode ends. The returned reward r_a is the sum over
+those steps of Eq. 12's five terms (``shipcolav.reward``); ``info["reward_terms"]`` holds each
+term's sum, and they add up to r_a.
+
+**Episode end.** terminated: the waypoint is within GOAL_RADIUS ("goal", +1000), a target ship is
+inside the own ship's minimal domain ("collision", -1000), or the own ship leaves the chart
+("off_chart", no terminal reward). truncated: TIME_LIMIT of simulated time ("timeout"). Goal and
+collision are checked every 5 s of simulated time (each sub-step); collision wins a tie.
+
+**Start state.** Fixed by the case (``shipcolav.scenarios``): the environment is deterministic, so
+``reset(seed=...)`` reproduces the episode exactly; all exploration noise belongs to the agent.
+
+**info**: ``sim_steps``, ``outcome`` (None while running), ``reward_terms``, ``time`` [s],
+``own_ship`` [x, y, heading], ``target_ships`` [[x, y, course], ...], ``colregs`` (per target ship
+the latched encounter and the zone at the end of the action).
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from shipcolav import config
+from shipcolav.colregs import Encounter, Zone, colreg_zone, encounter_type, range_opening
+from shipcolav.dynamics import SUBSTEPS, ShipState, Steering, straight_line
+from shipcolav.reward import (
+    TERMS,
+    collision_reward,
+    colregs_reward,
+    deviation,
+    deviation_reward,
+    distance_reward,
+    goal_reward,
+)
+from shipcolav.scenarios import Case, get_case, in_ship_domain
+
+ACTIONS = tuple(math.radians(a) for a in config.ACTIONS_DEG)
+
+
+class ShipEnv(gym.Env):
+    """Own ship steering to a waypoint past target ships, seen as pixels (see module doc)."""
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 4}
+
+    def __init__(self, case: str | Case = "base", render_mode: str | None = None) -> None:
+        self.case = case if isinstance(case, Case) else get_case(case)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"unknown render_mode {render_mode!r}; choose human or rgb_array")
+        self.render_mode = render_mode
+        self.observation_space = gym.spaces.Box(
+            0, 255, (config.OBS_SIZE, config.OBS_SIZE, 3), np.uint8
+        )
+        self.action_space = gym.spaces.Discrete(len(ACTIONS))
+        self._obs_renderer: Any = None
+        self._window_renderer: Any = None
+        self._screen: Any = None
+        self.own = ShipState(*self.case.own_start)
+        self.time = 0.0
+        self.targets: list[tuple[float, float, float]] = []
+        self.outcome: str | None = None
+        self._latched: list[Encounter | None] = []
+
+    # -- state -------------------------------------------------------------------------------------
+    def _target_positions(self, t: float) -> list[tuple[float, float, float]]:
+        return [(*straight_line(ts.x, ts.y, ts.course, ts.speed, t), ts.course)
+                for ts in self.case.target_ships]
+
+    def _distance_to_waypoint(self) -> float:
+        wx, wy = self.case.waypoint
+        return math.hypot(wx - self.own.x, wy - self.own.y)
+
+    def _event(self) -> str | None:
+        o = self.own
+        for tx, ty, _ in self.targets:
+            if in_ship_domain(o.x, o.y, o.heading, tx, ty):
+                return "collision"
+        if self._distance_to_waypoint() <= config.GOAL_RADIUS:
+            return "goal"
+        if max(abs(o.x), abs(o.y)) > config.CHART_HALF_SIZE:
+            return "off_chart"
+        return None
+
+    def _encounter(self, i: int, pose: tuple[float, float, float],
+                   target: tuple[float, float, float], zone: Zone) -> Encounter:
+        """Target ship i's encounter: judged when it first comes within R, kept while it stays
+        there, CLEAR once the range opens (see ``shipcolav.colregs``)."""
+        if zone is Zone.SAFE:
+            self._latched[i] = None
+            return encounter_type(pose, target)
+        if self._latched[i] is None:
+            self._latched[i] = encounter_type(pose, target)
+        ts = self.case.target_ships[i]
+        if range_opening(pose, self.case.own_ship.speed, target, ts.speed):
+            return Encounter.CLEAR
+        return self._latched[i]
+
+    def _info(self, sim_steps: int, terms: dict[str, float]) -> dict[str, Any]:
+        own = (self.own.x, self.own.y, self.own.heading)
+        return {
+            "sim_steps": sim_steps,
+            "outcome": self.outcome,
+            "reward_terms": terms,
+            "time": self.time,
+            "own_ship": list(own),
+            "target_ships": [list(t) for t in self.targets],
+            "colregs": [
+                (None if e is None else e.value, colreg_zone(math.dist(own[:2], t[:2])).value)
+                for e, t in zip(self._latched, self.targets, strict=True)
+            ],
+        }
+
+    # -- Gymnasium API -----------------------------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        self.own = ShipState(*self.case.own_start)
+        self.time = 0.0
+        self.targets = self._target_positions(0.0)
+        self.outcome = None
+        self._latched = [None] * len(self.targets)
+        return self._observation(), self._info(0, dict.fromkeys(TERMS, 0.0))
+
+    def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self.outcome is not None:
+            raise RuntimeError("step() called after the episode ended; call reset() first")
+        try:
+            index = int(action)
+        except (TypeError, ValueError):
+            raise ValueError(f"action must be an integer 0-6, got {action!r}") from None
+        if index != action or not 0 <= index < len(ACTIONS):
+            raise ValueError(f"action must be an integer 0-6, got {action!r}")
+        terms, sim_steps, truncated = self._advance(index)
+        reward = sum(terms.values())
+        terminated = self.outcome is not None and not truncated
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), reward, terminated, truncated, self._info(sim_steps, terms)
+
+    def _advance(self, index: int) -> tuple[dict[str, float], int, bool]:
+        """Run action ``index`` to completion or episode end; no rendering (Fig. 2: the frames
+        between the start and completion of an action are never given to the network)."""
+        change = ACTIONS[index]
+        own = self.own
+        own.heading %= 2 * math.pi
+        steering = Steering(self.case.own_ship, own, own.heading + change)
+        wx, wy = self.case.waypoint
+        h = config.SIM_DT / SUBSTEPS
+        terms = dict.fromkeys(TERMS, 0.0)
+        sim_steps, elapsed, truncated = 0, 0.0, False
+        while True:  # one iteration = one simulation step of Eq. 12
+            prev_dist = self._distance_to_waypoint()
+            event = None
+            for _ in range(SUBSTEPS):
+                steering.advance(h)
+                self.time += h
+                elapsed += h
+                self.targets = self._target_positions(self.time)
+                event = self._event()
+                if event is not None:
+                    break
+            sim_steps += 1
+            pose = (own.x, own.y, own.heading)
+            terms["goal"] += goal_reward(event == "goal")
+            terms["col"] += collision_reward(event == "collision")
+            for i, t in enumerate(self.targets):
+                zone = colreg_zone(math.dist(pose[:2], t[:2]))
+                terms["colregs"] += colregs_reward(self._encounter(i, pose, t, zone), zone, change)
+            terms["dist"] += distance_reward(prev_dist, self._distance_to_waypoint())
+            terms["dev"] += deviation_reward(deviation(*pose, wx, wy))
+            if event is not None:
+                self.outcome = event
+                break
+            if self.time >= config.TIME_LIMIT - 1e-9:
+                self.outcome, truncated = "timeout", True
+                break
+            if elapsed >= config.MIN_ACTION_DURATION and steering.completed():
+                break
+        return terms, sim_steps, truncated
+
+    def preview(self, action: int) -> tuple[float, str | None, ShipEnv]:
+        """What ``action`` would do, without changing this environment: (r_a, outcome, the
+        environment after it). Used by the scripted policies' look-ahead; nothing is drawn."""
+        clone = copy.copy(self)
+        clone.own = dataclasses.replace(self.own)
+        clone._latched = list(self._latched)
+        clone._obs_renderer = clone._window_renderer = clone._screen = None
+        terms, _, _ = clone._advance(int(action))
+        return sum(terms.values()), clone.outcome, clone
+
+    # -- rendering (§4.2, Fig. 5) ------------------------------------------------------------------
+    def _draw(self, renderer: Any) -> np.ndarray:
+        return renderer.draw((self.own.x, self.own.y, self.own.heading), self.targets,
+                             self.case.waypoint)
+
+    def _observation(self) -> np.ndarray:
+        if self._obs_renderer is None:
+            from shipcolav.render import Renderer
+
+            self._obs_renderer = Renderer(config.OBS_SIZE)
+        return self._draw(self._obs_renderer)
+
+    def render(self) -> np.ndarray | None:
+        """The full-size gameplay window: an RGB array, or shown on screen in "human" mode."""
+        if self.render_mode is None:
+            return None
+        if self._window_renderer is None:
+            from shipcolav.render import Renderer
+
+            self._window_renderer = Renderer(config.WINDOW_SIZE)
+        frame = self._draw(self._window_renderer)
+        if self.render_mode == "rgb_array":
+            return frame
+        import pygame
+
+        if self._screen is None:
+            pygame.display.init()
+            self._screen = pygame.display.set_mode(frame.shape[1::-1])
+        pygame.surfarray.blit_array(self._screen, frame.transpose(1, 0, 2))
+        pygame.event.pump()
+        pygame.display.flip()
+        return None
+
+    def close(self) -> None:
+        for r in (self._obs_renderer, self._window_renderer):
+            if r is not None:
+                r.close()
+        if self._screen is not None:
+            import pygame
+
+            pygame.display.quit()
+            self._screen = None

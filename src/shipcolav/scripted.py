@@ -1,0 +1,127 @@
+"""Scripted policies that read the true state: they show what each case means (paper_tests) and
+give a reference return that a learned policy should approach.
+
+* ``keep_course``: always Table 1's a4 (0 deg).
+* ``TurnThenReturn(direction, turns)``: ``turns`` full 25 deg turns to starboard (+1) or port (-1)
+  at the start, then hold course until every target ship is past its closest point of approach
+  (range opening), then steer for the waypoint with the action closest to the deviation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from shipcolav import config
+from shipcolav.env import ACTIONS, ShipEnv
+
+KEEP = config.KEEP_COURSE_ACTION
+
+
+def keep_course(env: ShipEnv) -> int:
+    """Always keep course (Table 1's a4)."""
+    return KEEP
+
+
+def targets_opening(env: ShipEnv) -> bool:
+    """Whether every target ship's range to the own ship is increasing (past its CPA)."""
+    o = env.own
+    ovx = env.case.own_ship.speed * math.cos(o.heading)
+    ovy = env.case.own_ship.speed * math.sin(o.heading)
+    for ts, (tx, ty, course) in zip(env.case.target_ships, env.targets, strict=True):
+        rvx, rvy = ts.speed * math.cos(course) - ovx, ts.speed * math.sin(course) - ovy
+        if (tx - o.x) * rvx + (ty - o.y) * rvy < 0:
+            return False
+    return True
+
+
+def toward_waypoint(env: ShipEnv) -> int:
+    """The action whose heading change is closest to the deviation from the waypoint bearing."""
+    o, (wx, wy) = env.own, env.case.waypoint
+    dev = (math.atan2(wy - o.y, wx - o.x) - o.heading + math.pi) % (2 * math.pi) - math.pi
+    return min(range(len(ACTIONS)), key=lambda i: abs(ACTIONS[i] - dev))
+
+
+@dataclass
+class TurnThenReturn:
+    """Turn ``turns`` times by 25 deg to ``direction`` (+1 starboard, -1 port), hold until the
+    target ships open, then head for the waypoint."""
+
+    direction: int = 1
+    turns: int = 2
+    _done: int = 0
+    _returning: bool = False
+
+    def __call__(self, env: ShipEnv) -> int:
+        if env.time == 0.0:
+            self._done, self._returning = 0, False
+        if self._done < self.turns:
+            self._done += 1
+            return 6 if self.direction > 0 else 0
+        if not self._returning and targets_opening(env):
+            self._returning = True
+        return toward_waypoint(env) if self._returning else KEEP
+
+
+@dataclass
+class FirstTurnThenLookahead:
+    """Take ``first`` (an action index) at the start, then at each decision the action that,
+    previewed on the true simulator, ends nearest the waypoint without a collision, looking
+    ``depth`` decisions ahead. It stands for "turn right (or left) early, then go to the
+    waypoint" without hand-tuned timings."""
+
+    first: int
+    depth: int = 2
+
+    def _score(self, env: ShipEnv, depth: int) -> float:
+        best = -math.inf
+        for a in range(len(ACTIONS)):
+            _, outcome, after = env.preview(a)
+            if outcome == "goal":
+                return 1e9 + depth  # reaching sooner scores higher
+            if outcome is not None:
+                continue
+            if depth > 1:
+                score = self._score(after, depth - 1)
+            else:
+                score = -after._distance_to_waypoint()
+            best = max(best, score)
+        return best
+
+    def __call__(self, env: ShipEnv) -> int:
+        if env.time == 0.0:
+            return self.first
+        scores = []
+        for a in range(len(ACTIONS)):
+            _, outcome, after = env.preview(a)
+            if outcome == "goal":
+                scores.append(2e9)
+            elif outcome is not None:
+                scores.append(-math.inf)
+            else:
+                scores.append(self._score(after, self.depth - 1) if self.depth > 1
+                              else -after._distance_to_waypoint())
+        return max(range(len(ACTIONS)), key=lambda i: (scores[i], i == KEEP))
+
+
+def rollout(case: str, policy, max_decisions: int = 1000) -> dict:
+    """Run ``policy`` (a function of the env) for one episode of ``case``; return a summary."""
+    env = ShipEnv(case)
+    env.reset(seed=0)
+    total, decisions, steps = 0.0, 0, 0
+    terms_sum: dict[str, float] = {}
+    path = [(env.own.x, env.own.y)]
+    info: dict = {}
+    for _ in range(max_decisions):
+        _, r, terminated, truncated, info = env.step(policy(env))
+        total += r
+        decisions += 1
+        steps += info["sim_steps"]
+        for k, v in info["reward_terms"].items():
+            terms_sum[k] = terms_sum.get(k, 0.0) + v
+        path.append((env.own.x, env.own.y))
+        if terminated or truncated:
+            break
+    env.close()
+    return {"outcome": info.get("outcome"), "return": total, "decisions": decisions,
+            "sim_steps": steps, "terms": terms_sum, "path": path}
