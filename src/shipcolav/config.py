@@ -176,9 +176,50 @@ COLOUR_R = _const("COLOUR_R", (255, 0, 0), "RGB", "§4.2.2", "red circle R")
 COLOUR_r = _const("COLOUR_r", (0, 0, 0), "RGB", "§4.2.2", "black circle r")
 COLOUR_BUMPER = _const("COLOUR_BUMPER", (255, 200, 0), "RGB", "our choice (§4.2.3)", "bumpers")
 COLOUR_OWN = _const(
-    "COLOUR_OWN", (170, 170, 170), "RGB", "our choice", "own-ship polygon (grey: not the white line)"
+    "COLOUR_OWN", (170, 170, 170), "RGB", "our choice", "own-ship polygon, grey (not the line)"
 )
 
+# Minimum drawn sizes: at 84 px one pixel is ~240 m, a 300 m ship ~1 px (shipcolav.render).
+MIN_SHIP_LENGTH_PX = _const(
+    "MIN_SHIP_LENGTH_PX", 4.0, "px", "our choice (rendering)",
+    "px: a 300 m ship spans ~1.2 px at 84; 4 (5 pixels) keeps a pointed bow",
+)
+MIN_SHIP_BEAM_PX = _const(
+    "MIN_SHIP_BEAM_PX", 2.0, "px", "our choice (rendering)",
+    "px: 3 pixels wide, so the hull keeps a centre column at any heading",
+)
+MIN_BUMPER_LENGTH_PX = _const(
+    "MIN_BUMPER_LENGTH_PX", 6.0, "px", "our choice (rendering)",
+    "px: the bumper must reach past the ship polygon to stay visible",
+)
+MIN_BUMPER_WIDTH_PX = _const(
+    "MIN_BUMPER_WIDTH_PX", 2.0, "px", "our choice (rendering)",
+    "px: 3 pixels, an outline with a middle; the true 480 m is 1.98 px",
+)
+MIN_DOMAIN_HALF_MAJOR_PX = _const(
+    "MIN_DOMAIN_HALF_MAJOR_PX", 3, "px", "our choice (rendering)",
+    "px: the ellipse stays outside the own-ship polygon ahead and astern",
+)
+MIN_DOMAIN_HALF_MINOR_PX = _const(
+    "MIN_DOMAIN_HALF_MINOR_PX", 2, "px", "our choice (rendering)",
+    "px: ... and beside it (the hull is 3 pixels wide)",
+)
+MIN_WAYPOINT_MARKER_PX = _const(
+    "MIN_WAYPOINT_MARKER_PX", 1, "px", "our choice (rendering)",
+    "px: marker radius, a 3 x 3 pixel dot at least",
+)
+WAYPOINT_MARKER_RADIUS = _const(
+    "WAYPOINT_MARKER_RADIUS", 150.0, "m", "our choice (rendering)",
+    "m: waypoint marker radius at full size (4 px at 600)",
+)
+SHIP_BEAM_FRACTION = _const(
+    "SHIP_BEAM_FRACTION", 0.25, "-", "our choice (rendering)",
+    "beam / length of the drawn polygon: a real L/6 hull is 1.5 px at 600",
+)
+LINE_WIDTH_DIVISOR = _const(
+    "LINE_WIDTH_DIVISOR", 250, "-", "our choice (rendering)",
+    "outline width = max(1, size // 250): 1 px at 84, 2 px at 600",
+)
 
 def deg(x: float) -> float:
     """Degrees to radians (named for reading: ``deg(25)``)."""

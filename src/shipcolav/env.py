@@ -138,6 +138,14 @@ class ShipEnv(gym.Env):
         return self._observation(), self._info(0, dict.fromkeys(TERMS, 0.0))
 
     def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        terms, sim_steps, truncated = self._advance(self._checked_action(action))
+        reward = sum(terms.values())
+        terminated = self.outcome is not None and not truncated
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), reward, terminated, truncated, self._info(sim_steps, terms)
+
+    def _checked_action(self, action: Any) -> int:
         if self.outcome is not None:
             raise RuntimeError("step() called after the episode ended; call reset() first")
         try:
@@ -146,16 +154,14 @@ class ShipEnv(gym.Env):
             raise ValueError(f"action must be an integer 0-6, got {action!r}") from None
         if index != action or not 0 <= index < len(ACTIONS):
             raise ValueError(f"action must be an integer 0-6, got {action!r}")
-        terms, sim_steps, truncated = self._advance(index)
-        reward = sum(terms.values())
-        terminated = self.outcome is not None and not truncated
-        if self.render_mode == "human":
-            self.render()
-        return self._observation(), reward, terminated, truncated, self._info(sim_steps, terms)
+        return index
 
-    def _advance(self, index: int) -> tuple[dict[str, float], int, bool]:
+    def _advance(
+        self, index: int, trace: list[dict[str, float]] | None = None
+    ) -> tuple[dict[str, float], int, bool]:
         """Run action ``index`` to completion or episode end; no rendering (Fig. 2: the frames
-        between the start and completion of an action are never given to the network)."""
+        between the start and completion of an action are never given to the network). With
+        ``trace`` a list, one dict per simulation step is appended to it (Fig. 2's data)."""
         change = ACTIONS[index]
         own = self.own
         own.heading %= 2 * math.pi
@@ -183,7 +189,12 @@ class ShipEnv(gym.Env):
                 zone = colreg_zone(math.dist(pose[:2], t[:2]))
                 terms["colregs"] += colregs_reward(self._encounter(i, pose, t, zone), zone, change)
             terms["dist"] += distance_reward(prev_dist, self._distance_to_waypoint())
-            terms["dev"] += deviation_reward(deviation(*pose, wx, wy))
+            step_dev = deviation_reward(deviation(*pose, wx, wy))
+            terms["dev"] += step_dev
+            if trace is not None:
+                trace.append({"time": self.time, "heading": own.heading, "yaw_rate": own.yaw_rate,
+                              "reward": sum(terms.values()) - sum(t["reward"] for t in trace),
+                              **{f"cum_{k}": v for k, v in terms.items()}})
             if event is not None:
                 self.outcome = event
                 break
@@ -193,6 +204,14 @@ class ShipEnv(gym.Env):
             if elapsed >= config.MIN_ACTION_DURATION and steering.completed():
                 break
         return terms, sim_steps, truncated
+
+    def trace_action(self, action: int) -> list[dict[str, float]]:
+        """Take ``action`` like ``step`` and return its simulation steps (Fig. 2): per step the
+        time [s], heading [rad], yaw rate [rad/s], that step's reward and the running sum of each
+        of Eq. 12's terms (``cum_goal`` ... ``cum_dev``). Advances this environment."""
+        trace: list[dict[str, float]] = []
+        self._advance(self._checked_action(action), trace)
+        return trace
 
     def preview(self, action: int) -> tuple[float, str | None, ShipEnv]:
         """What ``action`` would do, without changing this environment: (r_a, outcome, the

@@ -67,19 +67,18 @@ import numpy as np
 
 from shipcolav import config
 
-# TODO move to config: rendering choices the paper does not give.
-# Polygon sizes are vertex-to-vertex spans; pygame's fill includes the edge pixels, so a shape
-# spanning n px covers n + 1 pixels.
-MIN_SHIP_LENGTH_PX = 4.0  # px: a 300 m ship spans ~1.2 px at 84; 4 (5 pixels) keeps a pointed bow
-MIN_SHIP_BEAM_PX = 2.0  # px: 3 pixels wide, so the hull keeps a centre column at any heading
-MIN_BUMPER_LENGTH_PX = 6.0  # px: the bumper must reach past the ship polygon to stay visible
-MIN_BUMPER_WIDTH_PX = 2.0  # px: 3 pixels, an outline with a middle; the true 480 m is 1.98 px
-MIN_DOMAIN_HALF_MAJOR_PX = 3  # px: the ellipse stays outside the own-ship polygon ahead and astern
-MIN_DOMAIN_HALF_MINOR_PX = 2  # px: ... and beside it (the hull is 3 pixels wide)
-MIN_WAYPOINT_MARKER_PX = 1  # px: marker radius, a 3 x 3 pixel dot at least
-WAYPOINT_MARKER_RADIUS = 150.0  # m: waypoint marker radius at full size (4 px at 600)
-SHIP_BEAM_FRACTION = 0.25  # beam / length of the drawn polygon: a real L/6 hull is 1.5 px at 600
-LINE_WIDTH_DIVISOR = 250  # outline width = max(1, size // 250): 1 px at 84, 2 px at 600
+# The rendering choices the paper does not give live in config (MIN_*_PX and friends); these
+# names keep the drawing code short.
+MIN_SHIP_LENGTH_PX = config.MIN_SHIP_LENGTH_PX
+MIN_SHIP_BEAM_PX = config.MIN_SHIP_BEAM_PX
+MIN_BUMPER_LENGTH_PX = config.MIN_BUMPER_LENGTH_PX
+MIN_BUMPER_WIDTH_PX = config.MIN_BUMPER_WIDTH_PX
+MIN_DOMAIN_HALF_MAJOR_PX = config.MIN_DOMAIN_HALF_MAJOR_PX
+MIN_DOMAIN_HALF_MINOR_PX = config.MIN_DOMAIN_HALF_MINOR_PX
+MIN_WAYPOINT_MARKER_PX = config.MIN_WAYPOINT_MARKER_PX
+WAYPOINT_MARKER_RADIUS = config.WAYPOINT_MARKER_RADIUS
+SHIP_BEAM_FRACTION = config.SHIP_BEAM_FRACTION
+LINE_WIDTH_DIVISOR = config.LINE_WIDTH_DIVISOR
 
 ShipPose = tuple[float, float, float]  # (x north [m], y east [m], heading [rad] clockwise from N)
 
@@ -87,7 +86,7 @@ ShipPose = tuple[float, float, float]  # (x north [m], y east [m], heading [rad]
 Outline = list[tuple[float, float]]  # body-frame points (ahead, to starboard), in pixels
 
 
-def _ship_outline(length_px: float, beam_px: float) -> Outline:
+def ship_outline(length_px: float, beam_px: float) -> Outline:
     """Ship polygon in the body frame, pixels, as (along heading, to starboard) points.
 
     A rectangle aft and a pointed bow over its forward third, centred on the ship's centre.
@@ -103,7 +102,7 @@ def _ship_outline(length_px: float, beam_px: float) -> Outline:
     ]
 
 
-def _bumper_outline(length_px: float, width_px: float, n_arc: int = 9) -> Outline:
+def bumper_outline(length_px: float, width_px: float, n_arc: int = 9) -> Outline:
     """Bumper outline in the body frame, pixels, as (along heading, to starboard) points.
 
     Bullet shape: straight sides, a flat back ``(1 - BUMPER_AHEAD_FRACTION) * length`` behind the
@@ -148,11 +147,11 @@ class Renderer:
         self.line_width = max(1, self.size // LINE_WIDTH_DIVISOR)
 
         s = self.scale
-        self._ship_body = _ship_outline(
+        self._ship_body = ship_outline(
             max(config.SHIP_LENGTH * s, MIN_SHIP_LENGTH_PX),
             max(SHIP_BEAM_FRACTION * config.SHIP_LENGTH * s, MIN_SHIP_BEAM_PX),
         )
-        self._bumper_body = _bumper_outline(
+        self._bumper_body = bumper_outline(
             max(config.BUMPER_LENGTH * s, MIN_BUMPER_LENGTH_PX),
             max(config.BUMPER_WIDTH * s, MIN_BUMPER_WIDTH_PX),
         )

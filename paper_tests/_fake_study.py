@@ -1,0 +1,106 @@
+"""Tiny fake studies for the tests of study.py, claims.py and the figure scripts.
+
+Everything is written with the package's own writers (``shipcolav.results``) into a folder the
+test owns (``tmp_path``), never into the repository's data/. ``model.pt`` is a placeholder
+(``results.load_run`` only checks it exists), so no torch is needed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from shipcolav import results, study
+
+HYPERPARAMETERS = {"learning_rate": 1e-4, "batch_size": 32, "gamma": 0.99}
+BASE_HASH = "base00000000"
+
+Mean = Callable[[str, str, str, np.ndarray], np.ndarray]
+"""(case, method, level, episodes) -> mean reward per episode."""
+
+
+def flat(value: float = 0.0) -> Mean:
+    """Every configuration's mean reward is ``value`` at every episode."""
+    return lambda case, method, level, episodes: np.full(episodes.shape, float(value))
+
+
+def write_run(root: Path, case: str, method: str, level: str, seed: int,
+              rewards: Sequence[float], *, config_hash: str | None = None,
+              hyperparameters: dict | None = None, base_hash: str = BASE_HASH,
+              episodes: int | None = None) -> Path:
+    """One complete run directory under ``root/runs`` with the given per-episode rewards."""
+    directory = results.run_dir(root, case, method, level, seed)
+    directory.mkdir(parents=True, exist_ok=True)
+    rewards = [float(r) for r in rewards]
+    config = {
+        "case": case, "method": method, "level": level, "seed": seed,
+        "episodes": len(rewards) if episodes is None else episodes,
+        "checkpoint": None if method == "baseline" else "data/base/model.pt",
+        "base_config_hash": None if method == "baseline" else base_hash,
+        **(HYPERPARAMETERS if hyperparameters is None else hyperparameters),
+    }
+    config_hash = config_hash or f"{case}-{method}-{level}"
+    rows = [
+        {"episode": i, "reward": r, "decisions": 20, "sim_steps": 80,
+         "outcome": "goal" if r > 0 else "collision", "colreg_reward": 0.0,
+         "colreg_penalties": 0, "epsilon": 0.05}
+        for i, r in enumerate(rewards)
+    ]
+    results.write_config(directory / results.CONFIG_FILE, config, config_hash)
+    results.write_curve(directory / results.CURVE_FILE, rows)
+    results.atomic_write_bytes(directory / results.MODEL_FILE, b"placeholder")
+    results.write_json(directory / results.RESULT_FILE, results.summarize(rows, 1.0, config_hash))
+    return directory
+
+
+def write_base(root: Path, config_hash: str = BASE_HASH, commit: str | None = "abc123") -> Path:
+    """data/base with its config.json (and git commit, as ``results.write_config`` records)."""
+    base = root / "base"
+    base.mkdir(parents=True, exist_ok=True)
+    config = {"case": "base", "method": "baseline", "level": "0", "seed": 0, "episodes": 3,
+              **HYPERPARAMETERS}
+    results.write_config(base / results.CONFIG_FILE, config, config_hash)
+    if commit is not None:  # pin the recorded commit: the test does not depend on the checkout
+        import json
+
+        path = base / results.CONFIG_FILE
+        data = json.loads(path.read_text())
+        data.update(git_commit=commit, git_dirty=False)
+        results.write_json(path, data)
+    return base
+
+
+def write_study(root: Path, mean: Mean = flat(), seeds: Sequence[int] = (0, 1, 2),
+                episodes: int = 10, noise: float = 10.0, cases: Sequence[str] = study.TARGET_CASES,
+                configurations: Sequence[tuple[str, str]] = study.CONFIGURATIONS,
+                grid: dict | None = None) -> Path:
+    """A complete fake study: data/base, every run, and optionally data/grid.json.
+
+    Rewards are ``mean(...)`` plus Gaussian noise of std ``noise``, seeded by the run's identity,
+    so two calls write the same bytes.
+    """
+    write_base(root)
+    episode_index = np.arange(episodes)
+    for ci, case in enumerate(cases):
+        for ki, (method, level) in enumerate(configurations):
+            for seed in seeds:
+                rng = np.random.default_rng([ci, ki, seed])
+                rewards = mean(case, method, level, episode_index) + noise * rng.standard_normal(
+                    episodes)
+                write_run(root, case, method, level, seed, rewards)
+    if grid is not None:
+        results.write_json(root / study.GRID_FILE, grid)
+    return root
+
+
+def write_greedy(directory: Path, own_path, target_paths, outcome: str = "goal",
+                 ret: float = 900.0) -> Path:
+    """A greedy.json in the format the training code writes (SPEC: greedy-evaluation rollouts)."""
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / "greedy.json"
+    results.write_json(path, {"outcome": outcome, "return": ret,
+                              "own_path": [list(p) for p in own_path],
+                              "target_paths": [[list(p) for p in t] for t in target_paths]})
+    return path

@@ -1,0 +1,104 @@
+"""DQNConfig: every value with its source, the configuration hash, the epsilon schedule."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+import shipcolav.config
+from shipcolav import dqn, transfer
+from shipcolav.dqn import DQNConfig, config_hash, epsilon_at
+
+RUN_FIELDS = {"case", "method", "level", "seed", "episodes", "checkpoint", "base_config_hash"}
+
+
+def test_every_hyperparameter_says_where_its_value_comes_from():
+    for f in dataclasses.fields(DQNConfig):
+        text = f.metadata["help"]
+        assert text, f.name
+        if f.name not in RUN_FIELDS:
+            assert text.startswith(("anchor: SPEC", "our choice: ")), f.name
+
+
+def test_anchors_are_specs_values():
+    cfg = DQNConfig()
+    assert (cfg.learning_rate, cfg.batch_size, cfg.gamma, cfg.epsilon_start, cfg.epsilon_end) == (
+        1e-4, 32, 0.99, 1.0, 0.05
+    )
+    assert (cfg.huber_delta, cfg.torch_threads, cfg.train_frequency) == (1.0, 1, 1)
+    assert cfg.reward_scale == 0.01  # returns of +-1000 -> O(1) TD targets
+
+
+def test_hash_ignores_the_seed_and_the_checkpoint_path_only():
+    cfg = DQNConfig(episodes=50)
+    h = config_hash(cfg)
+    assert len(h) == 12 and int(h, 16) >= 0
+    assert config_hash(dataclasses.replace(cfg, seed=9)) == h
+    for change in ({"learning_rate": 3e-4}, {"case": "case1"}, {"episodes": 51},
+                   {"target_sync": 100}, {"fused_adam": False}):
+        assert config_hash(dataclasses.replace(cfg, **change)) != h, change
+    a = DQNConfig(method="finetune", level="2", checkpoint="/a/model.pt", base_config_hash="x" * 12)
+    b = dataclasses.replace(a, checkpoint="/elsewhere/model.pt")
+    assert config_hash(a) == config_hash(b)
+    assert config_hash(dataclasses.replace(a, base_config_hash="y" * 12)) != config_hash(a)
+
+
+def test_hash_changes_with_the_simulator(monkeypatch):
+    cfg = DQNConfig()
+    h = config_hash(cfg)
+    constants = list(shipcolav.config.CONSTANTS)
+    i = next(i for i, c in enumerate(constants) if c.name == "SIM_DT")
+    constants[i] = dataclasses.replace(constants[i], value=constants[i].value / 2)
+    monkeypatch.setattr(shipcolav.config, "CONSTANTS", constants)
+    assert config_hash(cfg) != h
+
+
+def test_epsilon_decays_linearly_in_episodes_then_stays():
+    cfg = DQNConfig(episodes=200)  # decay over the first 0.5 * 200 = 100 episodes
+    assert epsilon_at(0, cfg) == 1.0
+    assert epsilon_at(50, cfg) == pytest.approx(0.525)
+    assert epsilon_at(100, cfg) == 0.05
+    assert epsilon_at(199, cfg) == 0.05
+    values = [epsilon_at(e, cfg) for e in range(200)]
+    assert values == sorted(values, reverse=True)
+
+
+def test_config_round_trips_and_refuses_unknown_fields():
+    cfg = DQNConfig(case="case3", seed=4, episodes=12)
+    assert DQNConfig.from_dict(cfg.to_dict()) == cfg
+    with pytest.raises(ValueError, match="bogus"):
+        DQNConfig.from_dict({**cfg.to_dict(), "bogus": 1})
+
+
+@pytest.mark.parametrize(("change", "named"), [
+    ({"case": "case9"}, "case9"),
+    ({"episodes": 0}, "episodes"),
+    ({"seed": -1}, "seed"),
+    ({"gamma": 1.5}, "gamma"),
+    ({"learning_rate": 0.0}, "learning_rate"),
+    ({"method": "feature_extraction", "level": "4+2fc", "checkpoint": "m.pt"}, r"4\+2fc"),
+    ({"method": "finetune", "level": "2"}, "checkpoint"),
+])
+def test_invalid_configurations_are_refused_naming_the_value(change, named):
+    with pytest.raises(ValueError, match=named):
+        DQNConfig(**change)
+
+
+def test_baseline_level_is_canonical():
+    assert DQNConfig(level=None).level == "0"
+
+
+def test_optimiser_sees_only_trainable_parameters(tmp_path):
+    from shipcolav import results
+
+    cfg = DQNConfig()
+    net = transfer.build_network("baseline", None, None, None, seed=0)
+    path = tmp_path / "model.pt"
+    results.write_checkpoint(path, net.state_dict(), cfg.to_dict(), config_hash(cfg))
+    fe = transfer.build_network("feature_extraction", "4", path, config_hash(cfg), seed=1)
+    optimizer = dqn.make_optimizer(transfer.trainable_parameters(fe), cfg)
+    names = {id(p): n for n, p in fe.named_parameters()}
+    seen = [names[id(p)] for g in optimizer.param_groups for p in g["params"]]
+    assert seen == ["fc_value.weight", "fc_value.bias", "fc_advantage.weight",
+                    "fc_advantage.bias"]

@@ -1,0 +1,5 @@
+"""``python -m shipcolav``: see ``shipcolav.cli``."""
+
+from shipcolav.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,235 @@
+"""Command line: ``python -m shipcolav {train, evaluate, constants, grid}``.
+
+``grid`` is a slot: its arguments go unparsed to ``shipcolav.grid.main(argv) -> int``, imported
+only when the command is used.
+
+Every value is checked before anything is written; a wrong flag or value prints one line
+(``error: ...``, or argparse's own message for flags) and exits with status 2, without a
+traceback. Torch is imported only by the commands that need it.
+
+Examples::
+
+    python -m shipcolav train --case base --seed 0 --episodes 200 --out data
+    python -m shipcolav train --case case1 --seed 3 --episodes 200 --out data \\
+        --from-checkpoint data/base/model.pt --method finetune --layers 3
+    python -m shipcolav evaluate --model data/base/model.pt --case base --episodes 1 --out e.json
+    python -m shipcolav constants
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+from typing import Any
+
+import shipcolav
+
+_METHOD_FLAGS = {"finetune": "finetune", "feature-extraction": "feature_extraction"}
+_LEVELS = ("1", "2", "3", "4", "4+2fc")  # = shipcolav.network.TRANSFER_LEVELS, without torch
+_RUN_FIELDS = ("case", "method", "level", "seed", "episodes", "checkpoint", "base_config_hash")
+"""DQNConfig fields set by the run flags; every other field is a hyperparameter flag."""
+
+
+class UsageError(ValueError):
+    """A combination of flags that cannot work (exit status 2)."""
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a positive integer")
+    return value
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is negative")
+    return value
+
+
+def _dqn_fields() -> list[dataclasses.Field]:
+    from shipcolav.dqn import DQNConfig
+
+    return list(dataclasses.fields(DQNConfig))
+
+
+def _add_train(sub: Any) -> None:
+    fields = {f.name: f for f in _dqn_fields()}
+
+    def help_of(name: str) -> str:
+        f = fields[name]
+        return f"{f.metadata['help']} (default: {f.default})".replace("%", "%%")
+
+    p = sub.add_parser(
+        "train", help="train one run (baseline, or a transfer from a base checkpoint)",
+        description="Train one run; it is stored under OUT/runs/{case}/{method}/layers={L}/seed={S}"
+        " (config.json, curve.csv, model.pt, then result.json as the completion marker).",
+    )
+    p.add_argument("--case", choices=shipcolav.CASE_NAMES, default="base", help=help_of("case"))
+    p.add_argument("--seed", type=_non_negative_int, default=0, help=help_of("seed"))
+    p.add_argument("--episodes", type=_positive_int, default=fields["episodes"].default,
+                   help=help_of("episodes"))
+    p.add_argument("--out", type=Path, required=True, metavar="DIR",
+                   help="results root: the run directory is created under it")
+    p.add_argument("--from-checkpoint", type=Path, metavar="PATH",
+                   help="base network model.pt to transfer from (needs --method and --layers)")
+    p.add_argument("--method", choices=("baseline", *_METHOD_FLAGS),
+                   help="transfer method (§3.3, Fig. 3); without it: the baseline (random init)")
+    p.add_argument("--layers", choices=_LEVELS,
+                   help="transfer level: the first 1-4 conv layers, or 4+2fc = the whole network")
+    p.add_argument("--base-config-hash", metavar="HASH", help=help_of("base_config_hash"))
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    hyper = p.add_argument_group(
+        "hyperparameters (DQNConfig; each says where its value comes from)"
+    )
+    for name, f in fields.items():
+        if name in _RUN_FIELDS:
+            continue
+        flag = "--" + name.replace("_", "-")
+        if f.type in ("bool", bool):
+            hyper.add_argument(flag, action=argparse.BooleanOptionalAction, default=f.default,
+                               help=help_of(name))
+        else:
+            kind = int if isinstance(f.default, int) else float
+            hyper.add_argument(flag, type=kind, default=f.default, metavar=kind.__name__.upper(),
+                               help=help_of(name))
+
+
+def _add_evaluate(sub: Any) -> None:
+    p = sub.add_parser(
+        "evaluate", help="roll out a trained network's greedy policy and store paths and outcomes",
+    )
+    p.add_argument("--model", type=Path, required=True, metavar="PATH",
+                   help="a run's model.pt (format shipcolav-qnet-v1)")
+    p.add_argument("--case", choices=shipcolav.CASE_NAMES, required=True,
+                   help="encounter to evaluate in (§4.1)")
+    p.add_argument("--episodes", type=_positive_int, required=True, metavar="K",
+                   help="number of greedy episodes")
+    p.add_argument("--seed", type=_non_negative_int, default=0, help="seed of the first reset")
+    p.add_argument("--out", type=Path, required=True, metavar="FILE",
+                   help="JSON file to write (atomically)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``python -m shipcolav`` argument parser."""
+    parser = argparse.ArgumentParser(
+        prog="python -m shipcolav",
+        description="Transfer RL for ship collision avoidance (Wang & Jin 2024), replicated.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _add_train(sub)
+    _add_evaluate(sub)
+    sub.add_parser("constants", help="print the table of every model constant (Markdown)")
+    # Listed for --help only: main() hands "grid ..." to shipcolav.grid before parsing.
+    sub.add_parser("grid", help="run the whole study (see python -m shipcolav grid --help)",
+                   add_help=False)
+    return parser
+
+
+def _train_config(args: argparse.Namespace) -> Any:
+    """The DQNConfig the train flags describe, checked (checkpoint included) but nothing written."""
+    from shipcolav.dqn import DQNConfig, prepare_config
+
+    if args.method in (None, "baseline"):
+        if args.from_checkpoint is not None:
+            raise UsageError("--from-checkpoint needs --method finetune or feature-extraction")
+        if args.layers is not None:
+            raise UsageError(
+                f"--layers {args.layers} needs --method finetune or feature-extraction"
+            )
+        method, level, checkpoint = "baseline", "0", None
+    else:
+        if args.from_checkpoint is None:
+            raise UsageError(f"--method {args.method} needs --from-checkpoint PATH")
+        if args.layers is None:
+            raise UsageError(f"--method {args.method} needs --layers (1, 2, 3, 4 or 4+2fc)")
+        method, level = _METHOD_FLAGS[args.method], args.layers
+        checkpoint = str(args.from_checkpoint)
+    hyper = {
+        f.name: getattr(args, f.name) for f in _dqn_fields() if f.name not in _RUN_FIELDS
+    }
+    cfg = DQNConfig(
+        case=args.case, method=method, level=level, seed=args.seed, episodes=args.episodes,
+        checkpoint=checkpoint, base_config_hash=args.base_config_hash, **hyper,
+    )
+    return prepare_config(cfg)
+
+
+def _check_out_dir(path: Path) -> None:
+    for parent in (path, *path.parents):
+        if parent.exists():
+            if not parent.is_dir():
+                raise UsageError(f"--out {path}: {parent} is not a directory")
+            return
+
+
+def _run(args: argparse.Namespace) -> int:
+    if args.command == "constants":
+        from shipcolav.config import constants_table
+
+        print(constants_table())
+        return 0
+
+    import torch
+
+    torch.set_num_threads(1)
+    if args.command == "train":
+        from shipcolav.dqn import train
+
+        cfg = _train_config(args)
+        _check_out_dir(args.out)
+        run_path = train(cfg, args.out, progress=not args.no_progress)
+        print(run_path)
+        return 0
+
+    if args.command == "evaluate":
+        from shipcolav.evaluate import evaluate
+        from shipcolav.results import write_json
+        from shipcolav.transfer import load_checkpoint
+
+        load_checkpoint(args.model)
+        if args.out.is_dir():
+            raise UsageError(f"--out {args.out} is a directory, expected a file name")
+        _check_out_dir(args.out.parent)
+        summary = evaluate(args.model, args.case, args.episodes, args.seed)
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        write_json(args.out, summary)
+        print(f"{args.out}: {summary['outcomes']}")
+        return 0
+    raise AssertionError(args.command)  # argparse allows no other command
+
+
+def _grid(argv: list[str]) -> int:
+    try:
+        from shipcolav import grid
+    except ModuleNotFoundError as exc:
+        if exc.name != "shipcolav.grid":
+            raise
+        raise UsageError("the grid command is not available in this version") from None
+    grid_main = getattr(grid, "main", None)
+    if grid_main is None:
+        raise UsageError("shipcolav.grid has no main(argv) entry point yet")
+    return int(grid_main(argv) or 0)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``python -m shipcolav``; returns the exit status."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        if argv[:1] == ["grid"]:  # grid parses its own flags (argparse would claim them here)
+            return _grid(argv[1:])
+        args = build_parser().parse_args(argv)
+        return _run(args)
+    except ValueError as exc:  # CheckpointError, IncompleteRunError and UsageError included
+        message = " ".join(str(exc).split())  # one line, whatever the message held
+        print(f"error: {message}", file=sys.stderr)
+        return 2

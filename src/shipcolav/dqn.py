@@ -1,0 +1,333 @@
+"""Deep Q-learning with experience replay and a target network (§3.2; Mnih et al. 2013, 2015).
+
+``DQNConfig`` holds every hyperparameter, each with the source of its value: "anchor: SPEC" for the
+starting points SPEC.md gives (the paper gives none), "our choice" with the reason otherwise.
+``train`` is the whole algorithm in one function, read top to bottom (after CleanRL's
+``dqn_atari.py``): seeding, environment, networks, then the loop of Fig. 3 - choose an action
+epsilon-greedily, let the environment run it to completion (§3.2.2), store {s, a, r_a, s'}, take
+one gradient step on a uniform minibatch, sync the target network now and then.
+
+One decision is one transition, one replay entry and (after ``learning_starts``) one gradient
+step; episodes are tens of decisions, so every schedule here counts decisions or episodes, never
+simulation steps.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import hashlib
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+import shipcolav
+import shipcolav.config
+from shipcolav import results, transfer
+from shipcolav.network import N_ACTIONS
+from shipcolav.replay import ReplayBuffer
+
+
+def _f(default: Any, help: str) -> Any:
+    """A dataclass field whose help text (its source and reason) also serves as ``--help``."""
+    return field(default=default, metadata={"help": help})
+
+
+@dataclass(frozen=True)
+class DQNConfig:
+    """Every setting of one training run. Field help texts say where each value comes from."""
+
+    # --- What is trained -------------------------------------------------------------------------
+    case: str = _f("base", "encounter to train in: base, case1 ... case4 (§4.1, Fig. 4)")
+    method: str = _f(
+        "baseline", "baseline (random init), finetune or feature_extraction (§3.3, Fig. 3)"
+    )
+    level: str = _f(
+        "0", "transfer level: 1, 2, 3, 4 (conv layers) or 4+2fc (whole network); 0 = baseline"
+    )
+    seed: int = _f(0, "seeds the initialisation, exploration and replay sampling (§5: 10 seeds)")
+    episodes: int = _f(
+        200,
+        "our choice: at 10-40 decisions per episode, ~5,000 decisions per run, what SPEC's 4-hour "
+        "400-run budget allows on 2 cores",
+    )
+    checkpoint: str | None = _f(
+        None, "base network model.pt to transfer from (transfer methods only); a path, so it is "
+        "left out of the configuration hash: base_config_hash identifies it",
+    )
+    base_config_hash: str | None = _f(
+        None, "configuration hash the base checkpoint must carry; None: the hash its own stored "
+        "configuration gives under the current code (refuses a stale base)",
+    )
+
+    # --- DQN (anchors: SPEC "DQN"; the paper gives no hyperparameters) ----------------------------
+    learning_rate: float = _f(1e-4, "anchor: SPEC (Adam learning rate)")
+    batch_size: int = _f(32, "anchor: SPEC (minibatch of transitions per gradient step)")
+    gamma: float = _f(
+        0.99, "anchor: SPEC (discount per decision; horizon ~100 decisions > an episode, so the "
+        "terminal +-1000 reaches the first decision)",
+    )
+    huber_delta: float = _f(
+        1.0, "anchor: SPEC (Huber loss); delta 1 = smooth L1, applied to reward-scaled targets"
+    )
+    reward_scale: float = _f(
+        0.01, "our choice: TD targets use reward * 0.01, since returns reach +-1000 and Huber/Adam "
+        "at lr 1e-4 expect O(1) targets; logged rewards stay unscaled",
+    )
+    buffer_size: int = _f(
+        10_000, "our choice: replay capacity in transitions, 2x a run's ~5,000 decisions "
+        "(42,349 bytes each, see shipcolav.replay)",
+    )
+    learning_starts: int = _f(
+        300, "our choice: decisions of (mostly random) experience before the first gradient "
+        "step, ~10 episodes",
+    )
+    train_frequency: int = _f(
+        1, "our choice: one gradient step per decision; a decision is a whole manoeuvre (§3.2.2), "
+        "not an Atari frame",
+    )
+    target_sync: int = _f(
+        250, "our choice: hard copy of the Q-network to the target network every 250 decisions "
+        "(~10 episodes; 20 syncs in a 5,000-decision run)",
+    )
+    epsilon_start: float = _f(1.0, "anchor: SPEC (exploration rate of the first episode)")
+    epsilon_end: float = _f(0.05, "anchor: SPEC (exploration rate after the decay)")
+    exploration_fraction: float = _f(
+        0.5, "our choice: epsilon falls linearly over this fraction of the episodes, then stays; "
+        "constant within an episode, a schedule in episodes as Figs. 7-8's x axis",
+    )
+    max_grad_norm: float = _f(
+        10.0, "our choice: gradient-norm clip (Stable-Baselines3's DQN value)"
+    )
+    fused_adam: bool = _f(
+        True, "our choice: fused Adam where torch offers it on CPU (same maths, ~2 ms less per "
+        "step), plain Adam otherwise",
+    )
+    torch_threads: int = _f(
+        1, "anchor: SPEC (one run per core, one thread each: 1.5x the throughput of 2 threads)"
+    )
+
+    def __post_init__(self) -> None:
+        if self.case not in shipcolav.CASE_NAMES:
+            raise ValueError(f"unknown case {self.case!r}; expected one of {shipcolav.CASE_NAMES}")
+        level = transfer.check_method_level(self.method, self.level, self.checkpoint)
+        object.__setattr__(self, "level", level)
+        for name in ("episodes", "batch_size", "buffer_size", "train_frequency", "target_sync",
+                     "torch_threads"):
+            if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
+                raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)!r}")
+        if not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if self.learning_starts < 0:
+            raise ValueError(f"learning_starts must be >= 0, got {self.learning_starts!r}")
+        for name in ("gamma", "epsilon_start", "epsilon_end", "exploration_fraction"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must lie in [0, 1], got {getattr(self, name)!r}")
+        for name in ("learning_rate", "huber_delta", "reward_scale", "max_grad_norm"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """All fields as a JSON-ready dict."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> DQNConfig:
+        """The inverse of ``to_dict``; refuses unknown fields by name."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - names)
+        if unknown:
+            raise ValueError(f"unknown DQNConfig fields {unknown}")
+        return cls(**values)
+
+
+HASH_EXCLUDED = ("seed", "checkpoint")
+"""Left out of ``config_hash``: all seeds of one configuration share it, and the base checkpoint
+counts by its own hash (``base_config_hash``), not by where its file lies."""
+
+
+def simulator_constants() -> list[tuple[str, str]]:
+    """(name, repr(value)) of every constant in ``shipcolav.config``: the simulator's identity."""
+    return [(c.name, repr(c.value)) for c in shipcolav.config.CONSTANTS]
+
+
+def config_hash(cfg: DQNConfig) -> str:
+    """First 12 hex digits of sha256 over the canonical JSON of ``cfg`` (less ``HASH_EXCLUDED``)
+    and of the simulator's constants, so that changing either changes the hash."""
+    payload = {
+        "hash_version": 1,
+        "dqn": {k: v for k, v in cfg.to_dict().items() if k not in HASH_EXCLUDED},
+        "simulator": simulator_constants(),
+    }
+    canonical = json.dumps(payload, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(canonical.encode("utf-8")).hexdigest()[:12]
+
+
+def prepare_config(cfg: DQNConfig) -> DQNConfig:
+    """Check the base checkpoint of a transfer run and fill in ``base_config_hash``.
+
+    With ``base_config_hash`` None, the expected hash is the one the checkpoint's own stored
+    configuration gives under the current code, so a base network trained before a change to the
+    simulator or the DQN settings is refused. Raises ``transfer.CheckpointError`` (a ValueError).
+    """
+    if cfg.checkpoint is None:
+        return cfg
+    expected = cfg.base_config_hash
+    if expected is None:
+        stored = transfer.load_checkpoint(cfg.checkpoint)["config"]
+        try:
+            expected = config_hash(DQNConfig.from_dict(stored))
+        except (TypeError, ValueError) as exc:
+            raise transfer.CheckpointError(
+                f"checkpoint {cfg.checkpoint} holds a configuration this version cannot "
+                f"read ({exc})"
+            ) from None
+    transfer.load_checkpoint(cfg.checkpoint, expected)
+    return dataclasses.replace(cfg, base_config_hash=expected)
+
+
+def epsilon_at(episode: int, cfg: DQNConfig) -> float:
+    """Exploration rate of episode ``episode`` (0-based): linear from ``epsilon_start`` to
+    ``epsilon_end`` over the first ``exploration_fraction`` of the episodes, then constant."""
+    decay_episodes = cfg.exploration_fraction * cfg.episodes
+    progress = 1.0 if decay_episodes <= 0 else min(1.0, episode / decay_episodes)
+    return (1.0 - progress) * cfg.epsilon_start + progress * cfg.epsilon_end
+
+
+def make_optimizer(params: list[nn.Parameter], cfg: DQNConfig) -> torch.optim.Optimizer:
+    """Adam over ``params`` only (frozen layers get no state); fused when torch allows it."""
+    if cfg.fused_adam:
+        try:
+            return torch.optim.Adam(params, lr=cfg.learning_rate, fused=True)
+        except (RuntimeError, TypeError, ValueError):
+            pass  # a torch build without fused CPU Adam: the plain one computes the same update
+    return torch.optim.Adam(params, lr=cfg.learning_rate)
+
+
+def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True) -> Path:
+    """Train one run and store it under ``results.run_dir(out_dir, ...)``.
+
+    Args:
+        cfg: the run's configuration.
+        out_dir: the results root; the run goes to ``results.run_dir(out_dir, ...)``.
+        progress: show a tqdm bar over episodes (only when stderr is a terminal).
+
+    Returns:
+        The run directory, holding config.json, curve.csv, model.pt and, last, result.json.
+    """
+    cfg = prepare_config(cfg)
+    run_hash = config_hash(cfg)
+    run_path = results.run_dir(out_dir, cfg.case, cfg.method, cfg.level, cfg.seed)
+
+    # --- Seeding: build_network seeds the initialisation itself; torch's global generator is seeded
+    # for anything else; exploration and replay sampling each get their own numpy stream.
+    torch.set_num_threads(cfg.torch_threads)
+    torch.manual_seed(cfg.seed)
+    action_rng, replay_rng = (
+        np.random.default_rng(s) for s in np.random.SeedSequence(cfg.seed).spawn(2)
+    )
+
+    # --- Environment, networks, optimiser, replay.
+    from shipcolav.env import ShipEnv  # imported here: the learner's modules load without pygame
+
+    env = ShipEnv(case=cfg.case)
+    q_network = transfer.build_network(
+        cfg.method, cfg.level, cfg.checkpoint, cfg.base_config_hash, cfg.seed
+    )
+    target_network = copy.deepcopy(q_network).requires_grad_(False)
+    trainable = transfer.trainable_parameters(q_network)
+    optimizer = make_optimizer(trainable, cfg)
+    replay = ReplayBuffer(cfg.buffer_size, replay_rng)
+    obs_tensor = torch.empty((1, *env.observation_space.shape), dtype=torch.uint8)
+
+    run_path.mkdir(parents=True, exist_ok=True)
+    (run_path / results.RESULT_FILE).unlink(missing_ok=True)  # a rerun is incomplete until done
+    results.write_config(run_path / results.CONFIG_FILE, cfg.to_dict(), run_hash)
+
+    bar = None
+    if progress and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=cfg.episodes, desc=f"{cfg.case} {cfg.method} {cfg.level} s{cfg.seed}")
+
+    # --- Training loop (Fig. 3).
+    rows: list[dict[str, Any]] = []
+    decision = 0
+    start = time.perf_counter()
+    for episode in range(cfg.episodes):
+        epsilon = epsilon_at(episode, cfg)
+        obs, info = env.reset(seed=cfg.seed) if episode == 0 else env.reset()
+        episode_reward = colreg_reward = 0.0
+        decisions = sim_steps = colreg_penalties = 0
+        terminated = truncated = False
+        while not (terminated or truncated):
+            if action_rng.random() < epsilon:
+                action = int(action_rng.integers(N_ACTIONS))
+            else:
+                obs_tensor.numpy()[0] = obs
+                with torch.no_grad():
+                    action = int(q_network(obs_tensor).argmax(dim=1))
+            next_obs, reward, terminated, truncated, info = env.step(action)
+            # A time-limit truncation is not terminal: s' still has a value to bootstrap from.
+            replay.add(obs, action, reward, next_obs, terminated)
+            obs = next_obs
+            decision += 1
+            decisions += 1
+            episode_reward += float(reward)
+            sim_steps += int(info["sim_steps"])
+            colreg_term = float(info["reward_terms"]["colregs"])
+            colreg_reward += colreg_term
+            colreg_penalties += int(colreg_term < 0.0)
+
+            if decision > cfg.learning_starts and decision % cfg.train_frequency == 0:
+                batch = replay.sample(cfg.batch_size)
+                # Only the TD target sees scaled rewards (reward_scale's help says why).
+                scaled_rewards = torch.from_numpy(batch.rewards) * cfg.reward_scale
+                not_terminated = 1.0 - torch.from_numpy(batch.terminated).to(torch.float32)
+                with torch.no_grad():
+                    next_q_values = target_network(torch.from_numpy(batch.next_obs)).amax(dim=1)
+                    td_targets = scaled_rewards + cfg.gamma * next_q_values * not_terminated
+                q_values = q_network(torch.from_numpy(batch.obs))
+                actions = torch.from_numpy(batch.actions).unsqueeze(1)
+                current_q_values = q_values.gather(1, actions).squeeze(1)
+                loss = F.huber_loss(current_q_values, td_targets, delta=cfg.huber_delta)
+                optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                nn.utils.clip_grad_norm_(trainable, cfg.max_grad_norm)
+                optimizer.step()
+
+            if decision % cfg.target_sync == 0:
+                target_network.load_state_dict(q_network.state_dict())
+
+        rows.append({
+            "episode": episode, "reward": episode_reward, "decisions": decisions,
+            "sim_steps": sim_steps, "outcome": info.get("outcome"),
+            "colreg_reward": colreg_reward, "colreg_penalties": colreg_penalties,
+            "epsilon": epsilon,
+        })
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(mean20=f"{np.mean([r['reward'] for r in rows[-20:]]):.0f}")
+    wall_time = time.perf_counter() - start
+    if bar is not None:
+        bar.close()
+    env.close()
+
+    # --- Results: result.json last, as the completion marker.
+    results.write_curve(run_path / results.CURVE_FILE, rows)
+    results.write_checkpoint(
+        run_path / results.MODEL_FILE, q_network.state_dict(), cfg.to_dict(), run_hash
+    )
+    results.write_json(
+        run_path / results.RESULT_FILE, results.summarize(rows, wall_time, run_hash)
+    )
+    return run_path

@@ -1,0 +1,316 @@
+"""The study's grid (§3.3, §5): every (case, method, layers, seed) plus the base, on joblib.
+
+Per target case (case1 ... case4) ten configurations: the baseline, finetuning with 1, 2, 3, 4 conv
+and 4 conv + 2 fc transferred, feature extraction with 1, 2, 3, 4 conv transferred and frozen;
+each for every seed of the profile. The base runs (the baseline in the base case, one per seed)
+come first: seed 0's network is the base network every transfer starts from, stored as
+``{out}/base/model.pt`` (its configuration hash travels inside the checkpoint and is checked by
+every transfer run).
+
+Resumable: a run whose complete result (``result.json``) already exists with the configuration
+hash the grid expects is skipped, so a killed grid loses at most the runs in flight. A failed run
+is reported and does not stop the others. Backends: joblib's ``loky`` (processes on this machine,
+one run per core, one torch thread each) or ``dask`` (joblib's Dask backend, on a
+``distributed`` cluster: ``--scheduler tcp://HOST:PORT``, or a LocalCluster when none is given).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import os
+import sys
+import time
+import traceback
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from shipcolav import results
+
+TARGET_CASES = ("case1", "case2", "case3", "case4")
+CONFIGURATIONS: tuple[tuple[str, str], ...] = (
+    ("baseline", "0"),
+    *(("finetune", level) for level in ("1", "2", "3", "4", "4+2fc")),
+    *(("feature_extraction", level) for level in ("1", "2", "3", "4")),
+)
+BASE_SEED = 0  # the base network is the base run of this seed (chosen before any run, not best)
+BACKENDS = ("loky", "dask")
+GREEDY_FILE = "greedy.json"
+
+
+@dataclass(frozen=True)
+class Profile:
+    """How much of the study to run: seeds per configuration and episodes per run."""
+
+    name: str
+    seeds: int
+    episodes: int
+    base_episodes: int
+    description: str
+
+
+PROFILES: dict[str, Profile] = {
+    "paper": Profile(
+        "paper", seeds=10, episodes=400, base_episodes=400,
+        description="the whole grid: 10 seeds x 10 configurations x 4 cases + 10 base runs",
+    ),
+    "quick": Profile(
+        "quick", seeds=2, episodes=40, base_episodes=40,
+        description="the same pipeline, 2 seeds and 40 episodes: minutes",
+    ),
+    "smoke": Profile(
+        "smoke", seeds=1, episodes=2, base_episodes=2,
+        description="CI's end-to-end check: 1 seed, 2 episodes per run",
+    ),
+}
+
+
+@dataclass(frozen=True, order=True)
+class RunSpec:
+    """One run of the grid, named as its directory is."""
+
+    case: str
+    method: str
+    level: str
+    seed: int
+
+    @property
+    def label(self) -> str:
+        return f"{self.case}/{self.method}/layers={self.level}/seed={self.seed}"
+
+
+def get_profile(name: str) -> Profile:
+    """The profile called ``name``; a clear error naming it when there is none."""
+    if name not in PROFILES:
+        raise ValueError(f"unknown profile {name!r}; choose one of {', '.join(PROFILES)}")
+    return PROFILES[name]
+
+
+def base_runs(profile: Profile) -> list[RunSpec]:
+    """The baseline in the base case, one run per seed (issue: "the base case learns")."""
+    return [RunSpec("base", "baseline", "0", seed) for seed in range(profile.seeds)]
+
+
+def expected_runs(profile: Profile, cases: tuple[str, ...] = TARGET_CASES) -> list[RunSpec]:
+    """Every transfer-study run of ``profile`` in ``cases``, in a fixed order."""
+    return [RunSpec(case, method, level, seed) for case in cases
+            for method, level in CONFIGURATIONS for seed in range(profile.seeds)]
+
+
+def base_checkpoint(out: Path) -> Path:
+    return out / "base" / results.MODEL_FILE
+
+
+def make_config(spec: RunSpec, profile: Profile, out: Path) -> Any:
+    """The DQNConfig of ``spec``; transfer runs start from ``{out}/base/model.pt``."""
+    from shipcolav.dqn import DQNConfig
+
+    if spec.case == "base":
+        return DQNConfig(case="base", seed=spec.seed, episodes=profile.base_episodes)
+    transfer_run = spec.method != "baseline"
+    return DQNConfig(
+        case=spec.case, method=spec.method, level=spec.level, seed=spec.seed,
+        episodes=profile.episodes,
+        checkpoint=str(base_checkpoint(out)) if transfer_run else None,
+    )
+
+
+def write_greedy(directory: Path, case: str) -> None:
+    """One greedy episode of the run's final network (deterministic environment and policy, so
+    one episode is the policy's whole behaviour): outcome, return and both ships' paths (Fig. 4)."""
+    from shipcolav.evaluate import evaluate
+
+    rollout = evaluate(directory / results.MODEL_FILE, case, episodes=1)["rollouts"][0]
+    results.write_json(directory / GREEDY_FILE, {
+        "outcome": rollout["outcome"], "return": rollout["return"],
+        "decisions": rollout["decisions"], "sim_steps": rollout["sim_steps"],
+        "own_path": rollout["own_ship"], "target_paths": rollout["target_ships"],
+    })
+
+
+def run_one(spec: RunSpec, profile: Profile, out: Path) -> dict[str, Any]:
+    """Train ``spec`` unless its complete result exists; never raises (a failure is reported)."""
+    start = time.perf_counter()
+    try:
+        from shipcolav.dqn import config_hash, prepare_config, train
+
+        cfg = prepare_config(make_config(spec, profile, out))
+        expected = config_hash(cfg)
+        directory = results.run_dir(out, spec.case, spec.method, spec.level, spec.seed)
+        status = "skipped"
+        if not results.is_complete(directory, expected):
+            train(cfg, out, progress=False)
+            status = "done"
+        if not (directory / GREEDY_FILE).exists():  # derived from model.pt: redone if missing
+            write_greedy(directory, spec.case)
+        return {"run": spec.label, "status": status, "seconds": time.perf_counter() - start}
+    except Exception as exc:  # noqa: BLE001 -- one failed run must not stop the grid
+        return {"run": spec.label, "status": "failed", "seconds": time.perf_counter() - start,
+                "error": f"{type(exc).__name__}: {exc}",
+                "traceback": traceback.format_exc(limit=5)}
+
+
+def publish_base(profile: Profile, out: Path) -> Path:
+    """Copy the base run of BASE_SEED to ``{out}/base/`` (atomically) unless an identical one is
+    there; refuse a stale base whose configuration hash differs from the one the code expects."""
+    from shipcolav.dqn import config_hash
+
+    spec = RunSpec("base", "baseline", "0", BASE_SEED)
+    source = results.run_dir(out, *dataclasses.astuple(spec))
+    expected = config_hash(make_config(spec, profile, out))
+    target_dir = base_checkpoint(out).parent
+    current = target_dir / results.RESULT_FILE
+    if current.exists() and results.is_complete(target_dir, expected):
+        return base_checkpoint(out)
+    if not results.is_complete(source, expected):
+        raise RuntimeError(f"base run {spec.label} is not complete under {out}; cannot publish")
+    target_dir.mkdir(parents=True, exist_ok=True)
+    (target_dir / results.RESULT_FILE).unlink(missing_ok=True)
+    for name in (results.CONFIG_FILE, results.CURVE_FILE, results.MODEL_FILE, GREEDY_FILE,
+                 results.RESULT_FILE):
+        if (source / name).exists():
+            results.atomic_write_bytes(target_dir / name, (source / name).read_bytes())
+    return base_checkpoint(out)
+
+
+@contextlib.contextmanager
+def _backend(backend: str, jobs: int, scheduler: str | None) -> Iterator[None]:
+    import joblib
+
+    if backend == "loky":
+        with joblib.parallel_config(backend="loky", n_jobs=jobs, inner_max_num_threads=1):
+            yield
+        return
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler:
+        client = Client(scheduler)
+        cluster = None
+    else:
+        cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address=None)
+        client = Client(cluster)
+    try:
+        with joblib.parallel_config(backend="dask", n_jobs=-1):
+            yield
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _parallel(specs: list[RunSpec], profile: Profile, out: Path, desc: str,
+              progress: bool) -> list[dict[str, Any]]:
+    import joblib
+    from tqdm import tqdm
+
+    if not specs:
+        return []
+    tasks = (joblib.delayed(run_one)(spec, profile, out) for spec in specs)
+    stream = joblib.Parallel(return_as="generator_unordered")(tasks)
+    reports = []
+    with tqdm(total=len(specs), desc=desc, unit="run", disable=not progress) as bar:
+        for report in stream:
+            reports.append(report)
+            bar.update(1)
+            if report["status"] == "failed":
+                bar.write(f"FAILED {report['run']}: {report['error']}")
+    return sorted(reports, key=lambda r: r["run"])
+
+
+def run_grid(
+    profile_name: str,
+    out: str | os.PathLike,
+    jobs: int | None = None,
+    backend: str = "loky",
+    scheduler: str | None = None,
+    cases: tuple[str, ...] | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run the base runs, publish the base network, then the transfer runs; return a summary.
+
+    ``cases`` limits the grid (``("base",)`` runs only the base runs). The summary (also written
+    to ``{out}/grid.json``) lists every run with its status: done, skipped or failed.
+    """
+    profile = get_profile(profile_name)
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+    if scheduler and backend != "dask":
+        raise ValueError("--scheduler needs --backend dask")
+    cases = tuple(cases) if cases else ("base", *TARGET_CASES)
+    unknown = [c for c in cases if c not in ("base", *TARGET_CASES)]
+    if unknown:
+        raise ValueError(f"unknown case(s) {unknown}; choose from base, {', '.join(TARGET_CASES)}")
+    jobs = jobs or os.cpu_count() or 1
+    if jobs < 1:
+        raise ValueError(f"--jobs must be a positive integer, got {jobs!r}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if not os.access(out, os.W_OK):
+        raise PermissionError(f"output directory {out} is not writable")
+
+    start = time.perf_counter()
+    reports: list[dict[str, Any]] = []
+    with _backend(backend, jobs, scheduler):
+        reports += _parallel(base_runs(profile), profile, out, "base runs", progress)
+        targets = tuple(c for c in cases if c != "base")
+        if targets:
+            publish_base(profile, out)
+            reports += _parallel(expected_runs(profile, targets), profile, out,
+                                 f"{profile.name} grid", progress)
+    summary = {
+        "profile": dataclasses.asdict(profile),
+        "backend": backend,
+        "jobs": jobs,
+        "wall_seconds": time.perf_counter() - start,
+        "counts": {s: sum(r["status"] == s for r in reports)
+                   for s in ("done", "skipped", "failed")},
+        "runs": reports,
+    }
+    results.write_json(out / "grid.json", summary)
+    return summary
+
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m shipcolav grid``: run the study's grid; prints a summary, exit 1 on failures."""
+    import argparse
+
+    parser = argparse.ArgumentParser(
+        prog="python -m shipcolav grid",
+        description="Run every (case, method, layers, seed) of a profile plus the base runs; "
+        "complete runs with the expected configuration hash are skipped (resumable).",
+    )
+    parser.add_argument("--profile", default="paper", choices=sorted(PROFILES),
+                        help="paper: 10 seeds, the whole study; quick: minutes; smoke: CI")
+    parser.add_argument("--jobs", type=int, default=None,
+                        help="runs at once (default: one per CPU core)")
+    parser.add_argument("--out", default=None,
+                        help="results root (default: data/ for paper, data/quick for quick)")
+    parser.add_argument("--backend", default="loky", choices=BACKENDS,
+                        help="loky: processes on this machine; dask: a distributed cluster")
+    parser.add_argument("--scheduler", default=None,
+                        help="dask scheduler address tcp://HOST:PORT (default: a LocalCluster)")
+    parser.add_argument("--cases", nargs="+", default=None, metavar="CASE",
+                        help="only these cases (base = the base runs only)")
+    args = parser.parse_args(argv)
+    if args.jobs is not None and args.jobs < 1:
+        parser.error(f"--jobs must be a positive integer, got {args.jobs}")
+    from shipcolav import paths
+
+    out = Path(args.out) if args.out else paths.profile_data(args.profile)
+    try:
+        summary = run_grid(args.profile, out, args.jobs, args.backend, args.scheduler,
+                           tuple(args.cases) if args.cases else None)
+    except (ValueError, PermissionError, RuntimeError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    counts = summary["counts"]
+    print(f"grid {args.profile} -> {out}: {counts['done']} done, {counts['skipped']} skipped, "
+          f"{counts['failed']} failed in {summary['wall_seconds']:.0f} s")
+    for report in summary["runs"]:
+        if report["status"] == "failed":
+            print(f"  FAILED {report['run']}: {report['error']}", file=sys.stderr)
+    return 1 if counts["failed"] else 0

@@ -1,0 +1,156 @@
+"""The paper's dueling deep Q-network (Wang & Jin 2024, §4), its layer names and transfer levels.
+
+The network reads the 84 x 84 RGB game window (§3.2.1) and returns one Q-value per action of
+Table 1. Its six layers carry fixed names (``LAYERS``); a transfer level ("1" ... "4", "4+2fc",
+§3.3 and §5) is the tuple of layer names it copies from the base network, so "n conv" and
+"4 conv + 2 fc" mean one thing everywhere (``TRANSFER_LEVELS``).
+
+Spatial sizes through the convolution stack (no padding): 84 -> 20 -> 9 -> 7 -> 1, so conv4's
+output is 1 x 1 x 200 and 84 is the only input side that makes the paper's 7 x 7 conv4 end there.
+
+Speed: the whole module runs in channels-last memory format (NHWC strides on NCHW tensors),
+which makes a batch-32 training step on one CPU core about 30 % cheaper than NCHW (SPEC,
+"What the machines give"). The environment already yields NHWC frames, so converting them is a
+free stride permutation.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+N_ACTIONS = 7
+"""Table 1: heading changes of -25, -20, -15, 0, 15, 20, 25 deg."""
+
+OBS_SHAPE = (84, 84, 3)
+"""One observation: height, width, RGB channels, uint8 (§3.2.1, SPEC "Observation")."""
+
+CONV_FEATURES = 200
+"""conv4's 200 filters on a 1 x 1 map: the flattened feature vector the dueling head reads."""
+
+LAYERS = ("conv1", "conv2", "conv3", "conv4", "fc_value", "fc_advantage")
+"""The six layers of §4, input to output; the names used in every checkpoint and transfer."""
+
+TRANSFER_LEVELS: dict[str, tuple[str, ...]] = {
+    "1": LAYERS[:1],
+    "2": LAYERS[:2],
+    "3": LAYERS[:3],
+    "4": LAYERS[:4],
+    "4+2fc": LAYERS,
+}
+"""Transfer level (the legend of Figs. 7-8: "1 conv" ... "4 conv", "4 conv + 2 fc") -> the layers
+copied from the base network. §3.3: level n copies "the former n convolution layers closer to the
+input"; "4+2fc" is the whole network (§5)."""
+
+_MODULE_PATHS = {
+    "conv1": "conv_trunk.conv1",
+    "conv2": "conv_trunk.conv2",
+    "conv3": "conv_trunk.conv3",
+    "conv4": "conv_trunk.conv4",
+    "fc_value": "fc_value",
+    "fc_advantage": "fc_advantage",
+}
+
+
+def _init_like_keras(module: nn.Module) -> None:
+    """Glorot-uniform weights, zero biases: TensorFlow 2's defaults for Conv2D and Dense.
+
+    §3.3 says the layers that are not transferred are "uniformly initialized" and §4 that the
+    network was built with TensorFlow 2, whose default initialiser is Glorot uniform; we follow it
+    rather than PyTorch's own (Kaiming-uniform) default.
+    """
+    for layer in module.modules():
+        if isinstance(layer, (nn.Conv2d, nn.Linear)):
+            nn.init.xavier_uniform_(layer.weight)
+            nn.init.zeros_(layer.bias)
+
+
+class ConvTrunk(nn.Module):
+    """The four convolution layers of §4 and the flatten: the feature extractor of §3.3.
+
+    Input: float images in [0, 1], shape (batch, 3, 84, 84) (NCHW, any memory format).
+    Output: (batch, 200). Usable on its own, e.g. as a Stable-Baselines3 features extractor.
+    """
+
+    def __init__(self, in_channels: int = OBS_SHAPE[2]) -> None:
+        super().__init__()
+        self.conv1 = nn.Conv2d(in_channels, 32, kernel_size=8, stride=4)
+        self.conv2 = nn.Conv2d(32, 64, kernel_size=4, stride=2)
+        self.conv3 = nn.Conv2d(64, 64, kernel_size=3, stride=1)
+        self.conv4 = nn.Conv2d(64, CONV_FEATURES, kernel_size=7, stride=1)
+        self.relu = nn.ReLU()
+        _init_like_keras(self)
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        x = self.relu(self.conv1(images))
+        x = self.relu(self.conv2(x))
+        x = self.relu(self.conv3(x))
+        x = self.relu(self.conv4(x))
+        return torch.flatten(x, start_dim=1)
+
+
+def to_network_input(obs: torch.Tensor) -> torch.Tensor:
+    """uint8 frames (batch, 84, 84, 3) as the env yields them -> float (batch, 3, 84, 84) in [0, 1].
+
+    ``permute`` of an NHWC-contiguous tensor is already channels-last NCHW, so the conversion keeps
+    the pixels where they are; dividing the fresh copy in place saves a second 2.7 MB pass at
+    batch 32.
+    """
+    images = obs.permute(0, 3, 1, 2).to(torch.float32, copy=True).div_(255.0)
+    return images.contiguous(memory_format=torch.channels_last)
+
+
+class QNetwork(nn.Module):
+    """Dueling deep Q-network of Wang & Jin (2024), §4 (after Wang et al. 2016, dueling DQN).
+
+    "The first convolutional layer convolves 32 8x8 filters with stride 4. The second [...] 64
+    4x4 filters with stride 2. The third [...] 64 3x3 filters with stride 1. The fourth [...] 200
+    7x7 filters with stride 1. The following fully connected layers are designed with a dueling
+    structure." (§4). ReLU follows every convolution. The "two fully connected layers" of §3.3
+    are the value stream ``fc_value`` (200 -> 1) and the advantage stream ``fc_advantage``
+    (200 -> 7), combined as Q = V + A - mean(A).
+
+    Input: uint8 frames (batch, 84, 84, 3), NHWC as the environment yields them.
+    Output: Q-values (batch, 7), one per action of Table 1.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.conv_trunk = ConvTrunk()
+        self.fc_value = nn.Linear(CONV_FEATURES, 1)
+        self.fc_advantage = nn.Linear(CONV_FEATURES, N_ACTIONS)
+        _init_like_keras(self)
+        self.to(memory_format=torch.channels_last)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        features = self.conv_trunk(to_network_input(obs))
+        value = self.fc_value(features)
+        advantage = self.fc_advantage(features)
+        # Subtracting the mean advantage makes V and A identifiable (Wang et al. 2016, Eq. 9).
+        return value + advantage - advantage.mean(dim=1, keepdim=True)
+
+
+def layer_module(net: QNetwork, layer: str) -> nn.Module:
+    """The module of one named layer (one of ``LAYERS``)."""
+    if layer not in _MODULE_PATHS:
+        raise ValueError(f"unknown layer {layer!r}; expected one of {LAYERS}")
+    return net.get_submodule(_MODULE_PATHS[layer])
+
+
+def layer_parameters(net: QNetwork, level: str) -> list[str]:
+    """Names (as in ``net.state_dict()``) of the parameters that transfer level ``level`` selects.
+
+    Args:
+        net: the network whose parameter names are listed.
+        level: a key of ``TRANSFER_LEVELS`` ("1", "2", "3", "4" or "4+2fc").
+
+    Returns:
+        Parameter names in network order, e.g. level "1" ->
+        ``["conv_trunk.conv1.weight", "conv_trunk.conv1.bias"]``.
+    """
+    if level not in TRANSFER_LEVELS:
+        raise ValueError(
+            f"unknown transfer level {level!r}; expected one of {tuple(TRANSFER_LEVELS)}"
+        )
+    prefixes = tuple(_MODULE_PATHS[layer] + "." for layer in TRANSFER_LEVELS[level])
+    return [name for name, _ in net.named_parameters() if name.startswith(prefixes)]

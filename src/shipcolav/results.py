@@ -1,0 +1,344 @@
+"""Where a training run's files live, what they hold, and how they are written (atomically).
+
+Layout: one directory per run, named by what made it, never by time (STYLE.md, 5)::
+
+    {root}/runs/{case}/{method}/layers={level}/seed={seed}/
+        config.json   the full DQNConfig, its hash, shipcolav version, git commit, library versions
+        curve.csv     one row per episode (the stable format below)
+        model.pt      the trained Q-network (checkpoint format below)
+        result.json   summary; written LAST: its presence marks the run complete
+
+``method`` is ``baseline``, ``finetune`` or ``feature_extraction``; ``level`` is the transfer level
+("1", "2", "3", "4", "4+2fc"), "0" for the baseline.
+
+``curve.csv`` (stable format, version 1): a header line, then one row per episode, in order::
+
+    episode           int    0-based episode index
+    reward            float  cumulated unscaled reward of the episode (the y axis of Figs. 7-8)
+    decisions         int    actions taken (network decisions, = transitions stored)
+    sim_steps         int    simulation (reward) steps the episode lasted
+    outcome           str    goal | collision | timeout | off_chart (as the environment reports it)
+    colreg_reward     float  sum of the COLREG term (Eq. 14) over the episode
+    colreg_penalties  int    decisions whose summed COLREG term was negative (a rule violated)
+    epsilon           float  exploration rate used throughout the episode
+
+Floats are written with ``repr`` (shortest text that reads back to the same double).
+
+``model.pt`` (format ``shipcolav-qnet-v1``): ``torch.save`` of a dict ``{"format":
+"shipcolav-qnet-v1", "state_dict": QNetwork state dict, "config": DQNConfig as a dict,
+"config_hash": str}``; loaded by ``shipcolav.transfer.load_checkpoint``.
+
+Every file is written to ``name.tmp`` in the same directory, flushed, fsynced and renamed over
+``name`` (``os.replace`` is atomic on POSIX), so a crash never leaves a half-written file under its
+real name, and a run without ``result.json`` is incomplete whatever else it holds.
+
+This module imports no torch at import time and nothing above it in the package, so figure scripts
+can read results without the learner.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import platform
+import subprocess
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+CHECKPOINT_FORMAT = "shipcolav-qnet-v1"
+CURVE_FILE = "curve.csv"
+MODEL_FILE = "model.pt"
+CONFIG_FILE = "config.json"
+RESULT_FILE = "result.json"
+
+CURVE_COLUMNS = (
+    "episode", "reward", "decisions", "sim_steps", "outcome", "colreg_reward",
+    "colreg_penalties", "epsilon",
+)
+_CURVE_DTYPES = {
+    "episode": np.int64, "reward": np.float64, "decisions": np.int64, "sim_steps": np.int64,
+    "outcome": np.str_, "colreg_reward": np.float64, "colreg_penalties": np.int64,
+    "epsilon": np.float64,
+}
+FINAL_FRACTION = 0.2
+"""result.json's ``final_mean_reward`` averages the last 20 % of episodes (at least one)."""
+
+_LIBRARIES = ("torch", "numpy", "gymnasium", "pygame")
+
+
+class IncompleteRunError(ValueError):
+    """A run directory that is missing files or whose files disagree."""
+
+
+@dataclass(frozen=True)
+class Run:
+    """A completed run as stored.
+
+    Attributes:
+        path: the run directory.
+        config: the DQNConfig fields (config.json's ``config``).
+        config_hash: the configuration hash (config.json and result.json agree on it).
+        provenance: the rest of config.json: shipcolav version, git commit, library versions.
+        result: result.json's summary.
+        curve: curve.csv, one array of length ``episodes`` per column.
+    """
+
+    path: Path
+    config: dict[str, Any]
+    config_hash: str
+    provenance: dict[str, Any]
+    result: dict[str, Any]
+    curve: dict[str, np.ndarray]
+
+
+def run_dir(root: str | os.PathLike, case: str, method: str, level: str | None, seed: int) -> Path:
+    """The directory of one run: ``root/runs/{case}/{method}/layers={level}/seed={seed}``.
+
+    The baseline transfers nothing and is stored under ``layers=0`` (``level`` None or "0").
+    """
+    if method == "baseline":
+        if level not in (None, "0"):
+            raise ValueError(f"the baseline transfers no layers; got level {level!r}")
+        level = "0"
+    if level is None:
+        raise ValueError(f"method {method!r} needs a transfer level")
+    for name, part in (("case", case), ("method", method), ("level", level)):
+        if not part or "/" in part or os.sep in part or part in (".", ".."):
+            raise ValueError(f"{name} {part!r} cannot name a directory")
+    return Path(root) / "runs" / case / method / f"layers={level}" / f"seed={int(seed)}"
+
+
+# --- Atomic writing -------------------------------------------------------------------------------
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``path`` via ``path.tmp`` + fsync + ``os.replace`` (all or nothing)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    _fsync_dir(path.parent)
+
+
+def _fsync_dir(directory: Path) -> None:
+    # Makes the rename itself durable; not every filesystem allows opening a directory.
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> None:
+    """``atomic_write_bytes`` of UTF-8 text."""
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def write_json(path: str | os.PathLike, obj: Any) -> None:
+    """Write ``obj`` as indented JSON, atomically."""
+    atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=False) + "\n")
+
+
+def write_curve(path: str | os.PathLike, rows: Iterable[Mapping[str, Any]]) -> None:
+    """Write episode rows (mappings with every key of ``CURVE_COLUMNS``) as curve.csv."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(CURVE_COLUMNS)
+    for row in rows:
+        writer.writerow([_format_cell(row[c]) for c in CURVE_COLUMNS])
+    atomic_write_text(path, buf.getvalue())
+
+
+def _format_cell(value: Any) -> str:
+    if isinstance(value, (bool, np.bool_)):
+        return str(int(value))
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))
+    return "none" if value is None else str(value)
+
+
+def read_curve(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """Read curve.csv into one array per column (see the module docstring for dtypes)."""
+    with open(path, newline="", encoding="utf-8") as f:
+        reader = csv.reader(f)
+        header = next(reader, None)
+        if header is None or tuple(header) != CURVE_COLUMNS:
+            raise IncompleteRunError(f"{path}: header {header} is not {list(CURVE_COLUMNS)}")
+        rows = list(reader)
+    if any(len(row) != len(CURVE_COLUMNS) for row in rows):
+        raise IncompleteRunError(f"{path}: a row does not have {len(CURVE_COLUMNS)} cells")
+    columns = list(zip(*rows, strict=True)) if rows else [()] * len(CURVE_COLUMNS)
+    return {
+        name: np.array(values, dtype=_CURVE_DTYPES[name])
+        for name, values in zip(CURVE_COLUMNS, columns, strict=True)
+    }
+
+
+def write_checkpoint(
+    path: str | os.PathLike, state_dict: Mapping[str, Any], config: Mapping[str, Any],
+    config_hash: str,
+) -> None:
+    """Write a Q-network checkpoint in format ``shipcolav-qnet-v1``, atomically."""
+    import torch
+
+    buf = io.BytesIO()
+    checkpoint = {
+        "format": CHECKPOINT_FORMAT,
+        # Plain contiguous tensors: the checkpoint does not depend on the memory format used.
+        "state_dict": {k: v.detach().cpu().contiguous() for k, v in state_dict.items()},
+        "config": dict(config),
+        "config_hash": config_hash,
+    }
+    torch.save(checkpoint, buf)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+# --- Provenance -----------------------------------------------------------------------------------
+
+
+def git_commit() -> tuple[str | None, bool | None]:
+    """(commit, dirty) of the git checkout holding this package, or (None, None) outside one."""
+    here = Path(__file__).resolve().parent
+
+    def git(*args: str) -> str | None:
+        try:
+            done = subprocess.run(
+                ["git", "-C", str(here), *args], capture_output=True, text=True, timeout=10,
+                check=False,
+            )
+        except (OSError, subprocess.SubprocessError):
+            return None
+        return done.stdout.strip() if done.returncode == 0 else None
+
+    commit = git("rev-parse", "HEAD")
+    if commit is None:
+        return None, None
+    status = git("status", "--porcelain", "--untracked-files=no")
+    return commit, (bool(status) if status is not None else None)
+
+
+def environment_info() -> dict[str, Any]:
+    """shipcolav version, git commit and the versions of Python and the libraries that matter."""
+    from shipcolav import __version__
+
+    versions = {"python": platform.python_version()}
+    for lib in _LIBRARIES:
+        try:
+            versions[lib] = metadata.version(lib)
+        except metadata.PackageNotFoundError:
+            versions[lib] = None
+    commit, dirty = git_commit()
+    return {
+        "shipcolav_version": __version__,
+        "git_commit": commit,
+        "git_dirty": dirty,
+        "versions": versions,
+    }
+
+
+def write_config(path: str | os.PathLike, config: Mapping[str, Any], config_hash: str) -> None:
+    """Write config.json: the full configuration, its hash and the provenance of the code."""
+    write_json(path, {"config": dict(config), "config_hash": config_hash, **environment_info()})
+
+
+def summarize(rows: list[Mapping[str, Any]], wall_time_s: float, config_hash: str) -> dict:
+    """The result.json summary of a finished run's episode rows."""
+    episodes = len(rows)
+    n_final = max(1, math.ceil(FINAL_FRACTION * episodes)) if episodes else 0
+    final = [float(r["reward"]) for r in rows[episodes - n_final:]]
+    outcomes: dict[str, int] = {}
+    for r in rows:
+        key = "none" if r["outcome"] is None else str(r["outcome"])
+        outcomes[key] = outcomes.get(key, 0) + 1
+    return {
+        "episodes": episodes,
+        "decisions": int(sum(int(r["decisions"]) for r in rows)),
+        "wall_time_s": round(float(wall_time_s), 3),
+        "final_mean_reward": float(np.mean(final)) if final else None,
+        "final_fraction": FINAL_FRACTION,
+        "outcomes": outcomes,
+        "config_hash": config_hash,
+    }
+
+
+# --- Reading and checking runs --------------------------------------------------------------------
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    try:
+        with open(path, encoding="utf-8") as f:
+            return json.load(f)
+    except FileNotFoundError:
+        raise IncompleteRunError(f"{path} is missing") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise IncompleteRunError(f"{path} is not valid JSON ({exc})") from None
+
+
+def load_run(directory: str | os.PathLike) -> Run:
+    """Read a completed run, checking that its files agree with one another.
+
+    Raises:
+        IncompleteRunError: result.json is missing (the run did not finish), a file is missing or
+            unreadable, curve.csv's row count differs from the episodes recorded, or result.json's
+            configuration hash differs from config.json's.
+    """
+    directory = Path(directory)
+    if not (directory / RESULT_FILE).is_file():
+        raise IncompleteRunError(f"{directory}: no {RESULT_FILE}, the run did not finish")
+    result = _read_json(directory / RESULT_FILE)
+    config = _read_json(directory / CONFIG_FILE)
+    if not isinstance(config.get("config"), dict):
+        raise IncompleteRunError(f"{directory}: {CONFIG_FILE} holds no configuration")
+    if not (directory / CURVE_FILE).is_file():
+        raise IncompleteRunError(f"{directory}: {CURVE_FILE} is missing")
+    if not (directory / MODEL_FILE).is_file():
+        raise IncompleteRunError(f"{directory}: {MODEL_FILE} is missing")
+    curve = read_curve(directory / CURVE_FILE)
+    rows = len(curve["episode"])
+    expected = (result.get("episodes"), config["config"].get("episodes"))
+    if any(rows != e for e in expected):
+        raise IncompleteRunError(
+            f"{directory}: {CURVE_FILE} has {rows} episodes, result.json and config.json say "
+            f"{expected[0]} and {expected[1]}"
+        )
+    if result.get("config_hash") != config.get("config_hash"):
+        raise IncompleteRunError(
+            f"{directory}: result.json hash {result.get('config_hash')!r} differs from "
+            f"config.json hash {config.get('config_hash')!r}"
+        )
+    provenance = {k: v for k, v in config.items() if k not in ("config", "config_hash")}
+    return Run(directory, config["config"], config["config_hash"], provenance, result, curve)
+
+
+def is_complete(directory: str | os.PathLike, expected_hash: str | None = None) -> bool:
+    """Whether ``directory`` holds a complete run (``load_run`` passes) made by ``expected_hash``.
+
+    ``expected_hash`` None accepts any configuration.
+    """
+    try:
+        run = load_run(directory)
+    except IncompleteRunError:
+        return False
+    return expected_hash is None or run.config_hash == expected_hash
