@@ -64,20 +64,22 @@ if [ "$tests" = 1 ]; then
 fi
 
 # --- Step 2: the study --------------------------------------------------------------------------
-echo "== training the grid (profile $profile, $jobs jobs)"
-"$PY" -m shipcolav grid --profile "$profile" --jobs "$jobs" --out data
+# The paper profile's results live in data/ and figures/; any other profile's in data/$profile and
+# figures/$profile, so a quick run never overwrites the paper's (override both with
+# SHIPCOLAV_DATA and SHIPCOLAV_FIGURES). Every transfer starts from the committed data/base/model.pt.
+if [ "$profile" = paper ]; then
+  export SHIPCOLAV_DATA=${SHIPCOLAV_DATA:-data} SHIPCOLAV_FIGURES=${SHIPCOLAV_FIGURES:-figures}
+else
+  export SHIPCOLAV_DATA=${SHIPCOLAV_DATA:-data/$profile}
+  export SHIPCOLAV_FIGURES=${SHIPCOLAV_FIGURES:-figures/$profile}
+fi
+echo "== training the grid (profile $profile, $jobs jobs) into $SHIPCOLAV_DATA"
+"$PY" -m shipcolav grid --profile "$profile" --jobs "$jobs" --out "$SHIPCOLAV_DATA"
 
 # --- Step 3: figures, tables and the claims report, from the stored results --------------------
-# TODO(study issue): every script below must exist; turn the skip into an error (exit 1) once
-# fig2-fig4, fig7, fig8 and claims.py are written.
-echo "== figures, tables, claims"
+echo "== figures, tables, claims -> $SHIPCOLAV_FIGURES"
 for name in fig1 fig2 fig3 fig4 fig5 fig6 fig7 fig8 table1 claims; do
-  script=replication/$name.py
-  if [ ! -f "$script" ]; then
-    echo "!! SKIPPED $script: not written yet" >&2
-    continue
-  fi
-  echo "-- $script"
-  "$PY" "$script"
+  echo "-- replication/$name.py"
+  "$PY" "replication/$name.py"
 done
-echo "== done: figures/ and data/ are up to date"
+echo "== done: $SHIPCOLAV_FIGURES and $SHIPCOLAV_DATA are up to date"

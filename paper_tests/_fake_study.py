@@ -16,6 +16,16 @@ from shipcolav import results, study
 
 HYPERPARAMETERS = {"learning_rate": 1e-4, "batch_size": 32, "gamma": 0.99}
 BASE_HASH = "base00000000"
+PROVENANCE = {"shipcolav_version": "0.0.0", "git_commit": "abc123", "git_dirty": False,
+              "versions": {}}
+"""Fixed in place of ``results.environment_info()`` (which asks git twice per file): fast, and
+independent of the checkout the tests run in."""
+
+
+def write_config(path: Path, config: dict, config_hash: str, **provenance) -> None:
+    """config.json as ``results.write_config`` lays it out, with fixed provenance."""
+    results.write_json(path, {"config": config, "config_hash": config_hash,
+                              **PROVENANCE, **provenance})
 
 Mean = Callable[[str, str, str, np.ndarray], np.ndarray]
 """(case, method, level, episodes) -> mean reward per episode."""
@@ -48,7 +58,7 @@ def write_run(root: Path, case: str, method: str, level: str, seed: int,
          "colreg_penalties": 0, "epsilon": 0.05}
         for i, r in enumerate(rewards)
     ]
-    results.write_config(directory / results.CONFIG_FILE, config, config_hash)
+    write_config(directory / results.CONFIG_FILE, config, config_hash)
     results.write_curve(directory / results.CURVE_FILE, rows)
     results.atomic_write_bytes(directory / results.MODEL_FILE, b"placeholder")
     results.write_json(directory / results.RESULT_FILE, results.summarize(rows, 1.0, config_hash))
@@ -56,27 +66,21 @@ def write_run(root: Path, case: str, method: str, level: str, seed: int,
 
 
 def write_base(root: Path, config_hash: str = BASE_HASH, commit: str | None = "abc123") -> Path:
-    """data/base with its config.json (and git commit, as ``results.write_config`` records)."""
+    """data/base with its config.json, recording ``commit`` as the commit it was trained at."""
     base = root / "base"
     base.mkdir(parents=True, exist_ok=True)
     config = {"case": "base", "method": "baseline", "level": "0", "seed": 0, "episodes": 3,
               **HYPERPARAMETERS}
-    results.write_config(base / results.CONFIG_FILE, config, config_hash)
-    if commit is not None:  # pin the recorded commit: the test does not depend on the checkout
-        import json
-
-        path = base / results.CONFIG_FILE
-        data = json.loads(path.read_text())
-        data.update(git_commit=commit, git_dirty=False)
-        results.write_json(path, data)
+    write_config(base / results.CONFIG_FILE, config, config_hash, git_commit=commit)
     return base
 
 
 def write_study(root: Path, mean: Mean = flat(), seeds: Sequence[int] = (0, 1, 2),
                 episodes: int = 10, noise: float = 10.0, cases: Sequence[str] = study.TARGET_CASES,
                 configurations: Sequence[tuple[str, str]] = study.CONFIGURATIONS,
-                grid: dict | None = None) -> Path:
-    """A complete fake study: data/base, every run, and optionally data/grid.json.
+                profile: str | None = None) -> Path:
+    """A complete fake study: data/base, every run and, with ``profile``, data/grid.json naming
+    that profile (in ``shipcolav.grid.run_grid``'s format).
 
     Rewards are ``mean(...)`` plus Gaussian noise of std ``noise``, seeded by the run's identity,
     so two calls write the same bytes.
@@ -90,9 +94,20 @@ def write_study(root: Path, mean: Mean = flat(), seeds: Sequence[int] = (0, 1, 2
                 rewards = mean(case, method, level, episode_index) + noise * rng.standard_normal(
                     episodes)
                 write_run(root, case, method, level, seed, rewards)
-    if grid is not None:
-        results.write_json(root / study.GRID_FILE, grid)
+    if profile is not None:
+        write_grid(root, profile, len(seeds), episodes)
     return root
+
+
+def write_grid(root: Path, profile: str, seeds: int, episodes: int) -> Path:
+    """data/grid.json as ``shipcolav.grid.run_grid`` leaves it (the parts study reads)."""
+    path = root / study.GRID_FILE
+    results.write_json(path, {
+        "profile": {"name": profile, "seeds": seeds, "episodes": episodes,
+                    "base_episodes": episodes, "description": "fake"},
+        "counts": {}, "runs": [],
+    })
+    return path
 
 
 def write_greedy(directory: Path, own_path, target_paths, outcome: str = "goal",

@@ -97,8 +97,8 @@ def test_a_leftover_tmp_file_is_not_a_result(tmp_path):
         load_run(run)
 
 
-@pytest.mark.parametrize("damage", ["empty", "no_result", "no_curve", "no_model", "short_curve",
-                                    "hash_mismatch", "bad_json"])
+@pytest.mark.parametrize("damage", ["empty", "no_result", "no_curve", "corrupt_model",
+                                    "short_curve", "hash_mismatch", "bad_json"])
 def test_load_run_refuses_an_incomplete_directory(tmp_path, damage):
     run = write_run(tmp_path / "run")
     if damage == "empty":
@@ -108,8 +108,12 @@ def test_load_run_refuses_an_incomplete_directory(tmp_path, damage):
         (run / results.RESULT_FILE).unlink()
     elif damage == "no_curve":
         (run / results.CURVE_FILE).unlink()
-    elif damage == "no_model":
-        (run / results.MODEL_FILE).unlink()
+    elif damage == "corrupt_model":
+        result = json.loads((run / results.RESULT_FILE).read_text())
+        result["model_sha256"] = results.file_sha256(run / results.MODEL_FILE)
+        results.write_json(run / results.RESULT_FILE, result)
+        data = (run / results.MODEL_FILE).read_bytes()
+        (run / results.MODEL_FILE).write_bytes(data[: len(data) // 2])
     elif damage == "short_curve":
         results.write_curve(run / results.CURVE_FILE, ROWS[:7])
     elif damage == "hash_mismatch":
@@ -127,3 +131,11 @@ def test_summary_uses_the_last_fifth_of_the_episodes():
     rows = [dict(ROWS[0], reward=float(i)) for i in range(10)]
     assert results.summarize(rows, 0.0, "h")["final_mean_reward"] == 8.5
     assert results.summarize(rows[:3], 0.0, "h")["final_mean_reward"] == 2.0  # at least one
+
+
+def test_a_run_without_model_pt_still_reads(tmp_path):
+    """Only data/base/model.pt is committed; a grid run's curve, config and result suffice."""
+    run = write_run(tmp_path / "run")
+    (run / results.MODEL_FILE).unlink()
+    assert load_run(run).result["episodes"] == len(ROWS)
+    assert is_complete(run)

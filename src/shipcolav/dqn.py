@@ -34,7 +34,7 @@ import shipcolav
 import shipcolav.config
 from shipcolav import results, transfer
 from shipcolav.network import N_ACTIONS
-from shipcolav.replay import ReplayBuffer
+from shipcolav.replay import Batch, ReplayBuffer
 
 
 def _f(default: Any, help: str) -> Any:
@@ -213,6 +213,40 @@ def make_optimizer(params: list[nn.Parameter], cfg: DQNConfig) -> torch.optim.Op
     return torch.optim.Adam(params, lr=cfg.learning_rate)
 
 
+def td_update(
+    q_network: nn.Module,
+    target_network: nn.Module,
+    optimizer: torch.optim.Optimizer,
+    trainable: list[nn.Parameter],
+    batch: Batch,
+    cfg: DQNConfig,
+) -> float:
+    """One gradient step of DQN on ``batch`` (Mnih et al. 2015): the Huber loss between
+    Q(s, a) and the target r_a * reward_scale + gamma * max_a' Q_target(s', a') (no bootstrap
+    when terminated), then Adam on ``trainable`` after clipping their gradient norm.
+
+    ``train`` calls it once per decision after ``learning_starts``; the benchmarks time it bare.
+
+    Returns:
+        The loss before the step, as a float.
+    """
+    # Only the TD target sees scaled rewards (reward_scale's help says why).
+    scaled_rewards = torch.from_numpy(batch.rewards) * cfg.reward_scale
+    not_terminated = 1.0 - torch.from_numpy(batch.terminated).to(torch.float32)
+    with torch.no_grad():
+        next_q_values = target_network(torch.from_numpy(batch.next_obs)).amax(dim=1)
+        td_targets = scaled_rewards + cfg.gamma * next_q_values * not_terminated
+    q_values = q_network(torch.from_numpy(batch.obs))
+    actions = torch.from_numpy(batch.actions).unsqueeze(1)
+    current_q_values = q_values.gather(1, actions).squeeze(1)
+    loss = F.huber_loss(current_q_values, td_targets, delta=cfg.huber_delta)
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    nn.utils.clip_grad_norm_(trainable, cfg.max_grad_norm)
+    optimizer.step()
+    return loss.item()
+
+
 def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True) -> Path:
     """Train one run and store it under ``results.run_dir(out_dir, ...)``.
 
@@ -289,21 +323,8 @@ def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True) -> 
             colreg_penalties += int(colreg_term < 0.0)
 
             if decision > cfg.learning_starts and decision % cfg.train_frequency == 0:
-                batch = replay.sample(cfg.batch_size)
-                # Only the TD target sees scaled rewards (reward_scale's help says why).
-                scaled_rewards = torch.from_numpy(batch.rewards) * cfg.reward_scale
-                not_terminated = 1.0 - torch.from_numpy(batch.terminated).to(torch.float32)
-                with torch.no_grad():
-                    next_q_values = target_network(torch.from_numpy(batch.next_obs)).amax(dim=1)
-                    td_targets = scaled_rewards + cfg.gamma * next_q_values * not_terminated
-                q_values = q_network(torch.from_numpy(batch.obs))
-                actions = torch.from_numpy(batch.actions).unsqueeze(1)
-                current_q_values = q_values.gather(1, actions).squeeze(1)
-                loss = F.huber_loss(current_q_values, td_targets, delta=cfg.huber_delta)
-                optimizer.zero_grad(set_to_none=True)
-                loss.backward()
-                nn.utils.clip_grad_norm_(trainable, cfg.max_grad_norm)
-                optimizer.step()
+                td_update(q_network, target_network, optimizer, trainable,
+                          replay.sample(cfg.batch_size), cfg)
 
             if decision % cfg.target_sync == 0:
                 target_network.load_state_dict(q_network.state_dict())
@@ -327,7 +348,7 @@ def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True) -> 
     results.write_checkpoint(
         run_path / results.MODEL_FILE, q_network.state_dict(), cfg.to_dict(), run_hash
     )
-    results.write_json(
-        run_path / results.RESULT_FILE, results.summarize(rows, wall_time, run_hash)
-    )
+    summary = results.summarize(rows, wall_time, run_hash)
+    summary["model_sha256"] = results.file_sha256(run_path / results.MODEL_FILE)
+    results.write_json(run_path / results.RESULT_FILE, summary)
     return run_path

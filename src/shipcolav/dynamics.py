@@ -28,6 +28,7 @@ PHI1 = math.radians(config.PHI1_DEG)
 PHI2 = math.radians(config.PHI2_DEG)
 COMPLETION_HEADING = math.radians(config.COMPLETION_HEADING_DEG)
 COMPLETION_YAW_RATE = math.radians(config.COMPLETION_YAW_RATE_DEG_S)
+MAX_PIECE = 5.0  # s: longest span Steering.advance integrates before looking for a regime switch
 SUBSTEPS = 4  # sub-steps per SIM_DT (5 s each): collision and goal are checked at each of them
 
 
@@ -144,7 +145,16 @@ class Steering:
         st.heading, st.yaw_rate = p1, r1
 
     def advance(self, h: float) -> None:
-        """Advance the own ship by h seconds, splitting at any switch of Eq. 11's regime."""
+        """Advance the own ship by h seconds, splitting at any switch of Eq. 11's regime.
+
+        Long calls go in pieces of at most MAX_PIECE seconds: the switch search below finds a
+        switch between a piece's ends, and within 5 s the heading error cannot cross phi1 and
+        come back."""
+        pieces = max(1, math.ceil(h / MAX_PIECE - 1e-9))
+        for _ in range(pieces):
+            self._advance_piece(h / pieces)
+
+    def _advance_piece(self, h: float) -> None:
         remaining = h
         for _ in range(8):  # a regime can switch at most a few times within a step
             r0, e0 = self.state.yaw_rate, self.error

@@ -100,11 +100,20 @@ def expected_runs(profile: Profile, cases: tuple[str, ...] = TARGET_CASES) -> li
 
 
 def base_checkpoint(out: Path) -> Path:
+    """Where the grid publishes its own base network: ``{out}/base/model.pt``."""
     return out / "base" / results.MODEL_FILE
 
 
-def make_config(spec: RunSpec, profile: Profile, out: Path) -> Any:
-    """The DQNConfig of ``spec``; transfer runs start from ``{out}/base/model.pt``."""
+def default_base(out: Path) -> Path:
+    """The base network transfers start from: the committed data/base/model.pt when it exists
+    (so quick and smoke profiles transfer from the paper's base network), else the grid's own."""
+    from shipcolav import paths
+
+    return paths.BASE_CHECKPOINT if paths.BASE_CHECKPOINT.exists() else base_checkpoint(out)
+
+
+def make_config(spec: RunSpec, profile: Profile, base: Path) -> Any:
+    """The DQNConfig of ``spec``; transfer runs start from the base network at ``base``."""
     from shipcolav.dqn import DQNConfig
 
     if spec.case == "base":
@@ -113,7 +122,7 @@ def make_config(spec: RunSpec, profile: Profile, out: Path) -> Any:
     return DQNConfig(
         case=spec.case, method=spec.method, level=spec.level, seed=spec.seed,
         episodes=profile.episodes,
-        checkpoint=str(base_checkpoint(out)) if transfer_run else None,
+        checkpoint=str(base) if transfer_run else None,
     )
 
 
@@ -130,13 +139,13 @@ def write_greedy(directory: Path, case: str) -> None:
     })
 
 
-def run_one(spec: RunSpec, profile: Profile, out: Path) -> dict[str, Any]:
+def run_one(spec: RunSpec, profile: Profile, out: Path, base: Path) -> dict[str, Any]:
     """Train ``spec`` unless its complete result exists; never raises (a failure is reported)."""
     start = time.perf_counter()
     try:
         from shipcolav.dqn import config_hash, prepare_config, train
 
-        cfg = prepare_config(make_config(spec, profile, out))
+        cfg = prepare_config(make_config(spec, profile, base))
         expected = config_hash(cfg)
         directory = results.run_dir(out, spec.case, spec.method, spec.level, spec.seed)
         status = "skipped"
@@ -159,7 +168,7 @@ def publish_base(profile: Profile, out: Path) -> Path:
 
     spec = RunSpec("base", "baseline", "0", BASE_SEED)
     source = results.run_dir(out, *dataclasses.astuple(spec))
-    expected = config_hash(make_config(spec, profile, out))
+    expected = config_hash(make_config(spec, profile, base_checkpoint(out)))
     target_dir = base_checkpoint(out).parent
     current = target_dir / results.RESULT_FILE
     if current.exists() and results.is_complete(target_dir, expected):
@@ -201,14 +210,14 @@ def _backend(backend: str, jobs: int, scheduler: str | None) -> Iterator[None]:
             cluster.close()
 
 
-def _parallel(specs: list[RunSpec], profile: Profile, out: Path, desc: str,
+def _parallel(specs: list[RunSpec], profile: Profile, out: Path, base: Path, desc: str,
               progress: bool) -> list[dict[str, Any]]:
     import joblib
     from tqdm import tqdm
 
     if not specs:
         return []
-    tasks = (joblib.delayed(run_one)(spec, profile, out) for spec in specs)
+    tasks = (joblib.delayed(run_one)(spec, profile, out, base) for spec in specs)
     stream = joblib.Parallel(return_as="generator_unordered")(tasks)
     reports = []
     with tqdm(total=len(specs), desc=desc, unit="run", disable=not progress) as bar:
@@ -228,11 +237,14 @@ def run_grid(
     scheduler: str | None = None,
     cases: tuple[str, ...] | None = None,
     progress: bool = True,
+    base: str | os.PathLike | None = None,
 ) -> dict[str, Any]:
     """Run the base runs, publish the base network, then the transfer runs; return a summary.
 
-    ``cases`` limits the grid (``("base",)`` runs only the base runs). The summary (also written
-    to ``{out}/grid.json``) lists every run with its status: done, skipped or failed.
+    ``cases`` limits the grid (``("base",)`` runs only the base runs). ``base`` is the base
+    network transfers start from (default: ``default_base(out)``); when it is the grid's own
+    ``{out}/base/model.pt``, the base run of BASE_SEED is published there first. The summary
+    (also written to ``{out}/grid.json``) lists every run with its status: done, skipped, failed.
     """
     profile = get_profile(profile_name)
     if backend not in BACKENDS:
@@ -253,15 +265,20 @@ def run_grid(
 
     start = time.perf_counter()
     reports: list[dict[str, Any]] = []
+    base_path = Path(base) if base else default_base(out)
     with _backend(backend, jobs, scheduler):
-        reports += _parallel(base_runs(profile), profile, out, "base runs", progress)
+        reports += _parallel(base_runs(profile), profile, out, base_path, "base runs", progress)
         targets = tuple(c for c in cases if c != "base")
         if targets:
-            publish_base(profile, out)
-            reports += _parallel(expected_runs(profile, targets), profile, out,
+            if base_path == base_checkpoint(out):
+                publish_base(profile, out)
+            elif not base_path.exists():
+                raise ValueError(f"base checkpoint {base_path} does not exist")
+            reports += _parallel(expected_runs(profile, targets), profile, out, base_path,
                                  f"{profile.name} grid", progress)
     summary = {
         "profile": dataclasses.asdict(profile),
+        "base_checkpoint": str(base_path),
         "backend": backend,
         "jobs": jobs,
         "wall_seconds": time.perf_counter() - start,
@@ -295,6 +312,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="dask scheduler address tcp://HOST:PORT (default: a LocalCluster)")
     parser.add_argument("--cases", nargs="+", default=None, metavar="CASE",
                         help="only these cases (base = the base runs only)")
+    parser.add_argument("--base", default=None,
+                        help="base network to transfer from (default: the committed "
+                        "data/base/model.pt, else the grid's own base run of seed 0)")
     args = parser.parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         parser.error(f"--jobs must be a positive integer, got {args.jobs}")
@@ -303,7 +323,7 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out) if args.out else paths.profile_data(args.profile)
     try:
         summary = run_grid(args.profile, out, args.jobs, args.backend, args.scheduler,
-                           tuple(args.cases) if args.cases else None)
+                           tuple(args.cases) if args.cases else None, base=args.base)
     except (ValueError, PermissionError, RuntimeError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -1,8 +1,13 @@
 """Every path the package reads or writes, in one place.
 
 The repository root is found from this file's location (``src/shipcolav/paths.py`` -> two levels
-up from the package); set ``SHIPCOLAV_ROOT`` to point the package at another checkout or results
-folder, for example when it is installed non-editable.
+up from the package); set ``SHIPCOLAV_ROOT`` to point the package at another checkout, for
+example when it is installed non-editable.
+
+``SHIPCOLAV_DATA`` and ``SHIPCOLAV_FIGURES`` point the figure scripts and the claims report at
+another results root and figure folder: ``run_all.sh --profile quick`` sets them to
+``data/quick`` and ``figures/quick`` so that a quick run never overwrites the paper's results.
+The base network every transfer starts from stays the committed ``data/base/model.pt``.
 """
 
 from __future__ import annotations
@@ -19,15 +24,18 @@ def _repo_root() -> Path:
 
 
 REPO_ROOT: Path = _repo_root()
-DATA: Path = REPO_ROOT / "data"
-FIGURES: Path = REPO_ROOT / "figures"
+PAPER_DATA: Path = REPO_ROOT / "data"
+DATA: Path = Path(os.environ.get("SHIPCOLAV_DATA") or PAPER_DATA).expanduser().resolve()
+FIGURES: Path = Path(
+    os.environ.get("SHIPCOLAV_FIGURES") or REPO_ROOT / "figures"
+).expanduser().resolve()
 RUNS: Path = DATA / "runs"
-BASE_CHECKPOINT: Path = DATA / "base" / "model.pt"
+BASE_CHECKPOINT: Path = PAPER_DATA / "base" / "model.pt"
 CLAIMS: Path = DATA / "claims.csv"
-REPORT: Path = REPO_ROOT / "REPORT.md"
+REPORT: Path = REPO_ROOT / "REPORT.md" if DATA == PAPER_DATA.resolve() else DATA / "REPORT.md"
 
 
 def profile_data(profile: str) -> Path:
     """Results root of a grid profile: data/ for the paper profile, data/{profile} otherwise, so
     a quick or smoke run never mixes with the paper's results."""
-    return DATA if profile == "paper" else DATA / profile
+    return PAPER_DATA if profile == "paper" else PAPER_DATA / profile

@@ -5,7 +5,8 @@ Layout: one directory per run, named by what made it, never by time (STYLE.md, 5
     {root}/runs/{case}/{method}/layers={level}/seed={seed}/
         config.json   the full DQNConfig, its hash, shipcolav version, git commit, library versions
         curve.csv     one row per episode (the stable format below)
-        model.pt      the trained Q-network (checkpoint format below)
+        model.pt      the trained Q-network (checkpoint format below); not committed for grid
+                      runs (only data/base/model.pt is), so readers never need it
         result.json   summary; written LAST: its presence marks the run complete
 
 ``method`` is ``baseline``, ``finetune`` or ``feature_extraction``; ``level`` is the transfer level
@@ -313,8 +314,14 @@ def load_run(directory: str | os.PathLike) -> Run:
         raise IncompleteRunError(f"{directory}: {CONFIG_FILE} holds no configuration")
     if not (directory / CURVE_FILE).is_file():
         raise IncompleteRunError(f"{directory}: {CURVE_FILE} is missing")
-    if not (directory / MODEL_FILE).is_file():
-        raise IncompleteRunError(f"{directory}: {MODEL_FILE} is missing")
+    # model.pt is optional for reading: only data/base/model.pt is committed (all 410 networks
+    # would be 1.1 GB); greedy.json keeps each final policy's behaviour. A model.pt that is
+    # present must be the one result.json names.
+    model = directory / MODEL_FILE
+    recorded = result.get("model_sha256")
+    if model.is_file() and recorded is not None and file_sha256(model) != recorded:
+        raise IncompleteRunError(f"{directory}: {MODEL_FILE} differs from the one result.json "
+                                 "records (truncated or replaced)")
     curve = read_curve(directory / CURVE_FILE)
     rows = len(curve["episode"])
     expected = (result.get("episodes"), config["config"].get("episodes"))
@@ -330,6 +337,17 @@ def load_run(directory: str | os.PathLike) -> Run:
         )
     provenance = {k: v for k, v in config.items() if k not in ("config", "config_hash")}
     return Run(directory, config["config"], config["config_hash"], provenance, result, curve)
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    """Hex sha256 of a file's bytes."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def is_complete(directory: str | os.PathLike, expected_hash: str | None = None) -> bool:

@@ -104,6 +104,25 @@ class FirstTurnThenLookahead:
         return max(range(len(ACTIONS)), key=lambda i: (scores[i], i == KEEP))
 
 
+def random_policy_returns(case: str, episodes: int = 200, seed: int = 0) -> list[float]:
+    """Returns of a uniform random policy (the level a learning curve starts from)."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    env = ShipEnv(case)
+    returns = []
+    for episode in range(episodes):
+        env.reset(seed=seed) if episode == 0 else env.reset()
+        total, done = 0.0, False
+        while not done:
+            _, r, terminated, truncated, _ = env.step(int(rng.integers(len(ACTIONS))))
+            total += r
+            done = terminated or truncated
+        returns.append(total)
+    env.close()
+    return returns
+
+
 def rollout(case: str, policy, max_decisions: int = 1000) -> dict:
     """Run ``policy`` (a function of the env) for one episode of ``case``; return a summary."""
     env = ShipEnv(case)

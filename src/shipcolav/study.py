@@ -31,7 +31,8 @@ as independent samples:
 ``welch_contrast`` estimates a linear contrast of group means (a - b, or a gap between gaps),
 its standard error and Welch-Satterthwaite degrees of freedom; ``compare(a, b)`` is the two-group
 case and equals ``scipy.stats.ttest_ind(a, b, equal_var=False)``. ``trend`` is a Spearman rank
-correlation between transfer level and per-seed statistic (``scipy.stats.spearmanr``).
+correlation between transfer level and per-seed statistic (``scipy.stats.spearmanr``; exact by
+permutation for at most 9 samples).
 
 **Verdict rule** (``verdict``; ALPHA = 0.05, two-sided unless stated):
 
@@ -60,7 +61,7 @@ import math
 import os
 from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -376,19 +377,42 @@ class Trend:
         return (math.tanh(z - half), math.tanh(z + half))
 
 
+EXACT_TREND_MAX_N = 9
+"""Up to this many pooled samples a trend's p-value is exact (all n! orderings); above, Spearman's
+t approximation (``scipy.stats.spearmanr``), which is too liberal for a handful of samples."""
+
+
+def _spearman_rho(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Spearman's rho of fixed ``x`` against each row of ``y`` (average ranks for ties)."""
+    rx = stats.rankdata(x)
+    ry = stats.rankdata(y, axis=-1)
+    rx, ry = rx - rx.mean(), ry - ry.mean(axis=-1, keepdims=True)
+    return (ry * rx).sum(axis=-1) / np.sqrt((rx**2).sum() * (ry**2).sum(axis=-1))
+
+
 def trend(samples: Sequence[np.ndarray]) -> Trend:
     """Spearman's rho between the group index (0, 1, 2, ...) and the samples, pooled.
+
+    The p-value is two-sided: exact by permutation for at most ``EXACT_TREND_MAX_N`` samples,
+    else ``scipy.stats.spearmanr``'s. Undefined (NaN) when a group has fewer than two samples
+    (as for ``welch_contrast``) or every sample is equal.
 
     Args:
         samples: one array of per-seed statistics, shape ``(n_i,)``, per level, in increasing
             level order.
     """
     arrays = [np.asarray(s, dtype=float).ravel() for s in samples]
-    x = np.concatenate([np.full(a.size, i) for i, a in enumerate(arrays)])
+    x = np.concatenate([np.full(a.size, float(i)) for i, a in enumerate(arrays)])
     y = np.concatenate(arrays)
     means = tuple(float(a.mean()) for a in arrays)
-    if y.size < 3 or np.all(y == y[0]):
+    if min(a.size for a in arrays) < 2 or np.all(y == y[0]):
         return Trend(math.nan, math.nan, int(y.size), means)
+    if y.size <= EXACT_TREND_MAX_N:
+        exact = stats.permutation_test(
+            (y,), lambda yy, axis=-1: _spearman_rho(x, yy), permutation_type="pairings",
+            n_resamples=np.inf, vectorized=True, batch=50_000,
+        )
+        return Trend(float(exact.statistic), float(exact.pvalue), int(y.size), means)
     result = stats.spearmanr(x, y)
     return Trend(float(result.statistic), float(result.pvalue), int(y.size), means)
 
@@ -476,9 +500,8 @@ def combine(verdicts: Iterable[str]) -> str:
 # --- The grid and its runs ------------------------------------------------------------------------
 
 GRID_FILE = "grid.json"
-"""``data/grid.json``, written by the grid runner (TODO(grid): agree on it): ``{"profile": str,
-"seeds": [int, ...], "episodes": int}``, optionally ``"config_hashes": {"case/method/level":
-hash}``, the hash each configuration's runs must carry."""
+"""``data/grid.json``, the summary ``shipcolav.grid.run_grid`` writes: its ``"profile"`` holds the
+profile's ``name``, ``seeds`` (a count: seeds 0 ... seeds - 1) and ``episodes``."""
 
 IDENTITY_FIELDS = ("case", "method", "level", "seed", "checkpoint", "base_config_hash",
                    "episodes")
@@ -498,7 +521,6 @@ class Grid:
     seeds: tuple[int, ...]
     episodes: int
     source: str
-    config_hashes: Mapping[str, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -556,12 +578,12 @@ def read_grid(data_root: str | os.PathLike = paths.DATA,
     if manifest.exists():
         spec = _read_config(manifest)
         try:
-            return Grid(spec.get("profile"), tuple(int(s) for s in spec["seeds"]),
-                        int(spec["episodes"]), f"{manifest}",
-                        dict(spec.get("config_hashes") or {}))
+            profile = spec["profile"]
+            return Grid(profile.get("name"), tuple(range(int(profile["seeds"]))),
+                        int(profile["episodes"]), str(manifest))
         except (AttributeError, KeyError, TypeError, ValueError):
             raise StudyDataError(
-                f"{manifest} is unreadable or lacks 'seeds' and 'episodes'"
+                f"{manifest} is unreadable or names no profile seeds and episodes"
             ) from None
     runs_root = data_root / "runs"
     seeds: set[int] = set()
@@ -571,7 +593,7 @@ def read_grid(data_root: str | os.PathLike = paths.DATA,
             for seed, directory in _seed_dirs(runs_root, case, method, level).items():
                 seeds.add(seed)
                 config = _read_config(directory / CONFIG_FILE)
-                value = (config or {}).get("config", {}).get("episodes")
+                value = ((config or {}).get("config") or {}).get("episodes")
                 if isinstance(value, int):
                     episodes[value] += 1
     if not seeds or not episodes:
@@ -586,8 +608,7 @@ def read_grid(data_root: str | os.PathLike = paths.DATA,
 
 
 def _hyperparameters(run: Run) -> dict[str, Any]:
-    config = run.config.get("config", {})
-    return {k: v for k, v in config.items() if k not in IDENTITY_FIELDS}
+    return {k: v for k, v in run.config.items() if k not in IDENTITY_FIELDS}
 
 
 def load_study(data_root: str | os.PathLike = paths.DATA,
@@ -658,18 +679,14 @@ def _hash_problems(case: str, method: str, level: str, loaded: list[Run], grid: 
                    base: Mapping[str, Any]) -> list[str]:
     problems = []
     hashes = Counter(r.config_hash for r in loaded)
-    expected = grid.config_hashes.get(f"{case}/{method}/{level}")
-    if expected is None and hashes:
-        expected = max(hashes.items(), key=lambda item: item[1])[0]
-        if len(hashes) > 1:
-            problems.append(f"{case}/{method}/layers={level}: seeds made by different "
-                            f"configurations {dict(hashes)}")
+    if len(hashes) > 1:
+        common = hashes.most_common(1)[0][0]
+        problems += [f"{r.path}: config_hash {r.config_hash}, the other seeds of "
+                     f"{case}/{method}/layers={level} have {common}"
+                     for r in loaded if r.config_hash != common]
     for r in loaded:
-        if r.config_hash != expected:
-            problems.append(f"{r.path}: config_hash {r.config_hash}, the others of its "
-                            f"configuration have {expected}")
         if method != "baseline" and base.get("config_hash") is not None:
-            used = r.config.get("config", {}).get("base_config_hash")
+            used = r.config.get("base_config_hash")
             if used != base["config_hash"]:
                 problems.append(f"{r.path}: transferred from a base with config_hash {used}, "
                                 f"data/base has {base['config_hash']}")
@@ -691,6 +708,42 @@ def _hyperparameter_problems(runs: list[Run]) -> list[str]:
             problems.append(f"{run.path}: hyperparameters differ from the rest of the grid: "
                             f"{diffs}")
     return problems
+
+
+GREEDY_FILE = "greedy.json"
+"""= ``shipcolav.grid.GREEDY_FILE``: one greedy episode of a run's final network (Fig. 4)."""
+
+
+@dataclass(frozen=True)
+class Greedy:
+    """A stored greedy rollout: positions (x north, y east) [m] at the start and after every
+    decision."""
+
+    outcome: str | None
+    episode_return: float
+    own_path: np.ndarray
+    """Shape (n_points, 2)."""
+    target_paths: tuple[np.ndarray, ...]
+    """One array of shape (n_points, 2) per target ship."""
+
+
+def read_greedy(path: str | os.PathLike) -> Greedy:
+    """Read a run's greedy.json (``{"outcome", "return", "own_path", "target_paths"}``).
+
+    Raises:
+        StudyDataError: the file is missing or lacks those fields (naming it).
+    """
+    path = Path(path)
+    data = _read_config(path)
+    if data is None:
+        raise StudyDataError(f"{path} is missing or unreadable (the grid writes it after "
+                             "training each run)")
+    try:
+        own = np.asarray(data["own_path"], dtype=float).reshape(-1, 2)
+        targets = tuple(np.asarray(t, dtype=float).reshape(-1, 2) for t in data["target_paths"])
+        return Greedy(data.get("outcome"), float(data["return"]), own, targets)
+    except (KeyError, TypeError, ValueError):
+        raise StudyDataError(f"{path} lacks own_path, target_paths or return") from None
 
 
 def freeze_commit(base: Mapping[str, Any]) -> str:

@@ -1,0 +1,82 @@
+"""The base case learns (learner issue): the baseline's learning curves in the base case over
+every seed, against a uniform random policy and the scripted "turn right early" policy, and the
+greedy outcome of each seed's final network. Writes figures/base_learning.{png,pdf} and
+data/base_learning.{csv,md}. Reads the stored base runs; trains nothing."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import statistics
+import sys
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from shipcolav import paths, plotting, results, study
+from shipcolav.scripted import FirstTurnThenLookahead, random_policy_returns, rollout
+
+RUNS = paths.RUNS / "base" / "baseline" / "layers=0"
+
+
+def main() -> None:
+    seeds = sorted(RUNS.glob("seed=*"), key=lambda p: int(p.name.split("=")[1]))
+    if not seeds:
+        sys.exit(f"base_learning: no base runs under {RUNS}; run the grid first")
+    runs, rows = [], []
+    for directory in seeds:
+        try:
+            run = results.load_run(directory)
+            greedy = json.loads((directory / "greedy.json").read_text())
+        except (results.IncompleteRunError, OSError, ValueError) as exc:
+            sys.exit(f"base_learning: {directory}: {exc}")
+        runs.append(run)
+        rows.append({"seed": run.config["seed"], "episodes": len(run.curve["reward"]),
+                     "decisions": int(run.curve["decisions"].sum()),
+                     "final_mean_reward": float(study.final_mean(run.curve["reward"][None])[0]),
+                     "greedy_outcome": greedy["outcome"], "greedy_return": greedy["return"],
+                     "greedy_decisions": greedy["decisions"]})
+    lengths = {len(r.curve["reward"]) for r in runs}
+    if len(lengths) != 1:
+        sys.exit(f"base_learning: runs of different lengths {sorted(lengths)}")
+    curves = np.stack([r.curve["reward"] for r in runs])
+    random_mean = statistics.fmean(random_policy_returns("base"))
+    scripted = rollout("base", FirstTurnThenLookahead(6))["return"]
+
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    smoothed = study.smooth(curves)
+    episodes = np.arange(curves.shape[1])
+    for row in smoothed:
+        ax.plot(episodes, row, color="0.75", lw=0.7)
+    mean, std = smoothed.mean(0), smoothed.std(0)
+    ax.plot(episodes, mean, color="C0", lw=2, label=f"baseline, mean of {len(runs)} seeds")
+    ax.fill_between(episodes, mean - std, mean + std, color="C0", alpha=0.2, label="± 1 std")
+    ax.axhline(random_mean, color="C3", ls="--", label=f"uniform random policy ({random_mean:.0f})")
+    ax.axhline(scripted, color="C2", ls=":", label=f"scripted: turn right early ({scripted:.0f})")
+    ax.set_xlabel("episode")
+    ax.set_ylabel("cumulated reward per episode")
+    ax.set_title(f"Base case: baseline learning curves (moving average, {study.SMOOTHING_WINDOW} "
+                 "episodes; grey: single seeds)")
+    ax.legend(loc="lower right", fontsize=8)
+    plotting.save(fig, "base_learning")
+
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    results.atomic_write_text(paths.DATA / "base_learning.csv", buffer.getvalue())
+    goals = sum(r["greedy_outcome"] == "goal" for r in rows)
+    md = ["| seed | episodes | decisions | mean reward, last 20 % | greedy outcome | greedy return "
+          "|",
+          "|---|---|---|---|---|---|"]
+    md += [f"| {r['seed']} | {r['episodes']} | {r['decisions']} | {r['final_mean_reward']:.0f} | "
+           f"{r['greedy_outcome']} | {r['greedy_return']:.0f} |" for r in rows]
+    md.append(f"\nGreedy policy reaches the waypoint for {goals} of {len(rows)} seeds. Uniform "
+              f"random policy: {random_mean:.0f}; scripted turn-right policy: {scripted:.0f}.")
+    results.atomic_write_text(paths.DATA / "base_learning.md", "\n".join(md) + "\n")
+    print(f"wrote figures/base_learning.png, data/base_learning.csv: {goals}/{len(rows)} goals")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,116 @@
+"""Fig. 4 of Wang & Jin (2024): the base case and the target cases (§4.1), each with its start
+state and the paths after training.
+
+One panel per case: the own ship's and the target ships' start positions and courses (from
+``shipcolav.scenarios``), the circle R (5 nm) around the own ship at the start, the waypoint, the
+target ships' predefined paths and the trained own ship's path, both taken from a greedy episode
+stored by the grid (``greedy.json``): ``data/base`` for the base case (the base network), the
+baseline of seed 0 for each target case. A missing greedy.json is named and the script exits 1.
+Writes figures/fig4.png and figures/fig4.pdf.
+
+    python replication/fig4.py [--data DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+from matplotlib.patches import Circle
+
+from shipcolav import config, paths, plotting, study
+from shipcolav.results import run_dir
+from shipcolav.scenarios import CASES
+
+NM = config.NM
+PANELS = ("base", "case1", "case2", "case3", "case4")
+TITLES = {
+    "base": "Base case",
+    "case1": "Case 1: lighter own ship",
+    "case2": "Case 2: + head-on ship",
+    "case3": "Case 3: + ship from port",
+    "case4": "Case 4: + ship from starboard",
+}
+HALF_VIEW = 8.0  # nm around the meeting point, widened to show every stored path (up to the chart)
+OWN, TARGETS = "black", ("#1a9641", "#7570b3")
+
+
+def greedy_file(data: Path, case: str) -> Path:
+    """Where the greedy rollout drawn for ``case`` is stored."""
+    if case == "base":
+        return data / "base" / study.GREEDY_FILE
+    return run_dir(data, case, "baseline", "0", 0) / study.GREEDY_FILE
+
+
+def arrow(ax, x_north: float, y_east: float, course: float, colour: str, length: float = 2.0):
+    """A course arrow ``length`` nm long from a start position given in metres."""
+    e, n = y_east / NM, x_north / NM
+    ax.annotate("", xy=(e + length * math.sin(course), n + length * math.cos(course)),
+                xytext=(e, n), zorder=6,
+                arrowprops=dict(arrowstyle="-|>", color=colour, lw=1.4, mutation_scale=9))
+    ax.plot(e, n, "o", color=colour, ms=3, zorder=6)
+
+
+def panel(ax, case: str, greedy: study.Greedy) -> None:
+    scenario = CASES[case]
+    ox, oy, oh = scenario.own_start
+    ax.add_patch(Circle((oy / NM, ox / NM), config.COLREG_R / NM, fill=False,
+                        edgecolor=plotting.rgb(config.COLOUR_R), lw=1, label="R at the start"))
+    wx, wy = scenario.waypoint
+    ax.add_patch(Circle((wy / NM, wx / NM), config.GOAL_RADIUS / NM, fill=False, ls=":",
+                        edgecolor="0.4", lw=0.8))
+    ax.plot(wy / NM, wx / NM, "*", color="#E69F00", ms=10, zorder=7, label="waypoint")
+    for i, (ts, path) in enumerate(zip(scenario.target_ships, greedy.target_paths, strict=True)):
+        colour = TARGETS[i % len(TARGETS)]
+        ax.plot(path[:, 1] / NM, path[:, 0] / NM, "--", color=colour, lw=1,
+                label=f"{ts.name} (predefined)")
+        arrow(ax, ts.x, ts.y, ts.course, colour)
+    own = greedy.own_path
+    ax.plot(own[:, 1] / NM, own[:, 0] / NM, "-", color=OWN, lw=1.4, marker=".", ms=3,
+            label="own ship after training")
+    arrow(ax, ox, oy, oh, OWN)
+    ax.set_title(f"{TITLES[case]}\n{greedy.outcome}, return {greedy.episode_return:.0f}",
+                 fontsize=8.5)
+    ax.set_aspect("equal")
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="Fig. 4: the cases and the trained paths")
+    parser.add_argument("--data", type=Path, default=paths.DATA, help="results root")
+    data = parser.parse_args(argv).data
+    rollouts, missing = {}, []
+    for case in PANELS:
+        try:
+            rollouts[case] = study.read_greedy(greedy_file(data, case))
+        except study.StudyDataError as exc:
+            missing.append(str(exc))
+    if missing:
+        sys.exit("fig4: cannot draw it:\n  " + "\n  ".join(missing))
+    fig, axes = plt.subplots(2, 3, figsize=(plotting.WIDTH_DOUBLE, 5.6), sharex=True,
+                             sharey=True)
+    for ax, case in zip(axes.flat, PANELS, strict=False):
+        panel(ax, case, rollouts[case])
+    extent = max([HALF_VIEW] + [float(abs(p).max()) / NM for g in rollouts.values()
+                                for p in (g.own_path, *g.target_paths) if p.size])
+    extent = min(extent + 0.5, config.CHART_HALF_SIZE / NM)
+    axes.flat[0].set(xlim=(-extent, extent), ylim=(-extent, extent))
+    for ax in axes[:, 0]:
+        ax.set_ylabel("north (nm)")
+    for ax in axes[-1]:
+        ax.set_xlabel("east (nm)")
+    legend_ax = axes.flat[-1]
+    handles, labels = axes.flat[len(PANELS) - 1].get_legend_handles_labels()
+    legend_ax.legend(handles, labels, loc="center", frameon=False, fontsize=7.5)
+    legend_ax.set_axis_off()
+    legend_ax.text(0.5, 0.05, "arrows: start position and course\ndotted circle: waypoint "
+                   "acceptance radius", transform=legend_ax.transAxes, ha="center", fontsize=7)
+    fig.tight_layout()
+    plotting.save(fig, "fig4")
+    print(f"wrote {paths.FIGURES / 'fig4'}.png and .pdf")
+
+
+if __name__ == "__main__":
+    main()

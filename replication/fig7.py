@@ -1,0 +1,76 @@
+"""Fig. 7 of Wang & Jin (2024): reward per episode in cases 1 and 2, finetuning and feature
+extraction, every transfer level against the baseline (§5.1).
+
+One panel per (case, method): the baseline and each level of that method, the mean over the seeds
+of the grid as a line, ± one standard deviation across seeds shaded, each seed's curve smoothed
+by a trailing moving average (``shipcolav.study.SMOOTHING_WINDOW`` episodes; stated in the
+caption). Reads data/runs through ``shipcolav.study.load_study``, which refuses a missing seed, a
+short run or a run of another configuration: the script then prints what is wrong and exits 1.
+Writes figures/fig7.png and figures/fig7.pdf. ``learning_curves`` also draws Fig. 8.
+
+    python replication/fig7.py
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from shipcolav import paths, plotting, study
+
+PANEL_METHODS = ("finetune", "feature_extraction")
+
+
+def learning_curves(cases: Sequence[str], name: str) -> None:
+    """Draw and save the 2 x 2 learning-curve figure of ``cases``; exit 1 if data is missing."""
+    try:
+        loaded = study.load_study(paths.DATA, cases=cases)
+    except study.StudyDataError as exc:
+        sys.exit(f"{name}: cannot draw it from {paths.DATA}:\n{exc}")
+    grid = loaded.grid
+    window = min(study.SMOOTHING_WINDOW, grid.episodes)
+    fig, axes = plt.subplots(len(cases), len(PANEL_METHODS), sharex=True, squeeze=False,
+                             figsize=(plotting.WIDTH_DOUBLE, 2.5 * len(cases) + 0.6))
+    episodes = np.arange(1, grid.episodes + 1)
+    letters = iter("abcdefgh")
+    for row, case in zip(axes, cases, strict=True):
+        for ax, method in zip(row, PANEL_METHODS, strict=True):
+            lines = [("baseline", "0")] + [(method, lv) for lv in study.METHOD_LEVELS[method]]
+            for line_method, level in lines:
+                smoothed = study.smooth(loaded.rewards(case, line_method, level), window)
+                mean = smoothed.mean(axis=0)
+                spread = smoothed.std(axis=0, ddof=1) if len(smoothed) > 1 else 0 * mean
+                colour = plotting.level_colour(level)
+                ax.plot(episodes, mean, color=colour, label=plotting.LEVEL_LABELS[level],
+                        lw=1.6 if level == "0" else 1.2, zorder=3 if level == "0" else 2)
+                ax.fill_between(episodes, mean - spread, mean + spread, color=colour,
+                                alpha=0.15, lw=0)
+            ax.set_title(f"({next(letters)}) {case.replace('case', 'Case ')}, "
+                         f"{study.METHOD_LABELS[method]}")
+            ax.legend(loc="lower right", frameon=False, fontsize=6.5, ncol=2)
+    for ax in axes[-1]:
+        ax.set_xlabel("episode")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("cumulated reward per episode")
+    profile = grid.profile or "not recorded"
+    fig.text(
+        0.5, 0.0,
+        f"Lines: mean over {len(grid.seeds)} seeds; shading: ± one standard deviation across "
+        f"seeds. Each seed's curve is a trailing\nmoving average over {window} episodes. "
+        f"Profile: {profile}; {grid.episodes} episodes per run.",
+        ha="center", va="top", fontsize=7,
+    )
+    fig.tight_layout()
+    plotting.save(fig, name)
+    print(f"wrote {paths.FIGURES / name}.png and .pdf")
+
+
+def main() -> None:
+    learning_curves(("case1", "case2"), "fig7")
+
+
+if __name__ == "__main__":
+    main()

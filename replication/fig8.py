@@ -1,0 +1,21 @@
+"""Fig. 8 of Wang & Jin (2024): reward per episode in cases 3 and 4, finetuning and feature
+extraction, every transfer level against the baseline (§5.2).
+
+Drawn exactly as Fig. 7 (``fig7.learning_curves``: mean over seeds, ± one standard deviation
+shaded, trailing moving average stated in the caption); exits 1 naming every missing or foreign
+run. Writes figures/fig8.png and figures/fig8.pdf.
+
+    python replication/fig8.py
+"""
+
+from __future__ import annotations
+
+from fig7 import learning_curves
+
+
+def main() -> None:
+    learning_curves(("case3", "case4"), "fig8")
+
+
+if __name__ == "__main__":
+    main()
