@@ -184,15 +184,22 @@ def train_quietly(cfg: Any, out: Path) -> tuple[Path, float]:
     return run, time.perf_counter() - t0
 
 
+_warm = False
+
+
 def warm_up() -> None:
-    """One tiny ``dqn.train`` (discarded): a process's first training call pays about a second of
-    one-off set-up (oneDNN kernels, pygame), which no figure should carry."""
+    """One tiny ``dqn.train`` (discarded), once per process: a process's first training call pays
+    about a second of one-off set-up (oneDNN kernels, pygame), which no figure should carry."""
+    global _warm
+    if _warm:
+        return
     import tempfile
 
     from shipcolav.dqn import DQNConfig
 
     with tempfile.TemporaryDirectory(prefix="bench-warm-") as tmp:
         train_quietly(DQNConfig(case="base", episodes=2, learning_starts=4), Path(tmp))
+    _warm = True
 
 
 def run_decisions(run: Path) -> int:

@@ -1,9 +1,10 @@
 """Grid throughput: runs per hour with 1 and 2 jobs, and the paper profile's projected wall time.
 
-The runs are real ``shipcolav.grid.run_one`` calls on joblib's loky backend as the grid runs them
-(one process per job, one torch thread each), on tiny base-case runs of one size (RUNS runs of EPISODES episodes, the default
-DQNConfig otherwise, so learning_starts is 300), each into a fresh temporary directory. The loky
-workers are started and warmed before the clock starts: a grid pays that once, not per run.
+The runs are real ``shipcolav.grid.run_one`` calls on joblib's loky backend, as the grid runs
+them (one process per job, one torch thread each), on tiny base-case runs of one size ("runs"
+runs of "episodes" episodes, FULL / QUICK; the default DQNConfig otherwise, so learning_starts
+is 300), each into a fresh temporary directory. The loky workers are started and warmed before
+the clock starts: a grid pays that once, not per run.
 
 Scaling = rate(2 jobs) / rate(1 job); target at least 1.8 on 2 cores. It is only meaningful on an
 otherwise idle machine (RESULTS.md records the load average).
@@ -160,7 +161,7 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
 
     hours = projected_hours(per_episode)
     at_spec = projected_hours(5000 / paper.episodes)
-    rough = "rough (--quick: tiny runs, no gradient step timed); " if quick else ""
+    rough = "rough (--quick: tiny runs); " if quick else ""
     size = f"{sizes['runs']} runs x {sizes['episodes']} episodes, {sizes['repeats']} repeat(s)"
     return [
         row("grid/runs_per_hour_1_job", rate[1], "1/h", note=size),

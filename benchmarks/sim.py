@@ -3,7 +3,7 @@ same Eq. 6-10 dynamics stepped with ``scipy.integrate.solve_ivp`` as the referen
 
 A decision is a whole ``env.step``: the action simulated to completion plus one 84 x 84 render.
 Target (simulator issue): at most 1 ms per decision, so the learner, not the simulator, sets the
-pace. Run: ``python -m benchmarks.sim``.
+pace. Run: ``python -m benchmarks.sim [--quick]``.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from shipcolav.dynamics import BASE_SHIP, nomoto_rhs, rudder_command
 from shipcolav.env import ShipEnv
 
 REPEATS = 5
+QUICK = {"repeats": 3, "decisions": 100, "ivp_steps": 100}  # --quick: about a second in all
 
 
 def random_policy_rate(case: str, decisions: int = 400, seed: int = 0) -> dict[str, float]:
@@ -57,11 +58,16 @@ def solve_ivp_rate(steps: int = 300) -> float:
     return steps / (time.perf_counter() - t0)
 
 
-def run() -> list[dict[str, object]]:
-    """Every simulator figure as rows (name, value, unit, target, met), medians over REPEATS."""
+def run(quick: bool = False) -> list[dict[str, object]]:
+    """Every simulator figure as rows (name, value, unit, target, met), medians over REPEATS
+    (over QUICK's smaller sizes with ``quick``)."""
+    repeats = QUICK["repeats"] if quick else REPEATS
+    decisions = QUICK["decisions"] if quick else 400
+    ivp_steps = QUICK["ivp_steps"] if quick else 300
     rows: list[dict[str, object]] = []
-    per_case = {c: [random_policy_rate(c, seed=s) for s in range(REPEATS)] for c in CASE_NAMES}
-    ref = statistics.median(solve_ivp_rate() for _ in range(REPEATS))
+    per_case = {c: [random_policy_rate(c, decisions, seed=s) for s in range(repeats)]
+                for c in CASE_NAMES}
+    ref = statistics.median(solve_ivp_rate(ivp_steps) for _ in range(repeats))
     for case, runs in per_case.items():
         ms = statistics.median(r["ms_per_decision"] for r in runs)
         sps = statistics.median(r["sim_steps_per_s"] for r in runs)
@@ -77,5 +83,7 @@ def run() -> list[dict[str, object]]:
 
 
 if __name__ == "__main__":
-    for row in run():
+    import sys
+
+    for row in run(quick="--quick" in sys.argv[1:]):
         print(f"{row['name']:<40} {row['value']:>12.3f} {row['unit']:<4} {row['target']}")

@@ -75,16 +75,17 @@ def write_base(root: Path, config_hash: str = BASE_HASH, commit: str | None = "a
     return base
 
 
-def write_study(root: Path, mean: Mean = flat(), seeds: Sequence[int] = (0, 1, 2),
+def write_study(root: Path, mean: Mean | None = None, seeds: Sequence[int] = (0, 1, 2),
                 episodes: int = 10, noise: float = 10.0, cases: Sequence[str] = study.TARGET_CASES,
                 configurations: Sequence[tuple[str, str]] = study.CONFIGURATIONS,
                 profile: str | None = None) -> Path:
     """A complete fake study: data/base, every run and, with ``profile``, data/grid.json naming
     that profile (in ``shipcolav.grid.run_grid``'s format).
 
-    Rewards are ``mean(...)`` plus Gaussian noise of std ``noise``, seeded by the run's identity,
-    so two calls write the same bytes.
+    Rewards are ``mean(...)`` (default: 0 everywhere) plus Gaussian noise of std ``noise``,
+    seeded by the run's identity, so two calls write the same bytes.
     """
+    mean = flat() if mean is None else mean
     write_base(root)
     episode_index = np.arange(episodes)
     for ci, case in enumerate(cases):

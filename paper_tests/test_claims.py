@@ -14,15 +14,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _fake_study import write_study
 
+from _fake_study import write_study
 from shipcolav import claims, paths, study
 
 REPO = Path(__file__).resolve().parents[1]
 SUBSECTIONS = ("5.1.1", "5.1.2", "5.2.1", "5.2.2")
 
 
-# --- The table is complete ----------------------------------------------------------------------------
+# --- The table is complete ------------------------------------------------------------------------
 
 
 def test_every_claim_names_its_section_sentence_and_checks():
@@ -64,7 +64,7 @@ def test_paired_sentences_of_the_paper_become_the_named_relations():
     assert len(by_id["5.1.1-b.case2"].checks[0].terms) == 5
 
 
-# --- Verdicts follow planted effects -----------------------------------------------------------------
+# --- Verdicts follow planted effects --------------------------------------------------------------
 
 FT_CASE1 = {"0": 0.0, "1": 100.0, "2": 200.0, "3": 400.0, "4": 300.0, "4+2fc": 250.0}
 
@@ -112,7 +112,7 @@ def test_one_seed_decides_nothing(tmp_path):
     assert {r.verdict for r in results} == {"inconclusive"}
 
 
-# --- The report script ---------------------------------------------------------------------------------
+# --- The report script ----------------------------------------------------------------------------
 
 
 def load_script(name: str):
@@ -156,7 +156,7 @@ def test_the_report_script_names_a_missing_run_and_fails(tmp_path, monkeypatch):
     assert not (data / "claims.csv").exists() and not (tmp_path / "REPORT.md").exists()
 
 
-# --- The stored table against the stored runs ---------------------------------------------------------
+# --- The stored table against the stored runs -----------------------------------------------------
 
 
 def read_verdicts(path: Path) -> dict[tuple[str, str], tuple[str, str]]:

@@ -8,9 +8,9 @@ import math
 
 import numpy as np
 import pytest
-from _fake_study import flat, write_base, write_grid, write_run, write_study
 from scipy import stats
 
+from _fake_study import flat, write_base, write_grid, write_run, write_study
 from shipcolav import study
 from shipcolav.study import StudyDataError
 
@@ -18,7 +18,7 @@ CURVES = np.array([[1.0, 2.0, 3.0, 4.0, 5.0],
                    [10.0, 20.0, 30.0, 40.0, 50.0]])  # 2 seeds x 5 episodes
 
 
-# --- Per-seed statistics ---------------------------------------------------------------------------
+# --- Per-seed statistics --------------------------------------------------------------------------
 
 
 def test_final_mean_averages_the_last_fifth_of_each_seed():
@@ -47,7 +47,7 @@ def test_smoothing_is_a_trailing_mean_without_padding():
     assert study.smooth(CURVES, 1).tolist() == CURVES.tolist()
 
 
-# --- Comparisons -------------------------------------------------------------------------------------
+# --- Comparisons ----------------------------------------------------------------------------------
 
 
 def test_compare_is_welch_worked_by_hand():
@@ -128,7 +128,7 @@ def test_combining_checks():
     assert study.combine(["reproduced", "not reproduced", "inconclusive"]) == "not reproduced"
 
 
-# --- The grid's configurations mirror the training code ----------------------------------------------
+# --- The grid's configurations mirror the training code -------------------------------------------
 
 
 def test_configurations_mirror_the_network_the_transfer_and_the_grid():
@@ -155,21 +155,19 @@ def test_layer_roles_are_what_build_network_copies_and_freezes(tmp_path):
     base = transfer.build_network("baseline", None, None, None, seed=1)
     path = tmp_path / "model.pt"
     results.write_checkpoint(path, base.state_dict(), {"case": "base"}, "h")
-    base_sd = base.state_dict()
     for method, level in study.CONFIGURATIONS:
         net = transfer.build_network(method, level, None if method == "baseline" else path,
                                      None, seed=2)
-        frozen = set(transfer.frozen_parameter_names(net))
         for layer, role in study.layer_roles(method, level).items():
-            names = [n for n, _ in net.named_parameters()
-                     if n.startswith(network._MODULE_PATHS[layer] + ".")]
-            copied = all(torch.equal(net.state_dict()[n], base_sd[n]) for n in names)
+            pairs = list(zip(network.layer_module(net, layer).parameters(),
+                             network.layer_module(base, layer).parameters(), strict=True))
+            copied = all(torch.equal(p, q) for p, q in pairs)
             assert copied == (role != "random"), (method, level, layer)
-            assert all((n in frozen) == (role == "copied_frozen") for n in names), (
-                method, level, layer)
+            frozen = [not p.requires_grad for p, _ in pairs]
+            assert all(f == (role == "copied_frozen") for f in frozen), (method, level, layer)
 
 
-# --- Loading: refuse, naming the run -------------------------------------------------------------------
+# --- Loading: refuse, naming the run --------------------------------------------------------------
 
 
 def small_study(tmp_path, **kwargs):

@@ -27,7 +27,8 @@ ROLE_STYLE = {  # role -> (legend text, fill, hatch)
 }
 LAYER_TEXT = {
     "conv1": "conv1\n32@8×8/4", "conv2": "conv2\n64@4×4/2", "conv3": "conv3\n64@3×3/1",
-    "conv4": "conv4\n200@7×7/1", "fc_value": "fc value\n200→1", "fc_advantage": "fc advantage\n200→7",
+    "conv4": "conv4\n200@7×7/1", "fc_value": "fc value\n200→1",
+    "fc_advantage": "fc advantage\n200→7",
 }
 
 

@@ -8,13 +8,15 @@ caption). Reads data/runs through ``shipcolav.study.load_study``, which refuses 
 short run or a run of another configuration: the script then prints what is wrong and exits 1.
 Writes figures/fig7.png and figures/fig7.pdf. ``learning_curves`` also draws Fig. 8.
 
-    python replication/fig7.py
+    python replication/fig7.py [--data DIR]
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -24,12 +26,17 @@ from shipcolav import paths, plotting, study
 PANEL_METHODS = ("finetune", "feature_extraction")
 
 
-def learning_curves(cases: Sequence[str], name: str) -> None:
-    """Draw and save the 2 x 2 learning-curve figure of ``cases``; exit 1 if data is missing."""
+def learning_curves(cases: Sequence[str], name: str, argv: list[str] | None = None) -> None:
+    """Draw and save the 2 x 2 learning-curve figure of ``cases``; exit 1 if data is missing.
+
+    ``argv``: the command line (``--data DIR``, default ``paths.DATA``)."""
+    parser = argparse.ArgumentParser(description=f"{name}: learning curves of {', '.join(cases)}")
+    parser.add_argument("--data", type=Path, default=paths.DATA, help="results root")
+    data = parser.parse_args(argv).data
     try:
-        loaded = study.load_study(paths.DATA, cases=cases)
+        loaded = study.load_study(data, cases=cases)
     except study.StudyDataError as exc:
-        sys.exit(f"{name}: cannot draw it from {paths.DATA}:\n{exc}")
+        sys.exit(f"{name}: cannot draw it from {data}:\n{exc}")
     grid = loaded.grid
     window = min(study.SMOOTHING_WINDOW, grid.episodes)
     fig, axes = plt.subplots(len(cases), len(PANEL_METHODS), sharex=True, squeeze=False,
@@ -68,8 +75,8 @@ def learning_curves(cases: Sequence[str], name: str) -> None:
     print(f"wrote {paths.FIGURES / name}.png and .pdf")
 
 
-def main() -> None:
-    learning_curves(("case1", "case2"), "fig7")
+def main(argv: list[str] | None = None) -> None:
+    learning_curves(("case1", "case2"), "fig7", argv)
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ Drawn exactly as Fig. 7 (``fig7.learning_curves``: mean over seeds, ± one stand
 shaded, trailing moving average stated in the caption); exits 1 naming every missing or foreign
 run. Writes figures/fig8.png and figures/fig8.pdf.
 
-    python replication/fig8.py
+    python replication/fig8.py [--data DIR]
 """
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ from __future__ import annotations
 from fig7 import learning_curves
 
 
-def main() -> None:
-    learning_curves(("case3", "case4"), "fig8")
+def main(argv: list[str] | None = None) -> None:
+    learning_curves(("case3", "case4"), "fig8", argv)
 
 
 if __name__ == "__main__":

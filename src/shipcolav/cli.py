@@ -25,9 +25,10 @@ from pathlib import Path
 from typing import Any
 
 import shipcolav
+from shipcolav.architecture import TRANSFER_LEVELS
 
 _METHOD_FLAGS = {"finetune": "finetune", "feature-extraction": "feature_extraction"}
-_LEVELS = ("1", "2", "3", "4", "4+2fc")  # = shipcolav.network.TRANSFER_LEVELS, without torch
+_LEVELS = tuple(TRANSFER_LEVELS)
 _RUN_FIELDS = ("case", "method", "level", "seed", "episodes", "checkpoint", "base_config_hash")
 """DQNConfig fields set by the run flags; every other field is a hyperparameter flag."""
 

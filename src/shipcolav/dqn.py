@@ -56,9 +56,10 @@ class DQNConfig:
     )
     seed: int = _f(0, "seeds the initialisation, exploration and replay sampling (§5: 10 seeds)")
     episodes: int = _f(
-        200,
-        "our choice: at 10-40 decisions per episode, ~5,000 decisions per run, what SPEC's 4-hour "
-        "400-run budget allows on 2 cores",
+        400,
+        "our choice: episodes per run (the paper profile's value). Episodes last ~5 decisions "
+        "(a turn takes 340-500 s), so 400 episodes are ~2,000 decisions: the base case learns "
+        "within them (10/10 seeds) and 410 runs take ~4 h on 2 cores at ~28 ms per step",
     )
     checkpoint: str | None = _f(
         None, "base network model.pt to transfer from (transfer methods only); a path, so it is "

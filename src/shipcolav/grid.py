@@ -28,13 +28,8 @@ from pathlib import Path
 from typing import Any
 
 from shipcolav import results
+from shipcolav.architecture import CONFIGURATIONS, TARGET_CASES
 
-TARGET_CASES = ("case1", "case2", "case3", "case4")
-CONFIGURATIONS: tuple[tuple[str, str], ...] = (
-    ("baseline", "0"),
-    *(("finetune", level) for level in ("1", "2", "3", "4", "4+2fc")),
-    *(("feature_extraction", level) for level in ("1", "2", "3", "4")),
-)
 BASE_SEED = 0  # the base network is the base run of this seed (chosen before any run, not best)
 BACKENDS = ("loky", "dask")
 GREEDY_FILE = "greedy.json"

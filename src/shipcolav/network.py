@@ -19,6 +19,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from shipcolav.architecture import LAYERS, TRANSFER_LEVELS
+
 N_ACTIONS = 7
 """Table 1: heading changes of -25, -20, -15, 0, 15, 20, 25 deg."""
 
@@ -27,20 +29,6 @@ OBS_SHAPE = (84, 84, 3)
 
 CONV_FEATURES = 200
 """conv4's 200 filters on a 1 x 1 map: the flattened feature vector the dueling head reads."""
-
-LAYERS = ("conv1", "conv2", "conv3", "conv4", "fc_value", "fc_advantage")
-"""The six layers of §4, input to output; the names used in every checkpoint and transfer."""
-
-TRANSFER_LEVELS: dict[str, tuple[str, ...]] = {
-    "1": LAYERS[:1],
-    "2": LAYERS[:2],
-    "3": LAYERS[:3],
-    "4": LAYERS[:4],
-    "4+2fc": LAYERS,
-}
-"""Transfer level (the legend of Figs. 7-8: "1 conv" ... "4 conv", "4 conv + 2 fc") -> the layers
-copied from the base network. §3.3: level n copies "the former n convolution layers closer to the
-input"; "4+2fc" is the whole network (§5)."""
 
 _MODULE_PATHS = {
     "conv1": "conv_trunk.conv1",

@@ -181,20 +181,39 @@ def _format_cell(value: Any) -> str:
 
 
 def read_curve(path: str | os.PathLike) -> dict[str, np.ndarray]:
-    """Read curve.csv into one array per column (see the module docstring for dtypes)."""
-    with open(path, newline="", encoding="utf-8") as f:
-        reader = csv.reader(f)
-        header = next(reader, None)
-        if header is None or tuple(header) != CURVE_COLUMNS:
-            raise IncompleteRunError(f"{path}: header {header} is not {list(CURVE_COLUMNS)}")
-        rows = list(reader)
+    """Read curve.csv into one array per column (see the module docstring for dtypes).
+
+    Raises:
+        IncompleteRunError: the file is not a whole curve.csv: another header, a row with another
+            number of cells, a cell that does not parse, episodes out of order, or a last line
+            without its newline (``write_curve`` ends every line with one, so any truncation that
+            keeps whole rows shows as a short curve and any other as a missing newline).
+    """
+    try:
+        with open(path, "rb") as f:
+            text = f.read().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise IncompleteRunError(f"{path} is not UTF-8 text ({exc})") from None
+    if not text.endswith("\n"):
+        raise IncompleteRunError(f"{path}: the last line has no newline (truncated)")
+    reader = csv.reader(io.StringIO(text, newline=""))
+    header = next(reader, None)
+    if header is None or tuple(header) != CURVE_COLUMNS:
+        raise IncompleteRunError(f"{path}: header {header} is not {list(CURVE_COLUMNS)}")
+    rows = list(reader)
     if any(len(row) != len(CURVE_COLUMNS) for row in rows):
         raise IncompleteRunError(f"{path}: a row does not have {len(CURVE_COLUMNS)} cells")
     columns = list(zip(*rows, strict=True)) if rows else [()] * len(CURVE_COLUMNS)
-    return {
-        name: np.array(values, dtype=_CURVE_DTYPES[name])
-        for name, values in zip(CURVE_COLUMNS, columns, strict=True)
-    }
+    try:
+        curve = {
+            name: np.array(values, dtype=_CURVE_DTYPES[name])
+            for name, values in zip(CURVE_COLUMNS, columns, strict=True)
+        }
+    except ValueError as exc:
+        raise IncompleteRunError(f"{path}: a cell does not parse ({exc})") from None
+    if not np.array_equal(curve["episode"], np.arange(len(rows))):
+        raise IncompleteRunError(f"{path}: episodes are not 0, 1, ... {len(rows) - 1} in order")
+    return curve
 
 
 def write_checkpoint(
@@ -290,11 +309,14 @@ def summarize(rows: list[Mapping[str, Any]], wall_time_s: float, config_hash: st
 def _read_json(path: Path) -> dict[str, Any]:
     try:
         with open(path, encoding="utf-8") as f:
-            return json.load(f)
+            data = json.load(f)
     except FileNotFoundError:
         raise IncompleteRunError(f"{path} is missing") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise IncompleteRunError(f"{path} is not valid JSON ({exc})") from None
+    if not isinstance(data, dict):
+        raise IncompleteRunError(f"{path} holds a JSON {type(data).__name__}, not an object")
+    return data
 
 
 def load_run(directory: str | os.PathLike) -> Run:
@@ -350,13 +372,25 @@ def file_sha256(path: str | os.PathLike) -> str:
     return digest.hexdigest()
 
 
-def is_complete(directory: str | os.PathLike, expected_hash: str | None = None) -> bool:
-    """Whether ``directory`` holds a complete run (``load_run`` passes) made by ``expected_hash``.
+def incomplete_reason(directory: str | os.PathLike,
+                      expected_hash: str | None = None) -> str | None:
+    """Why ``directory`` is not a complete run made by ``expected_hash``; None when it is one.
 
     ``expected_hash`` None accepts any configuration.
     """
     try:
         run = load_run(directory)
-    except IncompleteRunError:
-        return False
-    return expected_hash is None or run.config_hash == expected_hash
+    except IncompleteRunError as exc:
+        return str(exc)
+    if expected_hash is not None and run.config_hash != expected_hash:
+        return (f"{directory}: made by configuration hash {run.config_hash}, expected "
+                f"{expected_hash}")
+    return None
+
+
+def is_complete(directory: str | os.PathLike, expected_hash: str | None = None) -> bool:
+    """Whether ``directory`` holds a complete run (``load_run`` passes) made by ``expected_hash``.
+
+    ``expected_hash`` None accepts any configuration.
+    """
+    return incomplete_reason(directory, expected_hash) is None

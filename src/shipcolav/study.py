@@ -69,6 +69,14 @@ import numpy as np
 from scipy import stats
 
 from shipcolav import paths
+from shipcolav.architecture import (
+    CONFIGURATIONS,
+    LAYERS,
+    METHOD_LEVELS,
+    METHODS,
+    TARGET_CASES,
+    TRANSFER_LEVELS,
+)
 from shipcolav.results import (
     CONFIG_FILE,
     FINAL_FRACTION,
@@ -78,39 +86,9 @@ from shipcolav.results import (
     run_dir,
 )
 
-# --- The grid's configurations --------------------------------------------------------------------
-
-# TODO(levels): LAYERS, TRANSFER_LEVELS and METHODS mirror shipcolav.network and
-# shipcolav.transfer, which import torch; paper_tests/test_study.py asserts they agree (and that
-# layer_roles matches what transfer.build_network copies and freezes). Import them from a
-# torch-free module once one holds them.
-LAYERS: tuple[str, ...] = ("conv1", "conv2", "conv3", "conv4", "fc_value", "fc_advantage")
-"""= ``shipcolav.network.LAYERS``: the six layers of §4, input to output."""
-
-TRANSFER_LEVELS: dict[str, tuple[str, ...]] = {
-    "1": LAYERS[:1], "2": LAYERS[:2], "3": LAYERS[:3], "4": LAYERS[:4], "4+2fc": LAYERS,
-}
-"""= ``shipcolav.network.TRANSFER_LEVELS``: level -> the layers copied from the base network."""
-
-METHODS: tuple[str, ...] = ("baseline", "finetune", "feature_extraction")
-"""= ``shipcolav.transfer.METHODS`` (§3.3, Fig. 3)."""
-
-BASELINE_LEVEL = "0"
-FINETUNE_LEVELS: tuple[str, ...] = ("1", "2", "3", "4", "4+2fc")
-# Feature extraction of the whole network would freeze every layer (§5: "meaningless").
-FEATURE_EXTRACTION_LEVELS: tuple[str, ...] = ("1", "2", "3", "4")
-METHOD_LEVELS: dict[str, tuple[str, ...]] = {
-    "baseline": (BASELINE_LEVEL,),
-    "finetune": FINETUNE_LEVELS,
-    "feature_extraction": FEATURE_EXTRACTION_LEVELS,
-}
-CONFIGURATIONS: tuple[tuple[str, str], ...] = tuple(
-    (method, level) for method in METHODS for level in METHOD_LEVELS[method]
-)
-"""The ten (method, level) configurations of every target case (SPEC "The study")."""
-
-TARGET_CASES: tuple[str, ...] = ("case1", "case2", "case3", "case4")
-"""The cases with transfer runs (§4.1); the base case trains only the base network."""
+# --- The grid's configurations (names from shipcolav.architecture) -------------------------------
+FINETUNE_LEVELS: tuple[str, ...] = METHOD_LEVELS["finetune"]
+FEATURE_EXTRACTION_LEVELS: tuple[str, ...] = METHOD_LEVELS["feature_extraction"]
 
 METHOD_LABELS = {"baseline": "baseline", "finetune": "finetuning",
                  "feature_extraction": "feature extraction"}

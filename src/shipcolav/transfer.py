@@ -24,14 +24,9 @@ from typing import Any
 import torch
 from torch import nn
 
-from shipcolav.network import TRANSFER_LEVELS, QNetwork, layer_parameters
+from shipcolav.architecture import BASELINE_LEVEL, METHODS, TRANSFER_LEVELS
+from shipcolav.network import QNetwork, layer_parameters
 from shipcolav.results import CHECKPOINT_FORMAT
-
-METHODS = ("baseline", "finetune", "feature_extraction")
-"""Transfer methods of §3.3 and Fig. 3 (and the legend of Figs. 7-8)."""
-
-BASELINE_LEVEL = "0"
-"""The level name of the baseline (no layer transferred), as in the run directory."""
 
 
 class CheckpointError(ValueError):

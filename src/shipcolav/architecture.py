@@ -1,0 +1,45 @@
+"""The names the whole study is keyed by, without torch: layers, transfer levels, methods, cases.
+
+The network's six layers (§4) carry fixed names, and a transfer level ("1" ... "4" conv, "4+2fc",
+§3.3 and §5) is the tuple of layer names it copies from the base network, so "n conv" and
+"4 conv + 2 fc" mean one thing in the code, the run directories and the figures. The network
+(``shipcolav.network``), the transfer (``shipcolav.transfer``), the grid and the figure scripts all
+read them from here.
+"""
+
+from __future__ import annotations
+
+LAYERS: tuple[str, ...] = ("conv1", "conv2", "conv3", "conv4", "fc_value", "fc_advantage")
+"""The six layers of §4, input to output; the names used in every checkpoint and transfer."""
+
+TRANSFER_LEVELS: dict[str, tuple[str, ...]] = {
+    "1": LAYERS[:1],
+    "2": LAYERS[:2],
+    "3": LAYERS[:3],
+    "4": LAYERS[:4],
+    "4+2fc": LAYERS,
+}
+"""Transfer level (the legend of Figs. 7-8: "1 conv" ... "4 conv", "4 conv + 2 fc") -> the layers
+copied from the base network. §3.3: level n copies "the former n convolution layers closer to the
+input"; "4+2fc" is the whole network (§5)."""
+
+METHODS: tuple[str, ...] = ("baseline", "finetune", "feature_extraction")
+"""Transfer methods of §3.3 and Fig. 3 (and the legend of Figs. 7-8)."""
+
+BASELINE_LEVEL = "0"
+"""The level name of the baseline (no layer transferred), as in the run directory."""
+
+METHOD_LEVELS: dict[str, tuple[str, ...]] = {
+    "baseline": (BASELINE_LEVEL,),
+    "finetune": ("1", "2", "3", "4", "4+2fc"),
+    # Feature extraction of the whole network would freeze every layer (§5: "meaningless").
+    "feature_extraction": ("1", "2", "3", "4"),
+}
+
+CONFIGURATIONS: tuple[tuple[str, str], ...] = tuple(
+    (method, level) for method in METHODS for level in METHOD_LEVELS[method]
+)
+"""The ten (method, level) configurations of every target case (SPEC "The study")."""
+
+TARGET_CASES: tuple[str, ...] = ("case1", "case2", "case3", "case4")
+"""The cases with transfer runs (§4.1); the base case trains only the base network."""
