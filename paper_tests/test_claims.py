@@ -1,9 +1,12 @@
 """The claims table of §5: complete, computed as defined, and in agreement with the stored runs.
 
 ``test_the_stored_claims_table_matches_the_stored_runs`` is the check SPEC asks for ("tests
-assert the table's verdicts against the data in data/"): once data/runs holds a target-case run,
-data/claims.csv must exist and hold exactly the verdicts recomputed from the runs; before that, no
-claims table may exist at all.
+assert the table's verdicts against the data in data/"): once data/runs holds a finished
+target-case run, data/claims.csv must exist and hold exactly the verdicts recomputed from the
+runs, on whatever part of the grid is finished (``load_study(partial=True)``: a claim needing an
+incomplete line is "pending"; a run still training, without result.json, counts as missing, so a
+grid training in the background cannot make the test flaky, only a run finishing can make the
+table stale).
 """
 
 from __future__ import annotations
@@ -146,14 +149,110 @@ def test_the_report_script_writes_the_table_and_keeps_the_rest_of_the_report(tmp
     assert all(r["section"] and r["sentence"] for r in rows)
 
 
-def test_the_report_script_names_a_missing_run_and_fails(tmp_path, monkeypatch):
+def test_the_report_script_strict_names_a_missing_run_and_fails(tmp_path, monkeypatch):
     data = write_study(tmp_path / "data", seeds=(0, 1), episodes=3, profile="quick")
     victim = data / "runs/case3/finetune/layers=4+2fc/seed=1/curve.csv"
     victim.unlink()
     monkeypatch.setattr(paths, "REPORT", tmp_path / "REPORT.md")
     with pytest.raises(SystemExit, match=r"case3/finetune/layers=4\+2fc/seed=1"):
+        load_script("claims").main(["--data", str(data), "--strict"])
+    assert not (data / "claims.csv").exists() and not (tmp_path / "REPORT.md").exists()
+
+
+def test_the_report_script_refuses_a_foreign_run_even_on_a_partial_grid(tmp_path, monkeypatch):
+    from _fake_study import write_run
+
+    data = write_study(tmp_path / "data", seeds=(0, 1), episodes=3, cases=("case1",),
+                       profile="quick")
+    write_run(data, "case1", "finetune", "3", 1, [1.0] * 5)  # 5 episodes, the grid has 3
+    monkeypatch.setattr(paths, "REPORT", tmp_path / "REPORT.md")
+    with pytest.raises(SystemExit, match=r"finetune/layers=3/seed=1: 5 episodes"):
         load_script("claims").main(["--data", str(data)])
     assert not (data / "claims.csv").exists() and not (tmp_path / "REPORT.md").exists()
+
+
+# --- A partial grid: claims that need a missing line are pending ---------------------------------
+
+
+def partial_grid(root: Path) -> Path:
+    """Case 1 complete (planted as §5.1.1 says), case 2 lacking two runs, cases 3-4 not started."""
+    write_study(root, planted(+1.0), seeds=(0, 1, 2), episodes=5, cases=("case1", "case2"),
+                profile="quick")
+    (root / "runs/case2/finetune/layers=3/seed=0/result.json").unlink()  # still training
+    victim = root / "runs/case2/feature_extraction/layers=4/seed=2"  # not started
+    for f in victim.iterdir():
+        f.unlink()
+    victim.rmdir()
+    return root
+
+
+def test_claims_needing_a_missing_line_are_pending_the_others_are_measured(tmp_path):
+    data = partial_grid(tmp_path)
+    loaded = study.load_study(data, partial=True)
+    results = {r.claim.id: r for r in claims.evaluate(loaded)}
+    verdict = {cid: r.verdict for cid, r in results.items()}
+    # Case-1-only claims get their real verdicts, as without any missing run.
+    for claim_id in ("5.1.1-a.case1", "5.1.1-b.case1", "5.1.1-c", "5.1.1-d.case1",
+                     "5.1.1-e.case1"):
+        assert verdict[claim_id] == "reproduced", claim_id
+    # A case-2 claim whose lines are all complete is measured too: frozen 1-2 conv (0) are not
+    # above finetuned 1-2 conv (100, 200).
+    assert verdict["5.1.2-b"] == "not reproduced"
+    # Any check reading case 2 finetuning 3 conv or feature extraction 4 conv is pending.
+    for claim_id in ("5.1.1-a.case2", "5.1.1-b.case2", "5.1.1-d.case2", "5.1.1-e.case2",
+                     "5.1-a", "5.1.2-a", "5.1.2-d", "5.1.2-i", "5.2.2-f"):
+        assert verdict[claim_id] == "pending", claim_id
+    # Cases 3 and 4 have no run at all.
+    for cr in results.values():
+        cases = {ln.case for check in cr.claim.checks for ln in check.lines}
+        if cases & {"case3", "case4"}:
+            assert cr.verdict == "pending", cr.claim.id
+    # Within a pending claim the complete checks keep their measured verdicts.
+    a2 = results["5.1.1-a.case2"]  # finetuning level > baseline, levels 1, 2, 3, 4, 4+2fc
+    assert [c.verdict for c in a2.checks] == [
+        "reproduced", "reproduced", "pending", "reproduced", "reproduced"]
+    pending = a2.checks[2]
+    assert (pending.runs_present, pending.runs_needed, pending.lines_missing) == (5, 6, 1)
+    assert pending.result is None and pending.values == ()
+    assert claims.measured(pending) == ("pending: 5 of 6 needed runs in data/ "
+                                        "(1 of 2 lines incomplete)")
+    assert " vs " in claims.measured(a2.checks[0])  # measured: about 100 vs about 0
+    assert a2.checks[0].values[0] == pytest.approx(100.0, abs=15.0)
+    counts = claims.summary(list(results.values()))
+    assert sum(counts.values()) == len(claims.CLAIMS) and counts["pending"] > 0
+    # A complete grid has nothing pending: the same claims, measured.
+    complete = verdicts(write_study(tmp_path / "full", planted(+1.0), seeds=(0, 1, 2),
+                                    episodes=5))
+    assert "pending" not in complete.values()
+    for claim_id in ("5.1.1-a.case1", "5.1.1-c", "5.1.2-b"):
+        assert complete[claim_id] == verdict[claim_id]
+
+
+def test_the_report_script_writes_a_partial_grid_and_says_so(tmp_path, monkeypatch):
+    data = partial_grid(tmp_path / "data")
+    report = tmp_path / "REPORT.md"
+    monkeypatch.setattr(paths, "REPORT", report)
+    script = load_script("claims")
+    script.main(["--data", str(data)])
+    text = report.read_text()
+    # 4 cases x 10 configurations x 3 seeds, 58 finished; no base run in this fake data/.
+    assert "58 of 123 runs (58 of 120 target-case runs: case1 30 of 30, case2 28 of 30, " \
+           "case3 0 of 30, case4 0 of 30; 0 of 3 base-case runs) are in data/" in text
+    assert "22 of 40 lines are not complete" in text
+    assert "pending claims await the rest of the grid" in text
+    assert "runs not yet in data/: the grid has not finished" in text
+    with open(data / "claims.csv", newline="", encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == sum(len(c.checks) for c in claims.CLAIMS)
+    by_check = {(r["claim_id"], r["check"]): r for r in rows}
+    row = by_check[("5.1.1-a.case2", "3")]
+    assert row["check_verdict"] == "pending" and row["claim_verdict"] == "pending"
+    assert (row["runs_present"], row["runs_needed"]) == ("5", "6")
+    assert row["estimate"] == row["p_value"] == row["value_a"] == ""
+    row = by_check[("5.1.1-a.case1", "1")]
+    assert row["check_verdict"] == "reproduced" and row["runs_present"] == row["runs_needed"]
+    with pytest.raises(SystemExit, match=r"case2/finetune/layers=3/seed=0: no result.json"):
+        script.main(["--data", str(data), "--strict"])
 
 
 # --- The stored table against the stored runs -----------------------------------------------------
@@ -166,13 +265,29 @@ def read_verdicts(path: Path) -> dict[tuple[str, str], tuple[str, str]]:
 
 
 def test_the_stored_claims_table_matches_the_stored_runs():
-    target_runs = [paths.RUNS / case for case in study.TARGET_CASES]
-    if not any(p.exists() for p in target_runs):
+    """data/claims.csv holds the verdicts of the finished runs in data/runs, whatever part of the
+    grid that is; runs still training (no result.json) are missing, as replication/claims.py
+    counts them."""
+    rerun = "rerun python replication/claims.py (it reads data/runs, writes data/claims.csv)"
+    if not any((paths.RUNS / case).exists() for case in study.TARGET_CASES):
         assert not paths.CLAIMS.exists(), (
             f"{paths.CLAIMS} exists but {paths.RUNS} holds no target-case run it could come from"
         )
         return
-    assert paths.CLAIMS.exists(), f"{paths.CLAIMS} missing: run python replication/claims.py"
+    loaded = study.load_study(paths.DATA, partial=True)
+    if not paths.CLAIMS.exists():
+        assert loaded.n_runs == 0, (
+            f"{paths.CLAIMS} missing while {loaded.n_runs} target-case runs are finished: {rerun}"
+        )
+        return
     recomputed = {(r["claim_id"], r["check"]): (r["check_verdict"], r["claim_verdict"])
-                  for r in claims.rows(claims.evaluate(study.load_study(paths.DATA)))}
-    assert read_verdicts(paths.CLAIMS) == recomputed
+                  for r in claims.rows(claims.evaluate(loaded))}
+    stored = read_verdicts(paths.CLAIMS)
+    stale = sorted(k for k in set(stored) | set(recomputed) if stored.get(k) != recomputed.get(k))
+    assert not stale, (
+        f"{paths.CLAIMS} disagrees with the {loaded.n_runs} finished target-case runs in "
+        f"{paths.RUNS} on {len(stale)} check(s), e.g. "
+        + ", ".join(f"{cid} check {n}: stored {stored.get((cid, n))}, runs give "
+                    f"{recomputed.get((cid, n))}" for cid, n in stale[:5])
+        + f": {rerun}"
+    )

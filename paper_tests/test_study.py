@@ -1,5 +1,6 @@
-"""The study's statistics on matrices small enough to check by hand, the verdict rule, and the
-loader's refusals (missing seed, short run, foreign configuration) on tiny fake run folders."""
+"""The study's statistics on matrices small enough to check by hand, the verdict rule, the
+loader's refusals (missing seed, short run, foreign configuration) on tiny fake run folders, and
+a partial grid (``partial=True``: incomplete lines left out whole, foreign runs still refused)."""
 
 from __future__ import annotations
 
@@ -251,6 +252,99 @@ def test_seeds_outside_the_grid_are_left_out_and_listed(tmp_path):
     loaded = study.load_study(tmp_path, cases=("case1",))
     assert loaded.rewards("case1", "baseline", "0").shape == (2, 4)
     assert str(extra) in loaded.ignored
+
+
+# --- A partial grid: whole lines or nothing -------------------------------------------------------
+
+
+def remove_run(root, case, method, level, seed):
+    """Delete one run directory (a seed the grid has not started)."""
+    from shipcolav.results import run_dir
+
+    victim = run_dir(root, case, method, level, seed)
+    for f in victim.iterdir():
+        f.unlink()
+    victim.rmdir()
+
+
+def in_flight(root, case, method, level, seed):
+    """Turn one run into a run still training: every file but result.json (written last)."""
+    from shipcolav.results import RESULT_FILE, run_dir
+
+    (run_dir(root, case, method, level, seed) / RESULT_FILE).unlink()
+
+
+def test_a_partial_grid_leaves_out_incomplete_lines_whole(tmp_path):
+    small_study(tmp_path, profile="quick")
+    remove_run(tmp_path, "case1", "finetune", "2", 1)
+    in_flight(tmp_path, "case1", "feature_extraction", "4", 0)
+    loaded = study.load_study(tmp_path, cases=("case1",), partial=True)
+    assert not loaded.complete
+    assert loaded.missing == {
+        ("case1", "finetune", "2"): ("case1/finetune/layers=2/seed=1 (not started)",),
+        ("case1", "feature_extraction", "4"): (
+            "case1/feature_extraction/layers=4/seed=0 (no result.json, the run did not finish)",),
+    }
+    # Never a subset of seeds: the finished seed of each incomplete line is not loaded.
+    assert set(loaded.curves) == set(loaded.runs) == {
+        ("case1", m, lv) for m, lv in study.CONFIGURATIONS} - set(loaded.missing)
+    assert all(c.shape == (2, 4) for c in loaded.curves.values())
+    with pytest.raises(StudyDataError, match=r"finetune/layers=2 is not complete: .*seed=1"):
+        loaded.rewards("case1", "finetune", "2")
+    assert loaded.runs_present("case1", "finetune", "2") == 1
+    assert loaded.runs_present("case1", "finetune", "3") == 2
+    assert (loaded.n_runs, loaded.n_runs_expected) == (18, 20)
+    assert len(loaded.lines) == 10
+    # Without partial the same data is refused, naming both runs.
+    with pytest.raises(StudyDataError, match=r"2 problem\(s\)") as info:
+        study.load_study(tmp_path, cases=("case1",))
+    assert "layers=2/seed=1: missing" in str(info.value)
+    assert "layers=4/seed=0: no result.json" in str(info.value)
+
+
+def test_a_partial_grid_with_no_run_of_a_case_lists_every_line(tmp_path):
+    small_study(tmp_path, profile="quick")
+    loaded = study.load_study(tmp_path, cases=("case1", "case2"), partial=True)
+    assert {key[0] for key in loaded.missing} == {"case2"} and len(loaded.missing) == 10
+    assert all(len(v) == 2 for v in loaded.missing.values())
+    assert (loaded.n_runs, loaded.n_runs_expected) == (20, 40)
+
+
+@pytest.mark.parametrize("foreign", ["short", "config_hash", "hyperparameters", "base"])
+def test_a_partial_grid_still_refuses_a_foreign_run_in_an_incomplete_line(tmp_path, foreign):
+    small_study(tmp_path, profile="quick")
+    remove_run(tmp_path, "case1", "finetune", "3", 0)  # the line is incomplete either way
+    if foreign == "short":
+        write_run(tmp_path, "case1", "finetune", "3", 1, [1.0] * 3)
+        match = r"finetune/layers=3/seed=1: 3 episodes"
+    elif foreign == "config_hash":
+        write_run(tmp_path, "case1", "finetune", "3", 0, [1.0] * 4, config_hash="foreign00000")
+        match = r"seed=\d: config_hash"
+    elif foreign == "hyperparameters":
+        write_run(tmp_path, "case1", "finetune", "3", 1, [1.0] * 4,
+                  hyperparameters={"learning_rate": 1e-3, "batch_size": 32, "gamma": 0.99})
+        match = r"layers=3/seed=1: hyperparameters differ"
+    else:
+        write_run(tmp_path, "case1", "finetune", "3", 1, [1.0] * 4, base_hash="otherbase000")
+        match = r"layers=3/seed=1: transferred from a base with config_hash otherbase000"
+    with pytest.raises(StudyDataError, match=match):
+        study.load_study(tmp_path, cases=("case1",), partial=True)
+
+
+def test_base_runs_are_counted_when_finished(tmp_path):
+    small_study(tmp_path, profile="quick")
+    grid = study.read_grid(tmp_path)
+    assert study.base_runs_present(tmp_path, grid) == 0
+    write_run(tmp_path, "base", "baseline", "0", 0, [1.0] * 4)
+    write_run(tmp_path, "base", "baseline", "0", 1, [1.0] * 4)
+    in_flight(tmp_path, "base", "baseline", "0", 1)
+    assert study.base_runs_present(tmp_path, grid) == 1
+
+
+def test_a_pending_comparison_makes_its_claim_pending():
+    assert study.combine(["reproduced", "pending"]) == "pending"
+    assert study.combine(["not reproduced", "pending", "inconclusive"]) == "pending"
+    assert "pending" in study.VERDICTS
 
 
 def test_greedy_rollouts_are_read_or_named_missing(tmp_path):

@@ -58,6 +58,54 @@ def test_learning_curves_are_drawn_from_every_seed(figures):
     assert drew(figures, "fig7")
 
 
+@pytest.fixture
+def saved(monkeypatch) -> list:
+    """The matplotlib figures the scripts save, in order (saved as usual as well)."""
+    from shipcolav import plotting
+
+    figs = []
+    original = plotting.save
+
+    def save(fig, name, *args, **kwargs):
+        figs.append(fig)
+        return original(fig, name, *args, **kwargs)
+
+    monkeypatch.setattr(plotting, "save", save)
+    return figs
+
+
+def panel_texts(ax) -> list[str]:
+    return [t.get_text() for t in ax.texts]
+
+
+def test_partial_learning_curves_draw_only_complete_lines_and_mark_the_panels(figures, saved):
+    data = write_study(paths.DATA, seeds=(0, 1), episodes=6, cases=("case1", "case2"),
+                       profile="quick")
+    (run_dir(data, "case2", "finetune", "3", 1) / "result.json").unlink()  # still training
+    with pytest.raises(SystemExit, match=r"case2/finetune/layers=3/seed=1: no result.json"):
+        script("fig7").main([])  # without --partial: refused, by name
+    assert not (figures / "fig7.png").exists()
+    script("fig7").main(["--partial"])
+    assert drew(figures, "fig7")
+    (ft1, fe1, ft2, fe2) = saved[-1].axes[:4]
+    assert len(ft1.get_lines()) == 6 and len(fe1.get_lines()) == 5  # baseline + levels
+    assert len(ft2.get_lines()) == 5 and len(fe2.get_lines()) == 5  # 3 conv left out whole
+    assert "runs missing: 1" in panel_texts(ft2)
+    assert not any("missing" in t for ax in (ft1, fe1, fe2) for t in panel_texts(ax))
+    assert any("PARTIAL GRID (39 of 40 runs)" in t.get_text() for t in saved[-1].texts)
+
+
+def test_partial_fig8_draws_case3_while_case4_has_not_started(figures, saved):
+    write_study(paths.DATA, seeds=(0, 1), episodes=6, cases=("case3",), profile="quick")
+    script("fig8").main(["--partial"])
+    assert drew(figures, "fig8")
+    (ft3, fe3, ft4, fe4) = saved[-1].axes[:4]
+    assert len(ft3.get_lines()) == 6 and len(fe3.get_lines()) == 5
+    assert not ft4.get_lines() and not fe4.get_lines()
+    assert "runs missing: 12" in panel_texts(ft4)  # (baseline + 5 levels) x 2 seeds
+    assert "runs missing: 10" in panel_texts(fe4)
+
+
 def test_fig4_names_the_missing_rollouts(figures):
     write_greedy(paths.DATA / "base", [[-11112, 0], [0, 2000]], [[[0, 11112], [0, 0]]])
     with pytest.raises(SystemExit) as info:
@@ -73,8 +121,7 @@ def test_fig4_draws_every_case(figures):
 
     for case in ("base", *study.TARGET_CASES):
         targets = [[[ts.x, ts.y], [ts.x, ts.y - 5000]] for ts in CASES[case].target_ships]
-        directory = (paths.DATA / "base" if case == "base"
-                     else run_dir(paths.DATA, case, "baseline", "0", 0))
+        directory = run_dir(paths.DATA, case, "baseline", "0", 0)  # base: the base network's run
         write_greedy(directory, [[-11112, 0], [0, 3000], [11000, 0]], targets)
     script("fig4").main([])
     assert drew(figures, "fig4")

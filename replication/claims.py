@@ -1,13 +1,22 @@
 """The claims report: every finding of §5 checked against the stored runs (SPEC, "The paper's
 findings, to be checked, not tuned for").
 
-Loads every run of the grid through ``shipcolav.study.load_study`` (a missing seed, a short run or
-a run of another configuration stops it, naming the runs, exit 1), evaluates
+Loads the grid's runs through ``shipcolav.study.load_study``, evaluates
 ``shipcolav.claims.CLAIMS`` and writes ``{data}/claims.csv`` (one row per check, atomically) and
-the claims section of REPORT.md: a header (profile, seeds, episodes, the freeze commit, the rule)
-and the table. Only the part of REPORT.md between the two ``MARKERS`` is replaced.
+the claims section of REPORT.md: a header (profile, seeds, episodes, how many of the grid's runs
+are in data/, the freeze commit, the rule) and the table. Only the part of REPORT.md between the
+two ``MARKERS`` is replaced.
 
-    python replication/claims.py [--data DIR]
+The grid takes hours and is resumed across sessions, so by default the table is written for
+whatever part of it is finished (``load_study(partial=True)``): a line of Figs. 7-8 lacking any
+seed (not started, or in flight without result.json) is left out whole, and every claim that
+needs it is "pending" (runs not yet in data/: the grid has not finished), its measurement saying
+how many of the runs it needs exist; claims whose lines are all complete get their real verdict.
+A short run or a run of another configuration is still an error (named, exit 1). ``--strict``
+makes a missing run an error too (exit 1, nothing written). Rerun the script whenever new runs
+are committed: ``paper_tests/test_claims.py`` checks data/claims.csv against data/runs.
+
+    python replication/claims.py [--data DIR] [--strict]
 """
 
 from __future__ import annotations
@@ -33,28 +42,57 @@ def csv_text(results: list[claims.ClaimResult]) -> str:
     return buffer.getvalue()
 
 
-def header(loaded: study.Study, results: list[claims.ClaimResult], data: Path) -> str:
-    """What the table was computed from and how to read it."""
+def grid_progress(loaded: study.Study, n_base: int) -> str:
+    """How much of the grid is in data/: "163 of 410 runs (153 of 400 target-case runs: case1
+    100 of 100, ...; 10 of 10 base-case runs)"."""
+    n_seeds = len(loaded.grid.seeds)
+    per_case = {}
+    for case, method, level in loaded.lines:
+        done, total = per_case.get(case, (0, 0))
+        per_case[case] = (done + loaded.runs_present(case, method, level), total + n_seeds)
+    cases = ", ".join(f"{case} {done} of {total}" for case, (done, total) in per_case.items())
+    return (f"{loaded.n_runs + n_base} of {loaded.n_runs_expected + n_seeds} runs "
+            f"({loaded.n_runs} of {loaded.n_runs_expected} target-case runs: {cases}; "
+            f"{n_base} of {n_seeds} base-case runs)")
+
+
+def header(loaded: study.Study, results: list[claims.ClaimResult], data: Path,
+           n_base: int | None = None) -> str:
+    """What the table was computed from and how to read it (``n_base``: finished base-case
+    runs, counted from ``data`` when None)."""
     grid = loaded.grid
     counts = claims.summary(results)
+    if n_base is None:
+        n_base = study.base_runs_present(data, grid)
     commits = sorted({str(r.provenance.get("git_commit")) for group in loaded.runs.values()
                       for r in group})
-    n_runs = sum(len(group) for group in loaded.runs.values())
     profile = grid.profile or "not recorded"
+    trained = ", ".join(f"`{c}`" for c in commits) or "none (no line complete yet)"
+    try:  # the committed report names the folder as a clone has it, not as this machine does
+        shown = data.resolve().relative_to(paths.REPO_ROOT)
+    except ValueError:
+        shown = data
     lines = [
         "## Claims of §5, checked against the stored runs",
         "",
-        f"- **Data**: `{data}`, profile **{profile}** (from {grid.source}): {n_runs} runs, "
+        f"- **Data**: `{shown}`, profile **{profile}** (from "
+        f"{grid.source.replace(str(data.resolve()), str(shown))}): "
         f"{len(grid.seeds)} seeds per configuration, {grid.episodes} episodes per run.",
+        f"- **Grid**: {grid_progress(loaded, n_base)} are in data/"
+        + ("." if loaded.complete else
+           f"; {len(loaded.missing)} of {len(loaded.lines)} lines are not complete, and the "
+           f"{counts[study.PENDING]} pending claims await the rest of the grid (rerun "
+           "`python replication/claims.py` once its runs are in data/)."),
         f"- **Freeze**: base network config hash `{loaded.base.get('config_hash')}`, trained at "
-        f"commit `{study.freeze_commit(loaded.base)}`; target-case runs trained at commit(s) "
-        f"{', '.join(f'`{c}`' for c in commits)}.",
+        f"commit `{study.freeze_commit(loaded.base)}`; target-case runs of complete lines "
+        f"trained at commit(s) {trained}.",
         "- **Verdicts are whatever the data say**: the simulator, the scenarios and the "
         "hyperparameters were frozen on the base case before the grid ran, the tests and the "
         "equivalence margin below were fixed before any transfer run existed, and nothing was "
         "tuned after looking at transfer results.",
         f"- **Result**: {len(results)} claims: {counts['reproduced']} reproduced, "
-        f"{counts['not reproduced']} not reproduced, {counts['inconclusive']} inconclusive.",
+        f"{counts['not reproduced']} not reproduced, {counts['inconclusive']} inconclusive, "
+        f"{counts[study.PENDING]} pending.",
         "- **Statistics**: one number per seed: `auc` (mean reward over all episodes), "
         "`final_mean` / `initial_mean` (last / first 20 % of episodes), `final_std` (within-run "
         "std over the last 20 %). Differences of means over seeds with Welch's t "
@@ -67,7 +105,11 @@ def header(loaded: study.Study, results: list[claims.ClaimResult], data: Path) -
         f"the one-sided 95 % upper bound is below +{study.EQUIVALENCE_MARGIN:g}, not reproduced "
         "when the lower bound is above it; everything else (fewer than 2 seeds included) "
         "inconclusive. A claim of several checks is reproduced when all are, not reproduced "
-        "when any is. Definitions: `shipcolav/study.py`, readings: `shipcolav/claims.py`.",
+        "when any is. **Pending**: runs not yet in data/: the grid has not finished. A check "
+        "reading a line (case, method, level) that lacks any of the grid's seeds is not "
+        "measured, never over the seeds that exist; its row says how many of the runs it needs "
+        "are in data/, and a claim with a pending check is pending. Definitions: "
+        "`shipcolav/study.py`, readings: `shipcolav/claims.py`.",
     ]
     if profile != "paper":
         lines.append(f"- **Not the paper profile**: with {len(grid.seeds)} seed(s) and "
@@ -97,19 +139,23 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--data", type=Path, default=paths.DATA,
                         help=f"results root holding runs/, base/ and grid.json (default "
                              f"{paths.DATA})")
+    parser.add_argument("--strict", action="store_true",
+                        help="refuse a grid with any missing or unfinished run (exit 1) instead "
+                             "of marking the claims that need it pending")
     args = parser.parse_args(argv)
     try:
-        loaded = study.load_study(args.data)
+        loaded = study.load_study(args.data, partial=not args.strict)
     except study.StudyDataError as exc:
         sys.exit(f"claims: cannot check the claims from {args.data}:\n{exc}")
     results = claims.evaluate(loaded)
     csv_path = args.data / paths.CLAIMS.name
+    n_base = study.base_runs_present(args.data, loaded.grid)
     atomic_write_text(csv_path, csv_text(results))
-    update_report(paths.REPORT, header(loaded, results, args.data) + "\n\n"
+    update_report(paths.REPORT, header(loaded, results, args.data, n_base) + "\n\n"
                   + claims.markdown_table(results))
     counts = claims.summary(results)
-    print(f"wrote {csv_path} and {paths.REPORT}: " + ", ".join(f"{v} {k}"
-                                                               for k, v in counts.items()))
+    print(f"wrote {csv_path} and {paths.REPORT} from {grid_progress(loaded, n_base)}: "
+          + ", ".join(f"{v} {k}" for k, v in counts.items()))
 
 
 if __name__ == "__main__":

@@ -4,9 +4,9 @@ state and the paths after training.
 One panel per case: the own ship's and the target ships' start positions and courses (from
 ``shipcolav.scenarios``), the circle R (5 nm) around the own ship at the start, the waypoint, the
 target ships' predefined paths and the trained own ship's path, both taken from a greedy episode
-stored by the grid (``greedy.json``): ``data/base`` for the base case (the base network), the
-baseline of seed 0 for each target case. A missing greedy.json is named and the script exits 1.
-Writes figures/fig4.png and figures/fig4.pdf.
+stored by the grid (``greedy.json``) for the baseline run of seed 0 in every case (in the base
+case, that run's network is the base network). A missing greedy.json is named and the script
+exits 1. Writes figures/fig4.png and figures/fig4.pdf.
 
     python replication/fig4.py [--data DIR]
 """
@@ -40,8 +40,8 @@ OWN, TARGETS = "black", ("#1a9641", "#7570b3")
 
 def greedy_file(data: Path, case: str) -> Path:
     """Where the greedy rollout drawn for ``case`` is stored."""
-    if case == "base":
-        return data / "base" / study.GREEDY_FILE
+    # The base network is the base run of seed 0 (data/base is a copy of it); reading the run keeps
+    # this working for a quick or smoke profile, whose results root has no base/ folder.
     return run_dir(data, case, "baseline", "0", 0) / study.GREEDY_FILE
 
 

@@ -8,7 +8,13 @@ caption). Reads data/runs through ``shipcolav.study.load_study``, which refuses 
 short run or a run of another configuration: the script then prints what is wrong and exits 1.
 Writes figures/fig7.png and figures/fig7.pdf. ``learning_curves`` also draws Fig. 8.
 
-    python replication/fig7.py [--data DIR]
+``--partial``, for a grid still training (to look at case 1 while case 4 trains): draws only the
+lines complete over every seed of the grid, never a line over the seeds that exist, and marks each
+panel that lacks any line "runs missing: N" (N runs of its lines not finished); the caption says
+the figure is partial. A short or foreign run is still an error. ``run_all.sh`` draws the figure
+without it, after the grid is complete.
+
+    python replication/fig7.py [--data DIR] [--partial]
 """
 
 from __future__ import annotations
@@ -29,14 +35,23 @@ PANEL_METHODS = ("finetune", "feature_extraction")
 def learning_curves(cases: Sequence[str], name: str, argv: list[str] | None = None) -> None:
     """Draw and save the 2 x 2 learning-curve figure of ``cases``; exit 1 if data is missing.
 
-    ``argv``: the command line (``--data DIR``, default ``paths.DATA``)."""
+    ``argv``: the command line (``--data DIR``, default ``paths.DATA``; ``--partial``: draw only
+    the complete lines, marking each panel that lacks any)."""
     parser = argparse.ArgumentParser(description=f"{name}: learning curves of {', '.join(cases)}")
     parser.add_argument("--data", type=Path, default=paths.DATA, help="results root")
-    data = parser.parse_args(argv).data
+    parser.add_argument("--partial", action="store_true",
+                        help="grid still training: draw only the lines complete over every seed "
+                             "and mark each panel 'runs missing: N'")
+    args = parser.parse_args(argv)
+    data = args.data
     try:
-        loaded = study.load_study(data, cases=cases)
+        loaded = study.load_study(data, cases=cases, partial=args.partial)
     except study.StudyDataError as exc:
         sys.exit(f"{name}: cannot draw it from {data}:\n{exc}")
+    if loaded.missing:
+        left_out = ", ".join(f"{c}/{m}/layers={lv}" for c, m, lv in loaded.missing)
+        print(f"{name}: partial grid, {loaded.n_runs} of {loaded.n_runs_expected} runs; lines "
+              f"left out (incomplete): {left_out}")
     grid = loaded.grid
     window = min(study.SMOOTHING_WINDOW, grid.episodes)
     fig, axes = plt.subplots(len(cases), len(PANEL_METHODS), sharex=True, squeeze=False,
@@ -46,7 +61,10 @@ def learning_curves(cases: Sequence[str], name: str, argv: list[str] | None = No
     for row, case in zip(axes, cases, strict=True):
         for ax, method in zip(row, PANEL_METHODS, strict=True):
             lines = [("baseline", "0")] + [(method, lv) for lv in study.METHOD_LEVELS[method]]
+            absent = sum(len(loaded.missing.get((case, m, lv), ())) for m, lv in lines)
             for line_method, level in lines:
+                if (case, line_method, level) in loaded.missing:
+                    continue
                 smoothed = study.smooth(loaded.rewards(case, line_method, level), window)
                 mean = smoothed.mean(axis=0)
                 spread = smoothed.std(axis=0, ddof=1) if len(smoothed) > 1 else 0 * mean
@@ -57,7 +75,11 @@ def learning_curves(cases: Sequence[str], name: str, argv: list[str] | None = No
                                 alpha=0.15, lw=0)
             ax.set_title(f"({next(letters)}) {case.replace('case', 'Case ')}, "
                          f"{study.METHOD_LABELS[method]}")
-            ax.legend(loc="lower right", frameon=False, fontsize=6.5, ncol=2)
+            if absent:
+                ax.text(0.02, 0.97, f"runs missing: {absent}", transform=ax.transAxes,
+                        ha="left", va="top", fontsize=7, color="tab:red", fontweight="bold")
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(loc="lower right", frameon=False, fontsize=6.5, ncol=2)
     for ax in axes[-1]:
         ax.set_xlabel("episode")
     for ax in axes[:, 0]:
@@ -67,7 +89,10 @@ def learning_curves(cases: Sequence[str], name: str, argv: list[str] | None = No
         0.5, 0.0,
         f"Lines: mean over {len(grid.seeds)} seeds; shading: ± one standard deviation across "
         f"seeds. Each seed's curve is a trailing\nmoving average over {window} episodes. "
-        f"Profile: {profile}; {grid.episodes} episodes per run.",
+        f"Profile: {profile}; {grid.episodes} episodes per run."
+        + ("" if loaded.complete else
+           f"\nPARTIAL GRID ({loaded.n_runs} of {loaded.n_runs_expected} runs): only lines "
+           f"complete over all {len(grid.seeds)} seeds are drawn."),
         ha="center", va="top", fontsize=7,
     )
     fig.tight_layout()

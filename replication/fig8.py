@@ -3,9 +3,10 @@ extraction, every transfer level against the baseline (§5.2).
 
 Drawn exactly as Fig. 7 (``fig7.learning_curves``: mean over seeds, ± one standard deviation
 shaded, trailing moving average stated in the caption); exits 1 naming every missing or foreign
-run. Writes figures/fig8.png and figures/fig8.pdf.
+run; ``--partial`` draws only the complete lines and marks each panel lacking any "runs missing:
+N" (for a grid still training). Writes figures/fig8.png and figures/fig8.pdf.
 
-    python replication/fig8.py [--data DIR]
+    python replication/fig8.py [--data DIR] [--partial]
 """
 
 from __future__ import annotations

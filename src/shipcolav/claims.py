@@ -7,6 +7,13 @@ is, not reproduced if any check is, else inconclusive. ``CLAIMS`` is the whole l
 computes every verdict from a loaded ``study.Study``; ``rows`` and ``markdown`` give the table
 that ``replication/claims.py`` writes to data/claims.csv and REPORT.md.
 
+**Pending** (a partial grid, ``study.load_study(..., partial=True)``): a check that reads a line
+the grid has not finished (``Study.missing``) is not measured at all, never over the seeds that
+happen to exist: its verdict is "pending" (runs not yet in data/: the grid has not finished) and
+its measurement says how many of the runs it needs are in data/. A claim with any pending check
+is pending, whatever its other checks say (``study.combine``); the other checks keep their
+measured verdicts, for the reader. A claim whose lines are all complete gets its real verdict.
+
 How sentences became tests (our reading, fixed before any transfer run existed):
 
 - Which statistic: the area under the curve (``auc``, mean reward over all episodes) for
@@ -454,20 +461,38 @@ CLAIMS: tuple[Claim, ...] = tuple(_claims())
 
 @dataclass(frozen=True)
 class CheckResult:
-    """One test of a claim, measured: the values of its terms, the test result and verdict."""
+    """One test of a claim, measured: the values of its terms, the test result and verdict.
+
+    A pending test (a line it reads is incomplete) has no values and no result (None), and
+    ``runs_present < runs_needed``.
+    """
 
     check: Check
     values: tuple[float, ...]
-    """Each term's mean statistic (for a trend: each level's mean)."""
-    result: Contrast | Trend
+    """Each term's mean statistic (for a trend: each level's mean); empty when pending."""
+    result: Contrast | Trend | None
     verdict: str
+    runs_present: int = 0
+    """Finished runs in data/ of the lines the test reads."""
+    runs_needed: int = 0
+    """Runs the test reads: its distinct lines x the grid's seeds."""
+    lines_missing: int = 0
+    """Distinct lines of the test that are incomplete."""
+
+    @property
+    def pending(self) -> bool:
+        return self.verdict == study.PENDING
 
     @property
     def ci(self) -> tuple[float, float]:
+        if self.result is None:
+            return (math.nan, math.nan)
         return self.result.ci(study.ci_level(self.check.relation))
 
     @property
     def p_value(self) -> float:
+        if self.result is None:
+            return math.nan
         return study.p_value(self.result, self.check.relation)
 
 
@@ -504,19 +529,34 @@ def evaluate_check(check: Check, per_seed) -> CheckResult:
     return CheckResult(check, values, result, study.verdict(result, check.relation))
 
 
+def _key(ln: Line) -> tuple[str, str, str]:
+    return (ln.case, ln.method, ln.level)
+
+
 def evaluate(loaded: study.Study, claims: Sequence[Claim] = CLAIMS) -> list[ClaimResult]:
-    """Every claim's tests and verdict, from a loaded study."""
+    """Every claim's tests and verdict, from a loaded study; a test reading a line in
+    ``loaded.missing`` is pending (module docstring)."""
     cache: dict[tuple[Line, str], np.ndarray] = {}
 
     def per_seed(ln: Line, stat: str) -> np.ndarray:
         key = (ln, stat)
         if key not in cache:
-            cache[key] = STATISTICS[stat](loaded.rewards(ln.case, ln.method, ln.level))
+            cache[key] = STATISTICS[stat](loaded.rewards(*_key(ln)))
         return cache[key]
+
+    def measure(check: Check) -> CheckResult:
+        lines = list(dict.fromkeys(check.lines))
+        present = sum(loaded.runs_present(*_key(ln)) for ln in lines)
+        needed = len(lines) * len(loaded.grid.seeds)
+        incomplete = sum(_key(ln) in loaded.missing for ln in lines)
+        if incomplete:
+            return CheckResult(check, (), None, study.PENDING, present, needed, incomplete)
+        result = evaluate_check(check, per_seed)
+        return CheckResult(check, result.values, result.result, result.verdict, present, needed)
 
     out = []
     for claim in claims:
-        checks = tuple(evaluate_check(c, per_seed) for c in claim.checks)
+        checks = tuple(measure(c) for c in claim.checks)
         out.append(ClaimResult(claim, checks, study.combine(c.verdict for c in checks)))
     return out
 
@@ -530,11 +570,13 @@ def required_lines(claims: Sequence[Claim] = CLAIMS) -> list[Line]:
 
 CSV_COLUMNS = (
     "claim_id", "section", "check", "statistic", "comparison", "relation", "value_a", "value_b",
-    "estimate", "ci_level", "ci_low", "ci_high", "p_value", "n_seeds", "check_verdict",
-    "claim_verdict", "sentence", "reading",
+    "estimate", "ci_level", "ci_low", "ci_high", "p_value", "n_seeds", "runs_present",
+    "runs_needed", "check_verdict", "claim_verdict", "sentence", "reading",
 )
 """data/claims.csv: one row per test. ``estimate`` is a - b (Spearman's rho for a trend);
-``value_a``/``value_b`` the two terms' mean statistics (a trend: empty)."""
+``value_a``/``value_b`` the two terms' mean statistics (a trend: empty); ``runs_present`` /
+``runs_needed`` the finished runs in data/ of the lines the test reads and how many it needs
+(equal unless the test is pending; a pending row leaves every measured column empty)."""
 
 
 def _num(x: float) -> str:
@@ -546,22 +588,29 @@ def rows(results: Sequence[ClaimResult]) -> list[dict[str, str]]:
     out = []
     for cr in results:
         for i, tr in enumerate(cr.checks, start=1):
+            common = {
+                "claim_id": cr.claim.id, "section": cr.claim.section, "check": str(i),
+                "statistic": tr.check.statistic, "comparison": tr.check.description,
+                "relation": tr.check.relation, "runs_present": str(tr.runs_present),
+                "runs_needed": str(tr.runs_needed), "check_verdict": tr.verdict,
+                "claim_verdict": cr.verdict, "sentence": cr.claim.sentence,
+                "reading": cr.claim.reading,
+            }
+            if tr.result is None:
+                out.append({**dict.fromkeys(CSV_COLUMNS, ""), **common})
+                continue
             is_trend = isinstance(tr.result, Trend)
             estimate = tr.result.rho if is_trend else tr.result.estimate
             lo, hi = tr.ci
             out.append({
-                "claim_id": cr.claim.id, "section": cr.claim.section, "check": str(i),
-                "statistic": tr.check.statistic, "comparison": tr.check.description,
-                "relation": tr.check.relation,
+                **common,
                 "value_a": "" if is_trend else _num(tr.values[0]),
                 "value_b": "" if is_trend else _num(tr.values[1]),
                 "estimate": _num(estimate), "ci_level": repr(study.ci_level(tr.check.relation)),
                 "ci_low": _num(lo), "ci_high": _num(hi), "p_value": _num(tr.p_value),
                 "n_seeds": str(min(tr.result.n) if not is_trend else tr.result.n),
-                "check_verdict": tr.verdict, "claim_verdict": cr.verdict,
-                "sentence": cr.claim.sentence, "reading": cr.claim.reading,
             })
-    return out
+    return [{column: row[column] for column in CSV_COLUMNS} for row in out]
 
 
 def _fmt(x: float, signed: bool = False) -> str:
@@ -571,7 +620,12 @@ def _fmt(x: float, signed: bool = False) -> str:
 
 
 def measured(tr: CheckResult) -> str:
-    """One test's measurement in words, e.g. "812.3 vs 689.1: Δ +123.2 [45.0, 201.4] (95 % CI)"."""
+    """One test's measurement in words, e.g. "812.3 vs 689.1: Δ +123.2 [45.0, 201.4] (95 % CI)";
+    pending: "pending: 14 of 30 needed runs in data/ (2 of 3 lines incomplete)"."""
+    if tr.result is None:
+        n_lines = len(dict.fromkeys(tr.check.lines))
+        return (f"pending: {tr.runs_present} of {tr.runs_needed} needed runs in data/ "
+                f"({tr.lines_missing} of {n_lines} lines incomplete)")
     lo, hi = tr.ci
     level = f"{study.ci_level(tr.check.relation):.0%} CI"
     if isinstance(tr.result, Trend):

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -170,6 +171,8 @@ def _check_out_dir(path: Path) -> None:
         if parent.exists():
             if not parent.is_dir():
                 raise UsageError(f"--out {path}: {parent} is not a directory")
+            if not os.access(parent, os.W_OK | os.X_OK):
+                raise UsageError(f"--out {path}: {parent} is not writable")
             return
 
 
@@ -230,7 +233,9 @@ def main(argv: list[str] | None = None) -> int:
             return _grid(argv[1:])
         args = build_parser().parse_args(argv)
         return _run(args)
-    except ValueError as exc:  # CheckpointError, IncompleteRunError and UsageError included
+    # CheckpointError, IncompleteRunError and UsageError are ValueErrors; OSError: a disk that
+    # fills up or a file that cannot be written while the command runs.
+    except (ValueError, OSError) as exc:
         message = " ".join(str(exc).split())  # one line, whatever the message held
         print(f"error: {message}", file=sys.stderr)
         return 2

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import json
 import os
 import sys
 import time
@@ -134,8 +135,22 @@ def write_greedy(directory: Path, case: str) -> None:
     })
 
 
+def _greedy_ok(path: Path) -> bool:
+    try:
+        with open(path, encoding="utf-8") as f:
+            data = json.load(f)
+    except (OSError, ValueError):
+        return False
+    return isinstance(data, dict) and {"outcome", "return", "own_path"} <= data.keys()
+
+
 def run_one(spec: RunSpec, profile: Profile, out: Path, base: Path) -> dict[str, Any]:
-    """Train ``spec`` unless its complete result exists; never raises (a failure is reported)."""
+    """Train ``spec`` unless its complete result exists; never raises (a failure is reported).
+
+    A run directory that exists but is not a complete run of the expected configuration (killed
+    before result.json, a corrupt or truncated file, another configuration hash) is retrained
+    from scratch, and the report's ``rerun`` says what was wrong with it.
+    """
     start = time.perf_counter()
     try:
         from shipcolav.dqn import config_hash, prepare_config, train
@@ -143,13 +158,21 @@ def run_one(spec: RunSpec, profile: Profile, out: Path, base: Path) -> dict[str,
         cfg = prepare_config(make_config(spec, profile, base))
         expected = config_hash(cfg)
         directory = results.run_dir(out, spec.case, spec.method, spec.level, spec.seed)
-        status = "skipped"
-        if not results.is_complete(directory, expected):
+        status, rerun = "skipped", None
+        reason = results.incomplete_reason(directory, expected)
+        if reason is not None:
+            if directory.exists():
+                rerun = reason
+            # greedy.json belongs to the model.pt about to be replaced.
+            (directory / GREEDY_FILE).unlink(missing_ok=True)
             train(cfg, out, progress=False)
             status = "done"
-        if not (directory / GREEDY_FILE).exists():  # derived from model.pt: redone if missing
+        if not _greedy_ok(directory / GREEDY_FILE):  # derived from model.pt: redone if missing
             write_greedy(directory, spec.case)
-        return {"run": spec.label, "status": status, "seconds": time.perf_counter() - start}
+        report = {"run": spec.label, "status": status, "seconds": time.perf_counter() - start}
+        if rerun is not None:
+            report["rerun"] = rerun
+        return report
     except Exception as exc:  # noqa: BLE001 -- one failed run must not stop the grid
         return {"run": spec.label, "status": "failed", "seconds": time.perf_counter() - start,
                 "error": f"{type(exc).__name__}: {exc}",
@@ -177,6 +200,17 @@ def publish_base(profile: Profile, out: Path) -> Path:
         if (source / name).exists():
             results.atomic_write_bytes(target_dir / name, (source / name).read_bytes())
     return base_checkpoint(out)
+
+
+def check_base(path: Path) -> str:
+    """The configuration hash of the base network at ``path``, checked as every transfer run
+    checks it (``dqn.prepare_config``: it exists, is a whole ``shipcolav-qnet-v1`` checkpoint of
+    this architecture, and its recorded hash is the one its stored configuration gives under this
+    code). Raises ``transfer.CheckpointError`` (a ValueError) naming the problem."""
+    from shipcolav.dqn import DQNConfig, prepare_config
+
+    probe = DQNConfig(case=TARGET_CASES[0], method="finetune", level="1", checkpoint=str(path))
+    return prepare_config(probe).base_config_hash
 
 
 @contextlib.contextmanager
@@ -246,29 +280,33 @@ def run_grid(
         raise ValueError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
     if scheduler and backend != "dask":
         raise ValueError("--scheduler needs --backend dask")
-    cases = tuple(cases) if cases else ("base", *TARGET_CASES)
+    cases = tuple(dict.fromkeys(cases)) if cases else ("base", *TARGET_CASES)
     unknown = [c for c in cases if c not in ("base", *TARGET_CASES)]
     if unknown:
         raise ValueError(f"unknown case(s) {unknown}; choose from base, {', '.join(TARGET_CASES)}")
-    jobs = jobs or os.cpu_count() or 1
-    if jobs < 1:
+    if jobs is None:
+        jobs = os.cpu_count() or 1
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"--jobs must be a positive integer, got {jobs!r}")
     out = Path(out)
+    base_path = Path(base) if base else default_base(out)
+    own_base = base_path.resolve() == base_checkpoint(out).resolve()
+    targets = tuple(c for c in cases if c != "base")
+    if targets and not own_base:
+        check_base(base_path)  # before anything is written or trained
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"output directory {out} is a file")
     out.mkdir(parents=True, exist_ok=True)
     if not os.access(out, os.W_OK):
         raise PermissionError(f"output directory {out} is not writable")
 
     start = time.perf_counter()
     reports: list[dict[str, Any]] = []
-    base_path = Path(base) if base else default_base(out)
     with _backend(backend, jobs, scheduler):
         reports += _parallel(base_runs(profile), profile, out, base_path, "base runs", progress)
-        targets = tuple(c for c in cases if c != "base")
         if targets:
-            if base_path == base_checkpoint(out):
+            if own_base:
                 publish_base(profile, out)
-            elif not base_path.exists():
-                raise ValueError(f"base checkpoint {base_path} does not exist")
             reports += _parallel(expected_runs(profile, targets), profile, out, base_path,
                                  f"{profile.name} grid", progress)
     summary = {
@@ -319,13 +357,16 @@ def main(argv: list[str] | None = None) -> int:
     try:
         summary = run_grid(args.profile, out, args.jobs, args.backend, args.scheduler,
                            tuple(args.cases) if args.cases else None, base=args.base)
-    except (ValueError, PermissionError, RuntimeError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    except (ValueError, OSError, RuntimeError) as exc:  # CheckpointError, PermissionError too
+        message = " ".join(str(exc).split())  # one line, whatever the message held
+        print(f"error: {message}", file=sys.stderr)
         return 2
     counts = summary["counts"]
     print(f"grid {args.profile} -> {out}: {counts['done']} done, {counts['skipped']} skipped, "
           f"{counts['failed']} failed in {summary['wall_seconds']:.0f} s")
     for report in summary["runs"]:
+        if "rerun" in report:
+            print(f"  rerun {report['run']}: {report['rerun']}", file=sys.stderr)
         if report["status"] == "failed":
             print(f"  FAILED {report['run']}: {report['error']}", file=sys.stderr)
     return 1 if counts["failed"] else 0

@@ -15,6 +15,16 @@ rest of the grid, and a transfer run whose ``base_config_hash`` is not the hash 
 network in ``data/base``. Runs of seeds outside the grid are left out and listed
 (``Study.ignored``).
 
+**A partial grid** (``load_study(..., partial=True)``): the grid takes hours and is resumed
+across sessions, so data/ may hold some lines of Figs. 7-8 and not others. A line, one
+(case, method, level), is then either complete over every seed of the grid, and loaded, or left
+out and listed in ``Study.missing`` with the runs it lacks: not started, or not finished (no
+result.json yet: a run in flight), or unreadable as a finished run. A line is never loaded over
+a subset of its seeds. Every other refusal stays an error, for complete and incomplete lines
+alike: a finished run with another number of episodes, a foreign configuration hash, other
+hyperparameters or another base network is not the grid's run, and no amount of waiting makes it
+one.
+
 **Statistics** (after rliable: each docstring states its input's shape). A learning curve set is
 an array ``(n_seeds, n_episodes)`` of per-episode cumulated rewards (Figs. 7-8's y axis); a
 statistic turns it into one number per seed, ``(n_seeds,)``; comparisons then treat the seeds
@@ -50,8 +60,10 @@ decreasing      rho < 0 and p < 0.05                        rho > 0 and p < 0.05
 =============== =========================================== =======================================
 
 Everything else is "inconclusive", including too few seeds to estimate a variance (fewer than
-two per group). ``EQUIVALENCE_MARGIN`` (100 reward units, a tenth of R_goal) was fixed before any
-transfer run existed. This module imports no torch: figure scripts and the claims report use it.
+two per group). A comparison that needs a line the grid has not finished (``Study.missing``) has
+no verdict yet: "pending" (runs not yet in data/: the grid has not finished).
+``EQUIVALENCE_MARGIN`` (100 reward units, a tenth of R_goal) was fixed before any transfer run
+existed. This module imports no torch: figure scripts and the claims report use it.
 """
 
 from __future__ import annotations
@@ -61,7 +73,7 @@ import math
 import os
 from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -240,7 +252,10 @@ EQUIVALENCE_MARGIN = 100.0
 """Reward units within which two configurations count as equivalent (our choice, fixed before any
 transfer run): a tenth of R_goal = 1000, a twentieth of the goal-collision gap."""
 
-VERDICTS = ("reproduced", "not reproduced", "inconclusive")
+VERDICTS = ("reproduced", "not reproduced", "inconclusive", "pending")
+"""Every verdict a comparison or claim can get; "pending": runs not yet in data/: the grid has not
+finished (a line it needs is in ``Study.missing``), so it was not measured."""
+PENDING = "pending"
 DIFFERENCE_RELATIONS = ("greater", "less", "equivalent", "not_greater")
 TREND_RELATIONS = ("increasing", "decreasing")
 RELATION_SYMBOLS = {"greater": ">", "less": "<", "equivalent": "≈", "not_greater": "≤",
@@ -463,11 +478,14 @@ def p_value(result: Contrast | Trend, relation: str, margin: float = EQUIVALENCE
 
 
 def combine(verdicts: Iterable[str]) -> str:
-    """A claim of several comparisons: reproduced if all are, not reproduced if any is not,
-    else inconclusive."""
+    """A claim of several comparisons: pending if any is (its runs are not all in data/ yet,
+    whatever the others say), else reproduced if all are, not reproduced if any is not, else
+    inconclusive."""
     verdicts = list(verdicts)
     if not verdicts:
         raise ValueError("a claim needs at least one comparison")
+    if PENDING in verdicts:
+        return PENDING
     if all(v == "reproduced" for v in verdicts):
         return "reproduced"
     if any(v == "not reproduced" for v in verdicts):
@@ -514,10 +532,50 @@ class Study:
     """data/base/config.json."""
     ignored: tuple[str, ...] = ()
     """Run directories of seeds outside the grid, left out."""
+    missing: Mapping[tuple[str, str, str], tuple[str, ...]] = field(default_factory=dict)
+    """Only with ``load_study(partial=True)``: (case, method, level) -> the runs that line lacks,
+    each as ``"{case}/{method}/layers={level}/seed={seed} ({why})"``. Such a line is in neither
+    ``curves`` nor ``runs``."""
 
     def rewards(self, case: str, method: str, level: str) -> np.ndarray:
-        """Rewards of one configuration, shape ``(n_seeds, n_episodes)``."""
-        return self.curves[(case, method, level)]
+        """Rewards of one configuration, shape ``(n_seeds, n_episodes)``.
+
+        Raises:
+            StudyDataError: the line is in ``missing`` (the grid has not finished it).
+        """
+        key = (case, method, level)
+        if key in self.missing:
+            raise StudyDataError(f"{case}/{method}/layers={level} is not complete: "
+                                 + "; ".join(self.missing[key]))
+        return self.curves[key]
+
+    @property
+    def lines(self) -> tuple[tuple[str, str, str], ...]:
+        """Every line loaded or asked for, complete or not."""
+        return tuple(self.curves) + tuple(k for k in self.missing if k not in self.curves)
+
+    @property
+    def complete(self) -> bool:
+        """Whether every line asked for is complete."""
+        return not self.missing
+
+    def runs_present(self, case: str, method: str, level: str) -> int:
+        """How many of the grid's seeds of one line are finished runs in data/."""
+        key = (case, method, level)
+        if key in self.missing:
+            return len(self.grid.seeds) - len(self.missing[key])
+        return len(self.grid.seeds) if key in self.curves else 0
+
+    @property
+    def n_runs(self) -> int:
+        """Finished runs of the grid found for every line asked for (incomplete lines
+        included)."""
+        return sum(self.runs_present(*key) for key in self.lines)
+
+    @property
+    def n_runs_expected(self) -> int:
+        """Runs the grid has for the lines asked for: lines x seeds."""
+        return len(self.lines) * len(self.grid.seeds)
 
 
 def _seed_dirs(runs_root: Path, case: str, method: str, level: str) -> dict[int, Path]:
@@ -589,10 +647,15 @@ def _hyperparameters(run: Run) -> dict[str, Any]:
     return {k: v for k, v in run.config.items() if k not in IDENTITY_FIELDS}
 
 
+def run_label(case: str, method: str, level: str, seed: int) -> str:
+    """A run's name relative to data/runs: ``"{case}/{method}/layers={level}/seed={seed}"``."""
+    return f"{case}/{method}/layers={level}/seed={seed}"
+
+
 def load_study(data_root: str | os.PathLike = paths.DATA,
                cases: Sequence[str] = TARGET_CASES,
                configurations: Sequence[tuple[str, str]] = CONFIGURATIONS,
-               grid: Grid | None = None) -> Study:
+               grid: Grid | None = None, partial: bool = False) -> Study:
     """Load and check every run of ``configurations`` in ``cases`` (see the module docstring).
 
     Args:
@@ -600,9 +663,13 @@ def load_study(data_root: str | os.PathLike = paths.DATA,
         cases: target cases to load.
         configurations: (method, level) pairs to load.
         grid: the expected grid; None reads ``read_grid(data_root)``.
+        partial: False: a missing or unfinished run is an error. True: a line lacking any seed
+            (not started, not finished, unreadable) is left out whole and listed in
+            ``Study.missing``; the lines complete over every seed are loaded.
 
     Raises:
-        StudyDataError: listing every missing, incomplete, short or foreign run.
+        StudyDataError: listing every missing, incomplete, short or foreign run (with
+            ``partial``: every short or foreign run, of complete and incomplete lines alike).
     """
     data_root = Path(data_root)
     runs_root = data_root / "runs"
@@ -616,6 +683,7 @@ def load_study(data_root: str | os.PathLike = paths.DATA,
                         "the transfer runs against")
         base = {}
     runs: dict[tuple[str, str, str], tuple[Run, ...]] = {}
+    missing: dict[tuple[str, str, str], tuple[str, ...]] = {}
     ignored: list[str] = []
     for case in cases:
         for method, level in configurations:
@@ -623,16 +691,22 @@ def load_study(data_root: str | os.PathLike = paths.DATA,
                 raise ValueError(f"unknown configuration ({method!r}, {level!r})")
             present = _seed_dirs(runs_root, case, method, level)
             ignored += [str(present[s]) for s in sorted(set(present) - set(grid.seeds))]
-            loaded = []
+            loaded, lacking = [], []
             for seed in grid.seeds:
                 directory = run_dir(data_root, case, method, level, seed)
+                name = run_label(case, method, level, seed)
                 if not directory.is_dir():
-                    problems.append(f"{directory}: missing (seed {seed} of the grid)")
+                    lacking.append(f"{name} (not started)")
+                    if not partial:
+                        problems.append(f"{directory}: missing (seed {seed} of the grid)")
                     continue
                 try:
                     run = load_run(directory)
                 except IncompleteRunError as exc:
-                    problems.append(str(exc))
+                    why = str(exc).removeprefix(f"{directory}: ").removeprefix(f"{directory}/")
+                    lacking.append(f"{name} ({why})")
+                    if not partial:
+                        problems.append(str(exc))
                     continue
                 if len(run.curve["reward"]) != grid.episodes:
                     problems.append(f"{directory}: {len(run.curve['reward'])} episodes, the grid "
@@ -640,7 +714,10 @@ def load_study(data_root: str | os.PathLike = paths.DATA,
                     continue
                 loaded.append(run)
             problems += _hash_problems(case, method, level, loaded, grid, base)
+            if lacking:
+                missing[(case, method, level)] = tuple(lacking)
             runs[(case, method, level)] = tuple(loaded)
+    # Every finished run is checked, those of incomplete lines too: a foreign run is an error.
     problems += _hyperparameter_problems([r for group in runs.values() for r in group])
     if problems:
         shown = problems[:60]
@@ -649,8 +726,23 @@ def load_study(data_root: str | os.PathLike = paths.DATA,
             f"{len(problems)} problem(s) with the stored runs; nothing was averaged:\n  "
             + "\n  ".join(shown) + more
         )
+    runs = {key: group for key, group in runs.items() if key not in missing}
     curves = {key: np.stack([r.curve["reward"] for r in group]) for key, group in runs.items()}
-    return Study(grid, curves, runs, base, tuple(ignored))
+    return Study(grid, curves, runs, base, tuple(ignored), missing)
+
+
+def base_runs_present(data_root: str | os.PathLike = paths.DATA, grid: Grid | None = None) -> int:
+    """How many of the grid's base-case runs (``runs/base/baseline/layers=0/seed=*``, one per
+    seed of the grid) are finished runs in ``data_root``."""
+    grid = read_grid(data_root) if grid is None else grid
+    count = 0
+    for seed in grid.seeds:
+        try:
+            load_run(run_dir(data_root, "base", "baseline", "0", seed))
+        except IncompleteRunError:
+            continue
+        count += 1
+    return count
 
 
 def _hash_problems(case: str, method: str, level: str, loaded: list[Run], grid: Grid,
@@ -725,7 +817,14 @@ def read_greedy(path: str | os.PathLike) -> Greedy:
 
 
 def freeze_commit(base: Mapping[str, Any]) -> str:
-    """The commit the base network (the freeze, SPEC) was trained at, as recorded."""
+    """The freeze commit (SPEC): ``base/FREEZE.json``'s, where the grid recorded one, else the
+    commit the base network's config.json says it was trained at."""
+    freeze = paths.PAPER_DATA / "base" / "FREEZE.json"
+    if freeze.is_file():
+        recorded = json.loads(freeze.read_text(encoding="utf-8")).get("freeze_commit")
+        if recorded:
+            trained = base.get("git_commit")
+            return recorded if not trained else f"{recorded} (base trained at {trained[:7]})"
     commit = base.get("git_commit")
     if not commit:
         return "not recorded"
