@@ -2,8 +2,8 @@
 ``python -m shipcolav grid`` as a subprocess, and how to compare two result roots run by run.
 
 Every grid these tests run writes into a folder the test owns (``tmp_path``), never into the
-repository's data/, and transfers from a base network it trains itself (``--base OUT/base/model.pt``)
-so that nothing depends on the committed one.
+repository's data/, and transfers from a base network it trains itself
+(``--base OUT/base/model.pt``), so that nothing depends on the committed one.
 """
 
 from __future__ import annotations

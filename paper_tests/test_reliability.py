@@ -80,23 +80,35 @@ def _new_run_started(root: Path, seen: set[Path]) -> bool:
     return False
 
 
+def _files(root: Path) -> set[Path]:
+    return {p for p in root.rglob("*") if p.is_file() and p.suffix != ".tmp"}
+
+
 def _wait_for(process: subprocess.Popen, moment: str, root: Path, rng: random.Random) -> bool:
-    """Wait until ``moment`` (random, tmp, started) arrives; False if the grid ended first."""
-    if moment == "random":
-        deadline = time.monotonic() + rng.uniform(0.5, 9.0)
-        while time.monotonic() < deadline:
-            if process.poll() is not None:
-                return False
-            time.sleep(0.02)
-        return True
+    """Wait until ``moment`` arrives; False if the grid ended first.
+
+    random: after a random number (1-12) of files have been written since the start, plus a
+    random fraction of a second (a moment set by the grid's progress, not by the machine's
+    speed); tmp: a ``*.tmp`` file newer than the last kill exists (a write in progress);
+    started: a run directory has config.json but no result.json (a run in progress); publish:
+    the base network's folder has appeared (mid-copy, or just after it).
+    """
     seen = {c.parent for c in (root / "runs").glob("*/*/*/*/" + results.CONFIG_FILE)}
     old_tmp = set(_tmp_files(root))  # left by an earlier kill
+    old_files = _files(root)
+    new_files = rng.randint(1, 12)
+    base = grid.base_checkpoint(root).parent
     while process.poll() is None:
+        if moment == "publish" and base.is_dir():  # mid-copy if it has no result.json yet
+            return True
+        if moment == "random" and len(_files(root) - old_files) >= new_files:
+            time.sleep(rng.uniform(0.0, 0.3))
+            return process.poll() is None
         if moment == "tmp" and set(_tmp_files(root)) - old_tmp:
             return True
         if moment == "started" and _new_run_started(root, seen):
             return True
-        time.sleep(POLL_S)
+        time.sleep(POLL_S if moment != "random" else 0.01)
     return False
 
 
@@ -132,7 +144,7 @@ def test_the_grid_resumes_after_repeated_sigkill_and_matches_an_uninterrupted_ru
 
     rng = random.Random(KILL_SEED)
     # The targeted moments first, then random ones; targeted ones are retried until they land.
-    plan = ["started", "tmp", "random", "tmp", "random", "started", "random"]
+    plan = ["started", "publish", "tmp", "random", "tmp", "random", "started", "random"]
     kills: list[dict] = []
     log = tmp_path / "grid.log"
     while plan and len(kills) < MAX_KILLS:
@@ -151,13 +163,17 @@ def test_the_grid_resumes_after_repeated_sigkill_and_matches_an_uninterrupted_ru
         tmp_left = sorted(set(_tmp_files(killed)) - old_tmp)
         unfinished = [d for d in expected_dirs(killed)
                       if d.is_dir() and not (d / results.RESULT_FILE).exists()]
-        kills.append({"moment": moment, "tmp": tmp_left, "unfinished": unfinished})
+        base = grid.base_checkpoint(killed).parent
+        kills.append({"moment": moment, "tmp": tmp_left, "unfinished": unfinished,
+                      "base_half_published": base.is_dir()
+                      and not (base / results.RESULT_FILE).exists()})
         if moment == "tmp" and not tmp_left:  # renamed before the signal came: try again
             plan.insert(0, "tmp")
         assert not _check_nothing_partial(killed), _check_nothing_partial(killed)
 
     print("kills:", *(f"{k['moment']}: tmp {[t.name for t in k['tmp']]}, "
-                      f"{len(k['unfinished'])} run(s) half done" for k in kills), sep="\n  ")
+                      f"{len(k['unfinished'])} run(s) half done, base half published: "
+                      f"{k['base_half_published']}" for k in kills), sep="\n  ")
     assert len(kills) >= MIN_KILLS, kills
     assert any(k["moment"] == "tmp" and k["tmp"] for k in kills), "no kill landed mid-write"
     assert any(k["unfinished"] for k in kills), "no kill left a run half done"

@@ -84,7 +84,7 @@ def header(loaded: study.Study, results: list[claims.ClaimResult], data: Path,
            f"{counts[study.PENDING]} pending claims await the rest of the grid (rerun "
            "`python replication/claims.py` once its runs are in data/)."),
         f"- **Freeze**: base network config hash `{loaded.base.get('config_hash')}`, trained at "
-        f"commit `{study.freeze_commit(loaded.base)}`; target-case runs of complete lines "
+        f"commit `{study.freeze_commit(loaded.base, data)}`; target-case runs of complete lines "
         f"trained at commit(s) {trained}.",
         "- **Verdicts are whatever the data say**: the simulator, the scenarios and the "
         "hyperparameters were frozen on the base case before the grid ran, the tests and the "

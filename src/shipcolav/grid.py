@@ -8,10 +8,14 @@ come first: seed 0's network is the base network every transfer starts from, sto
 every transfer run).
 
 Resumable: a run whose complete result (``result.json``) already exists with the configuration
-hash the grid expects is skipped, so a killed grid loses at most the runs in flight. A failed run
-is reported and does not stop the others. Backends: joblib's ``loky`` (processes on this machine,
-one run per core, one torch thread each) or ``dask`` (joblib's Dask backend, on a
-``distributed`` cluster: ``--scheduler tcp://HOST:PORT``, or a LocalCluster when none is given).
+hash the grid expects is skipped, so a killed grid loses at most the runs in flight; any other run
+directory (killed mid-run, a damaged file, another hash) is retrained and reported as ``rerun``
+with the reason. A failed run is reported and does not stop the others. Every argument, and a
+base network given with ``--base``, is checked before anything is written or trained.
+
+Backends: joblib's ``loky`` (processes on this machine, one run per core, one torch thread each)
+or ``dask`` (joblib's Dask backend, on a ``distributed`` cluster: ``--scheduler tcp://HOST:PORT``,
+or a LocalCluster when none is given).
 """
 
 from __future__ import annotations

@@ -816,10 +816,10 @@ def read_greedy(path: str | os.PathLike) -> Greedy:
         raise StudyDataError(f"{path} lacks own_path, target_paths or return") from None
 
 
-def freeze_commit(base: Mapping[str, Any]) -> str:
-    """The freeze commit (SPEC): ``base/FREEZE.json``'s, where the grid recorded one, else the
-    commit the base network's config.json says it was trained at."""
-    freeze = paths.PAPER_DATA / "base" / "FREEZE.json"
+def freeze_commit(base: Mapping[str, Any], data_root: str | os.PathLike | None = None) -> str:
+    """The freeze commit (SPEC): ``{data_root}/base/FREEZE.json``'s where one is recorded (the
+    paper's results hold one), else the commit the base network's config.json names."""
+    freeze = Path(data_root or paths.DATA) / "base" / "FREEZE.json"
     if freeze.is_file():
         recorded = json.loads(freeze.read_text(encoding="utf-8")).get("freeze_commit")
         if recorded:
