@@ -182,7 +182,7 @@ def test_a_complete_study_loads_as_seeds_by_episodes(tmp_path):
     assert len(loaded.curves) == len(study.CONFIGURATIONS)
     assert loaded.rewards("case1", "finetune", "3").shape == (2, 4)
     assert loaded.base["config_hash"] == "base00000000"
-    assert study.freeze_commit(loaded.base) == "abc123"
+    assert study.freeze_commit(loaded.base, tmp_path) == "abc123"
 
 
 def test_without_grid_json_the_grid_is_inferred(tmp_path):
