@@ -652,6 +652,23 @@ def run_label(case: str, method: str, level: str, seed: int) -> str:
     return f"{case}/{method}/layers={level}/seed={seed}"
 
 
+def base_config_file(data_root: str | os.PathLike) -> Path:
+    """config.json of the base network the transfer runs under ``data_root`` started from: the
+    grid's own ``{data_root}/base/`` if it has one, else the checkpoint ``grid.json`` names (a
+    quick or smoke profile transfers from the committed data/base/model.pt)."""
+    data_root = Path(data_root)
+    own = data_root / "base" / CONFIG_FILE
+    manifest = data_root / "grid.json"
+    if not own.is_file() and manifest.is_file():
+        try:
+            checkpoint = json.loads(manifest.read_text(encoding="utf-8")).get("base_checkpoint")
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            checkpoint = None
+        if checkpoint:
+            return Path(checkpoint).parent / CONFIG_FILE
+    return own
+
+
 def load_study(data_root: str | os.PathLike = paths.DATA,
                cases: Sequence[str] = TARGET_CASES,
                configurations: Sequence[tuple[str, str]] = CONFIGURATIONS,
@@ -676,7 +693,7 @@ def load_study(data_root: str | os.PathLike = paths.DATA,
     if grid is None:
         grid = read_grid(data_root)
     problems: list[str] = []
-    base_config_path = data_root / "base" / CONFIG_FILE
+    base_config_path = base_config_file(data_root)
     base = _read_config(base_config_path)
     if base is None or "config_hash" not in base:
         problems.append(f"{base_config_path} is missing or unreadable: no base network to check "
@@ -819,7 +836,7 @@ def read_greedy(path: str | os.PathLike) -> Greedy:
 def freeze_commit(base: Mapping[str, Any], data_root: str | os.PathLike | None = None) -> str:
     """The freeze commit (SPEC): ``{data_root}/base/FREEZE.json``'s where one is recorded (the
     paper's results hold one), else the commit the base network's config.json names."""
-    freeze = Path(data_root or paths.DATA) / "base" / "FREEZE.json"
+    freeze = base_config_file(data_root or paths.DATA).parent / "FREEZE.json"
     if freeze.is_file():
         recorded = json.loads(freeze.read_text(encoding="utf-8")).get("freeze_commit")
         if recorded:
