@@ -75,7 +75,8 @@ def main() -> None:
     md.append(f"\nGreedy policy reaches the waypoint for {goals} of {len(rows)} seeds. Uniform "
               f"random policy: {random_mean:.0f}; scripted turn-right policy: {scripted:.0f}.")
     results.atomic_write_text(paths.DATA / "base_learning.md", "\n".join(md) + "\n")
-    print(f"wrote figures/base_learning.png, data/base_learning.csv: {goals}/{len(rows)} goals")
+    print(f"wrote {paths.FIGURES / 'base_learning.png'} and {paths.DATA / 'base_learning.csv'}: "
+          f"{goals}/{len(rows)} greedy goals")
 
 
 if __name__ == "__main__":
