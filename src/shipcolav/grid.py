@@ -57,8 +57,9 @@ PROFILES: dict[str, Profile] = {
         description="the whole grid: 10 seeds x 10 configurations x 4 cases + 10 base runs",
     ),
     "quick": Profile(
-        "quick", seeds=2, episodes=40, base_episodes=40,
-        description="the same pipeline, 2 seeds and 40 episodes: minutes",
+        "quick", seeds=2, episodes=100, base_episodes=100,
+        description="the same pipeline, 2 seeds and 100 episodes (~600 decisions, so about "
+        "300 gradient steps after learning_starts): minutes",
     ),
     "smoke": Profile(
         "smoke", seeds=1, episodes=2, base_episodes=2,
