@@ -189,12 +189,12 @@ class ShipEnv(gym.Env):
                 zone = colreg_zone(math.dist(pose[:2], t[:2]))
                 terms["colregs"] += colregs_reward(self._encounter(i, pose, t, zone), zone, change)
             terms["dist"] += distance_reward(prev_dist, self._distance_to_waypoint())
-            step_dev = deviation_reward(deviation(*pose, wx, wy))
-            terms["dev"] += step_dev
+            terms["dev"] += deviation_reward(deviation(*pose, wx, wy))
             if trace is not None:
+                total = sum(terms.values())
                 trace.append({"time": self.time, "heading": own.heading, "yaw_rate": own.yaw_rate,
-                              "reward": sum(terms.values()) - sum(t["reward"] for t in trace),
-                              **{f"cum_{k}": v for k, v in terms.items()}})
+                              "reward": total - (trace[-1]["cum_total"] if trace else 0.0),
+                              "cum_total": total, **{f"cum_{k}": v for k, v in terms.items()}})
             if event is not None:
                 self.outcome = event
                 break
@@ -207,8 +207,9 @@ class ShipEnv(gym.Env):
 
     def trace_action(self, action: int) -> list[dict[str, float]]:
         """Take ``action`` like ``step`` and return its simulation steps (Fig. 2): per step the
-        time [s], heading [rad], yaw rate [rad/s], that step's reward and the running sum of each
-        of Eq. 12's terms (``cum_goal`` ... ``cum_dev``). Advances this environment."""
+        time [s], heading [rad], yaw rate [rad/s], that step's reward, the running sum of each
+        of Eq. 12's terms (``cum_goal`` ... ``cum_dev``) and of their total (``cum_total``).
+        Advances this environment."""
         trace: list[dict[str, float]] = []
         self._advance(self._checked_action(action), trace)
         return trace
