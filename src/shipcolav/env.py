@@ -100,9 +100,9 @@ class ShipEnv(gym.Env):
                    target: tuple[float, float, float], zone: Zone) -> Encounter:
         """Target ship i's encounter: judged when it first comes within R, kept while it stays
         there, CLEAR once the range opens (see ``shipcolav.colregs``)."""
-        if zone is Zone.SAFE:
+        if zone is Zone.SAFE:  # beyond R no rule applies (Eq. 13): nothing to judge yet
             self._latched[i] = None
-            return encounter_type(pose, target)
+            return Encounter.CLEAR
         if self._latched[i] is None:
             self._latched[i] = encounter_type(pose, target)
         ts = self.case.target_ships[i]
