@@ -2,9 +2,10 @@
 give a reference return that a learned policy should approach.
 
 * ``keep_course``: always Table 1's a4 (0 deg).
-* ``TurnThenReturn(direction, turns)``: ``turns`` full 25 deg turns to starboard (+1) or port (-1)
-  at the start, then hold course until every target ship is past its closest point of approach
-  (range opening), then steer for the waypoint with the action closest to the deviation.
+* ``FirstTurnThenLookahead(first)``: Table 1's action ``first`` at the start (6: 25 deg to
+  starboard, 0: 25 deg to port), then at each decision the action that, previewed on the true
+  simulator, ends nearest the waypoint without a collision two decisions ahead.
+* ``random_policy_returns``: a uniform random policy, the level learning starts from.
 """
 
 from __future__ import annotations
@@ -21,46 +22,6 @@ KEEP = config.KEEP_COURSE_ACTION
 def keep_course(env: ShipEnv) -> int:
     """Always keep course (Table 1's a4)."""
     return KEEP
-
-
-def targets_opening(env: ShipEnv) -> bool:
-    """Whether every target ship's range to the own ship is increasing (past its CPA)."""
-    o = env.own
-    ovx = env.case.own_ship.speed * math.cos(o.heading)
-    ovy = env.case.own_ship.speed * math.sin(o.heading)
-    for ts, (tx, ty, course) in zip(env.case.target_ships, env.targets, strict=True):
-        rvx, rvy = ts.speed * math.cos(course) - ovx, ts.speed * math.sin(course) - ovy
-        if (tx - o.x) * rvx + (ty - o.y) * rvy < 0:
-            return False
-    return True
-
-
-def toward_waypoint(env: ShipEnv) -> int:
-    """The action whose heading change is closest to the deviation from the waypoint bearing."""
-    o, (wx, wy) = env.own, env.case.waypoint
-    dev = (math.atan2(wy - o.y, wx - o.x) - o.heading + math.pi) % (2 * math.pi) - math.pi
-    return min(range(len(ACTIONS)), key=lambda i: abs(ACTIONS[i] - dev))
-
-
-@dataclass
-class TurnThenReturn:
-    """Turn ``turns`` times by 25 deg to ``direction`` (+1 starboard, -1 port), hold until the
-    target ships open, then head for the waypoint."""
-
-    direction: int = 1
-    turns: int = 2
-    _done: int = 0
-    _returning: bool = False
-
-    def __call__(self, env: ShipEnv) -> int:
-        if env.time == 0.0:
-            self._done, self._returning = 0, False
-        if self._done < self.turns:
-            self._done += 1
-            return 6 if self.direction > 0 else 0
-        if not self._returning and targets_opening(env):
-            self._returning = True
-        return toward_waypoint(env) if self._returning else KEEP
 
 
 @dataclass
