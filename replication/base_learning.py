@@ -8,6 +8,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import statistics
 import sys
 
@@ -15,9 +16,19 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from shipcolav import paths, plotting, results, study
+from shipcolav.scenarios import CASES
 from shipcolav.scripted import FirstTurnThenLookahead, random_policy_returns, rollout
 
 RUNS = paths.RUNS / "base" / "baseline" / "layers=0"
+
+
+def first_turn(own_path: list[list[float]]) -> str:
+    """Side of the greedy policy's first manoeuvre: where the first decision took the own ship
+    relative to its start heading (the Imazu own ship starts heading north, x north, y east)."""
+    heading = CASES["base"].own_start[2]
+    (x0, y0), (x1, y1) = own_path[0], own_path[1]
+    lateral = -(x1 - x0) * math.sin(heading) + (y1 - y0) * math.cos(heading)
+    return "starboard" if lateral > 1.0 else "port" if lateral < -1.0 else "straight"
 
 
 def main() -> None:
@@ -36,7 +47,8 @@ def main() -> None:
                      "decisions": int(run.curve["decisions"].sum()),
                      "final_mean_reward": float(study.final_mean(run.curve["reward"][None])[0]),
                      "greedy_outcome": greedy["outcome"], "greedy_return": greedy["return"],
-                     "greedy_decisions": greedy["decisions"]})
+                     "greedy_decisions": greedy["decisions"],
+                     "first_turn": first_turn(greedy["own_path"])})
     lengths = {len(r.curve["reward"]) for r in runs}
     if len(lengths) != 1:
         sys.exit(f"base_learning: runs of different lengths {sorted(lengths)}")
@@ -68,10 +80,9 @@ def main() -> None:
     results.atomic_write_text(paths.DATA / "base_learning.csv", buffer.getvalue())
     goals = sum(r["greedy_outcome"] == "goal" for r in rows)
     md = ["| seed | episodes | decisions | mean reward, last 20 % | greedy outcome | greedy return "
-          "|",
-          "|---|---|---|---|---|---|"]
+          "| first turn |", "|---|---|---|---|---|---|---|"]
     md += [f"| {r['seed']} | {r['episodes']} | {r['decisions']} | {r['final_mean_reward']:.0f} | "
-           f"{r['greedy_outcome']} | {r['greedy_return']:.0f} |" for r in rows]
+           f"{r['greedy_outcome']} | {r['greedy_return']:.0f} | {r['first_turn']} |" for r in rows]
     md.append(f"\nGreedy policy reaches the waypoint for {goals} of {len(rows)} seeds. Uniform "
               f"random policy: {random_mean:.0f}; scripted turn-right policy: {scripted:.0f}.")
     results.atomic_write_text(paths.DATA / "base_learning.md", "\n".join(md) + "\n")

@@ -1,0 +1,44 @@
+"""The learner issue's requirement, checked on the stored base runs: the baseline trained in the
+base case reaches the waypoint without collision under the greedy policy for at least 9 of 10
+seeds, and its learning curve rises from the random policy's level to near the scripted policy's
+return. The README's table is the one replication/base_learning.py wrote."""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+
+from shipcolav import paths, results
+
+REPO = Path(__file__).resolve().parents[1]
+RUNS = paths.PAPER_DATA / "runs" / "base" / "baseline" / "layers=0"
+
+
+def test_at_least_nine_of_ten_base_seeds_reach_the_waypoint_greedily() -> None:
+    outcomes = [json.loads((d / "greedy.json").read_text())["outcome"]
+                for d in sorted(RUNS.glob("seed=*"))]
+    assert len(outcomes) == 10
+    assert sum(o == "goal" for o in outcomes) >= 9, outcomes
+
+
+def test_the_base_learning_curve_rises_from_random_to_near_scripted() -> None:
+    """Random policy: about 53; scripted turn-right policy: 1250 (replication/base_learning.py)."""
+    curves = np.stack([results.load_run(d).curve["reward"] for d in sorted(RUNS.glob("seed=*"))])
+    first, last = curves[:, :40].mean(), curves[:, -80:].mean()
+    assert first < 300
+    assert last > 1000
+
+
+def test_readme_shows_the_stored_base_learning_table() -> None:
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    found = re.search(r"<!-- base_learning:start -->\n(.*?)\n<!-- base_learning:end -->", readme,
+                      re.S)
+    assert found, "README.md lacks the base_learning markers"
+    stored = (paths.PAPER_DATA / "base_learning.md").read_text(encoding="utf-8").strip()
+    assert found.group(1).strip() == stored, "rerun replication/base_learning.py, paste its table"
+    with open(paths.PAPER_DATA / "base_learning.csv", newline="") as f:
+        assert len(list(csv.DictReader(f))) == 10
