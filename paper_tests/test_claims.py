@@ -141,6 +141,8 @@ def test_the_report_script_writes_the_table_and_keeps_the_rest_of_the_report(tmp
     assert text.count(script.MARKERS[0]) == 1 and text.count(script.MARKERS[1]) == 1
     assert "profile **quick**" in text and "2 seeds per configuration" in text
     assert "Not the paper profile" in text and "`abc123`" in text
+    # what the runs cost, read from their result.json (the fake runs record 1 s each)
+    assert "- **Compute**: the " in text and "case1: 20 runs, median 1 s" in text
     with open(data / "claims.csv", newline="", encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == sum(len(c.checks) for c in claims.CLAIMS)

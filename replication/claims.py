@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import csv
 import io
+import statistics
 import sys
 from pathlib import Path
 
@@ -56,6 +57,27 @@ def grid_progress(loaded: study.Study, n_base: int) -> str:
             f"{n_base} of {n_seeds} base-case runs)")
 
 
+def compute_summary(loaded: study.Study) -> str:
+    """What the runs of the complete lines cost, from their result.json: total run time and,
+    per case, the median wall time and decisions of one run ("case1: 100 runs, median 170 s and
+    3,249 decisions")."""
+    per_case: dict[str, list[tuple[float, int]]] = {}
+    for (case, _method, _level), group in loaded.runs.items():
+        per_case.setdefault(case, []).extend(
+            (float(r.result["wall_time_s"]), int(r.result["decisions"])) for r in group)
+    if not per_case:
+        return "no line complete yet"
+    total = sum(seconds for group in per_case.values() for seconds, _ in group)
+    cases = "; ".join(
+        f"{case}: {len(group)} runs, median {statistics.median(s for s, _ in group):.0f} s and "
+        f"{statistics.median(d for _, d in group):,.0f} decisions"
+        for case, group in sorted(per_case.items()))
+    n_runs = sum(len(group) for group in per_case.values())
+    return (f"the {n_runs} target-case runs of complete lines took {total / 3600:.1f} h of run "
+            f"time in all (result.json's wall_time_s, summed; the grid runs several at once); "
+            f"per run, {cases}")
+
+
 def header(loaded: study.Study, results: list[claims.ClaimResult], data: Path,
            n_base: int | None = None) -> str:
     """What the table was computed from and how to read it (``n_base``: finished base-case
@@ -86,6 +108,7 @@ def header(loaded: study.Study, results: list[claims.ClaimResult], data: Path,
         f"- **Freeze**: base network config hash `{loaded.base.get('config_hash')}`, trained at "
         f"commit `{study.freeze_commit(loaded.base, data)}`; target-case runs of complete lines "
         f"trained at commit(s) {trained}.",
+        f"- **Compute**: {compute_summary(loaded)}.",
         "- **Verdicts are whatever the data say**: the simulator, the scenarios and the "
         "hyperparameters were frozen on the base case before the grid ran, the tests and the "
         "equivalence margin below were fixed before any transfer run existed, and nothing was "
