@@ -149,6 +149,11 @@ def test_the_report_script_writes_the_table_and_keeps_the_rest_of_the_report(tmp
     assert {r["claim_id"] for r in rows} == {c.id for c in claims.CLAIMS}
     assert {r["check_verdict"] for r in rows} <= set(study.VERDICTS)
     assert all(r["section"] and r["sentence"] for r in rows)
+    # the header lists every claim under its verdict, in the table's order
+    result_line = next(ln for ln in text.splitlines() if ln.startswith("- **Result**"))
+    for verdict in ("reproduced", "not reproduced", "inconclusive"):
+        ids = list(dict.fromkeys(r["claim_id"] for r in rows if r["claim_verdict"] == verdict))
+        assert (f"; {verdict}: {', '.join(ids)}" in result_line) == bool(ids), verdict
 
 
 def test_the_report_script_strict_names_a_missing_run_and_fails(tmp_path, monkeypatch):

@@ -57,6 +57,12 @@ def grid_progress(loaded: study.Study, n_base: int) -> str:
             f"{n_base} of {n_seeds} base-case runs)")
 
 
+def claims_by_verdict(results: list[claims.ClaimResult]) -> dict[str, list[str]]:
+    """Claim ids per verdict (pending left out), in the table's order."""
+    return {verdict: [r.claim.id for r in results if r.verdict == verdict]
+            for verdict in study.VERDICTS if verdict != study.PENDING}
+
+
 def compute_summary(loaded: study.Study) -> str:
     """What the runs of the complete lines cost, from their result.json: total run time and,
     per case, the median wall time and decisions of one run ("case1: 100 runs, median 170 s and
@@ -115,7 +121,9 @@ def header(loaded: study.Study, results: list[claims.ClaimResult], data: Path,
         "tuned after looking at transfer results.",
         f"- **Result**: {len(results)} claims: {counts['reproduced']} reproduced, "
         f"{counts['not reproduced']} not reproduced, {counts['inconclusive']} inconclusive, "
-        f"{counts[study.PENDING]} pending.",
+        f"{counts[study.PENDING]} pending"
+        + "".join(f"; {verdict}: {', '.join(ids)}"
+                  for verdict, ids in claims_by_verdict(results).items() if ids) + ".",
         "- **Statistics**: one number per seed: `auc` (mean reward over all episodes), "
         "`final_mean` / `initial_mean` (last / first 20 % of episodes), `final_std` (within-run "
         "std over the last 20 %). Differences of means over seeds with Welch's t "
