@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from _fake_study import write_study
+from _fake_study import write_greedy, write_study
 from shipcolav import claims, paths, study
 
 REPO = Path(__file__).resolve().parents[1]
@@ -130,6 +130,8 @@ def test_the_report_script_writes_the_table_and_keeps_the_rest_of_the_report(tmp
                                                                            monkeypatch):
     data = write_study(tmp_path / "data", planted(1.0), seeds=(0, 1), episodes=4,
                        profile="quick")
+    write_greedy(data / "runs/case3/baseline/layers=0/seed=1", [(0, 0)], [[(0, 0)]], "goal")
+    write_greedy(data / "runs/case3/baseline/layers=0/seed=0", [(0, 0)], [[(0, 0)]], "collision")
     report = tmp_path / "REPORT.md"
     report.write_text("# Report\n\nWritten by hand.\n")
     monkeypatch.setattr(paths, "REPORT", report)
@@ -149,6 +151,11 @@ def test_the_report_script_writes_the_table_and_keeps_the_rest_of_the_report(tmp
     assert {r["claim_id"] for r in rows} == {c.id for c in claims.CLAIMS}
     assert {r["check_verdict"] for r in rows} <= set(study.VERDICTS)
     assert all(r["section"] and r["sentence"] for r in rows)
+    # where each line ends: the baseline's case-3 cell counts its one greedy goal of 2 seeds
+    table = text.split("### Where each line ends", 1)[1].split(script.MARKERS[1])[0]
+    baseline_row = next(ln for ln in table.splitlines() if ln.startswith("| baseline |"))
+    assert baseline_row.count("goal 0/2") == 3 and baseline_row.count("goal 1/2") == 1
+    assert table.count("\n| ") == 1 + len(study.CONFIGURATIONS)  # header + one row each
     # the header lists every claim under its verdict, in the table's order
     result_line = next(ln for ln in text.splitlines() if ln.startswith("- **Result**"))
     for verdict in ("reproduced", "not reproduced", "inconclusive"):

@@ -22,11 +22,14 @@ are committed: ``paper_tests/test_claims.py`` checks data/claims.csv against dat
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import io
 import statistics
 import sys
 from pathlib import Path
+
+import numpy as np
 
 from shipcolav import claims, paths, study
 from shipcolav.results import atomic_write_text
@@ -151,6 +154,40 @@ def header(loaded: study.Study, results: list[claims.ClaimResult], data: Path,
     return "\n".join(lines)
 
 
+def outcome_table(loaded: study.Study) -> str:
+    """Where each complete line ends: the mean reward over the last 20 % of episodes (mean and
+    sd over seeds, result.json) and how many seeds' final greedy policy reaches the waypoint
+    (greedy.json); a line still missing runs is "pending"."""
+    cases = sorted({case for case, _, _ in loaded.lines})
+    configurations = list(dict.fromkeys((m, lv) for _, m, lv in loaded.lines))
+    lines = [
+        "### Where each line ends",
+        "",
+        "Mean reward over the last 20 % of episodes (mean ± sd over seeds) and how many seeds' "
+        "final network, run greedily once (greedy.json), reaches the waypoint. Descriptive "
+        "only: the verdicts above come from the checks.",
+        "",
+        "| configuration | " + " | ".join(cases) + " |",
+        "|---|" + "---|" * len(cases),
+    ]
+    for method, level in configurations:
+        cells = []
+        for case in cases:
+            group = loaded.runs.get((case, method, level))
+            if not group:
+                cells.append("pending")
+                continue
+            final = np.array([float(r.result["final_mean_reward"]) for r in group])
+            goals = 0
+            for run in group:
+                with contextlib.suppress(study.StudyDataError):
+                    goals += study.read_greedy(run.path / study.GREEDY_FILE).outcome == "goal"
+            spread = f" ± {final.std(ddof=1):.0f}" if final.size > 1 else ""
+            cells.append(f"{final.mean():.0f}{spread}; goal {goals}/{len(group)}")
+        lines.append(f"| {study.label(method, level)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def update_report(path: Path, section: str) -> None:
     """Put ``section`` between the markers of ``path`` (appended if absent), atomically."""
     begin, end = MARKERS
@@ -183,7 +220,7 @@ def main(argv: list[str] | None = None) -> None:
     n_base = study.base_runs_present(args.data, loaded.grid)
     atomic_write_text(csv_path, csv_text(results))
     update_report(paths.REPORT, header(loaded, results, args.data, n_base) + "\n\n"
-                  + claims.markdown_table(results))
+                  + claims.markdown_table(results) + "\n\n" + outcome_table(loaded))
     counts = claims.summary(results)
     print(f"wrote {csv_path} and {paths.REPORT} from {grid_progress(loaded, n_base)}: "
           + ", ".join(f"{v} {k}" for k, v in counts.items()))
