@@ -79,7 +79,10 @@ def learning_curves(cases: Sequence[str], name: str, argv: list[str] | None = No
                 ax.text(0.02, 0.97, f"runs missing: {absent}", transform=ax.transAxes,
                         ha="left", va="top", fontsize=7, color="tab:red", fontweight="bold")
             if ax.get_legend_handles_labels()[0]:
-                ax.legend(loc="lower right", frameon=False, fontsize=6.5, ncol=2)
+                # where the curves leave room (cases 3-4 end low, cases 1-2 high), on a
+                # translucent box so a line behind it stays readable
+                ax.legend(loc="best", fontsize=6.5, ncol=2, frameon=True, framealpha=0.85,
+                          edgecolor="none")
     for ax in axes[-1]:
         ax.set_xlabel("episode")
     for ax in axes[:, 0]:
