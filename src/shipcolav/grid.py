@@ -254,7 +254,10 @@ def _parallel(specs: list[RunSpec], profile: Profile, out: Path, base: Path, des
     tasks = (joblib.delayed(run_one)(spec, profile, out, base) for spec in specs)
     stream = joblib.Parallel(return_as="generator_unordered")(tasks)
     reports = []
-    with tqdm(total=len(specs), desc=desc, unit="run", disable=not progress) as bar:
+    # miniters=1: after a burst of skipped runs tqdm would otherwise only redraw every few
+    # dozen minutes, once per as many runs as it skipped per redraw
+    with tqdm(total=len(specs), desc=desc, unit="run", disable=not progress,
+              miniters=1) as bar:
         for report in stream:
             reports.append(report)
             bar.update(1)
