@@ -151,10 +151,11 @@ def test_the_report_script_writes_the_table_and_keeps_the_rest_of_the_report(tmp
     assert {r["claim_id"] for r in rows} == {c.id for c in claims.CLAIMS}
     assert {r["check_verdict"] for r in rows} <= set(study.VERDICTS)
     assert all(r["section"] and r["sentence"] for r in rows)
-    # where each line ends: the baseline's case-3 cell counts its one greedy goal of 2 seeds
+    # where each line ends: the baseline's case-3 cell counts its one greedy goal of 2 seeds;
+    # the other cells, whose runs have no greedy.json, say so rather than count 0 goals
     table = text.split("### Where each line ends", 1)[1].split(script.MARKERS[1])[0]
     baseline_row = next(ln for ln in table.splitlines() if ln.startswith("| baseline |"))
-    assert baseline_row.count("goal 0/2") == 3 and baseline_row.count("goal 1/2") == 1
+    assert baseline_row.count("no greedy rollout") == 3 and baseline_row.count("goal 1/2") == 1
     assert table.count("\n| ") == 1 + len(study.CONFIGURATIONS)  # header + one row each
     # the header lists every claim under its verdict, in the table's order
     result_line = next(ln for ln in text.splitlines() if ln.startswith("- **Result**"))

@@ -157,7 +157,7 @@ def header(loaded: study.Study, results: list[claims.ClaimResult], data: Path,
 def outcome_table(loaded: study.Study) -> str:
     """Where each complete line ends: the mean reward over the last 20 % of episodes (mean and
     sd over seeds, result.json) and how many seeds' final greedy policy reaches the waypoint
-    (greedy.json); a line still missing runs is "pending"."""
+    (greedy.json; over the runs that have one); a line still missing runs is "pending"."""
     cases = sorted({case for case, _, _ in loaded.lines})
     configurations = list(dict.fromkeys((m, lv) for _, m, lv in loaded.lines))
     lines = [
@@ -178,12 +178,14 @@ def outcome_table(loaded: study.Study) -> str:
                 cells.append("pending")
                 continue
             final = np.array([float(r.result["final_mean_reward"]) for r in group])
-            goals = 0
-            for run in group:
+            outcomes = []
+            for run in group:  # a run without a readable greedy.json is left out, and said so
                 with contextlib.suppress(study.StudyDataError):
-                    goals += study.read_greedy(run.path / study.GREEDY_FILE).outcome == "goal"
+                    outcomes.append(study.read_greedy(run.path / study.GREEDY_FILE).outcome)
             spread = f" ± {final.std(ddof=1):.0f}" if final.size > 1 else ""
-            cells.append(f"{final.mean():.0f}{spread}; goal {goals}/{len(group)}")
+            greedy = (f"goal {outcomes.count('goal')}/{len(outcomes)}" if outcomes
+                      else "no greedy rollout")
+            cells.append(f"{final.mean():.0f}{spread}; {greedy}")
         lines.append(f"| {study.label(method, level)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

@@ -254,8 +254,8 @@ def _parallel(specs: list[RunSpec], profile: Profile, out: Path, base: Path, des
     tasks = (joblib.delayed(run_one)(spec, profile, out, base) for spec in specs)
     stream = joblib.Parallel(return_as="generator_unordered")(tasks)
     reports = []
-    # miniters=1: after a burst of skipped runs tqdm would otherwise only redraw every few
-    # dozen minutes, once per as many runs as it skipped per redraw
+    # miniters=1: after a resume's burst of skipped runs tqdm's dynamic miniters would redraw
+    # only every ~8 finished runs (~4 minutes of the paper grid)
     with tqdm(total=len(specs), desc=desc, unit="run", disable=not progress,
               miniters=1) as bar:
         for report in stream:
