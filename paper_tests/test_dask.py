@@ -17,7 +17,7 @@ import subprocess
 import pytest
 
 from _grid_runs import differences, expected_dirs, grid_argv, subprocess_env
-from shipcolav import grid
+from shipcolav import grid, results
 
 CASES = ("base", "case1")
 
@@ -50,5 +50,8 @@ def test_the_grid_on_dask_gives_the_runs_of_the_local_backend(tmp_path):
 
     dirs = expected_dirs(local, cases=CASES[1:])
     assert len(dirs) == 11
+    for directory in dirs:  # the smoke profile trains: the runs compared took gradient steps
+        run = results.load_run(directory)
+        assert sum(run.curve["decisions"]) > run.config["learning_starts"], directory
     for other in (own_cluster, scheduler):
         assert differences(local, other, [*dirs, local / "base"]) == [], other

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib
 
 import pytest
 
-import shipcolav.config
 from shipcolav import dqn, transfer
 from shipcolav.dqn import DQNConfig, config_hash, epsilon_at
 
@@ -44,14 +44,45 @@ def test_hash_ignores_the_seed_and_the_checkpoint_path_only():
     assert config_hash(dataclasses.replace(a, base_config_hash="y" * 12)) != config_hash(a)
 
 
-def test_hash_changes_with_the_simulator(monkeypatch):
+@pytest.mark.parametrize(("module", "name", "change"), [
+    ("config", "SIM_DT", lambda v: v / 2),
+    ("dynamics", "SUBSTEPS", lambda v: v + 1),
+    ("env", "SUBSTEPS", lambda v: v + 1),
+    ("dynamics", "MAX_PIECE", lambda v: v / 2),
+    ("config", "COLOUR_TARGET", lambda v: (1, 2, 3)),
+    ("colregs", "_HEAD_ON", lambda v: 2 * v),
+])
+def test_hash_changes_with_every_simulator_constant(monkeypatch, module, name, change):
     cfg = DQNConfig()
     h = config_hash(cfg)
-    constants = list(shipcolav.config.CONSTANTS)
-    i = next(i for i, c in enumerate(constants) if c.name == "SIM_DT")
-    constants[i] = dataclasses.replace(constants[i], value=constants[i].value / 2)
-    monkeypatch.setattr(shipcolav.config, "CONSTANTS", constants)
-    assert config_hash(cfg) != h
+    target = importlib.import_module(f"shipcolav.{module}")
+    monkeypatch.setattr(target, name, change(getattr(target, name)))
+    assert config_hash(cfg) != h, f"{module}.{name}"
+
+
+def test_hash_changes_with_the_case_geometry_but_not_its_description(monkeypatch):
+    from shipcolav import scenarios
+
+    cfg = DQNConfig()
+    h = config_hash(cfg)
+    case4 = scenarios.CASES["case4"]
+    ts1, ts2 = case4.target_ships
+    moved = dataclasses.replace(case4, target_ships=(ts1, dataclasses.replace(ts2, x=-ts2.x)))
+    monkeypatch.setitem(scenarios.CASES, "case4", moved)
+    assert config_hash(cfg) != h, "target ship 2 of case 4 moved to the other side"
+    monkeypatch.setitem(scenarios.CASES, "case4",
+                        dataclasses.replace(case4, description="reworded"))
+    assert config_hash(cfg) == h, "rewording a description is no change of behaviour"
+
+
+def test_hash_omits_a_later_field_only_at_its_reference_value(monkeypatch):
+    from shipcolav import identity
+
+    values = DQNConfig().to_dict()
+    h = identity.config_hash(values)
+    monkeypatch.setitem(identity.HASH_OMITTED_AT, "new_field", "reference")
+    assert identity.config_hash({**values, "new_field": "reference"}) == h
+    assert identity.config_hash({**values, "new_field": "other"}) != h
 
 
 def test_epsilon_decays_linearly_in_episodes_then_stays():

@@ -1,7 +1,15 @@
 """The freeze (SPEC, "The paper's findings"): simulator, scenarios and hyperparameters were frozen
 on the base case before any transfer run. Every stored paper run must still be what the current
-code would make: a change to a constant of ``shipcolav.config`` or a DQN setting changes the
-configuration hash, and this test then names every stored run it would make stale."""
+code would make:
+
+* its identity: a change to any simulator constant (``identity.simulator_constants``: the paper's
+  constants, ``SUBSTEPS``, ``MAX_PIECE``, the case geometry, the frame's colours) or a DQN setting
+  changes the configuration hash, and this test then names every stored run it would make stale;
+* its behaviour: scripted and seeded random episodes in every case give the returns, outcomes,
+  actions and frames recorded in FREEZE.json (``identity.behaviour_fingerprint``), so a changed
+  line of simulator code is caught even where no constant moved.
+
+The learner's behaviour is pinned by the golden replay (``test_golden.py``)."""
 
 from __future__ import annotations
 
@@ -9,7 +17,7 @@ import json
 
 import pytest
 
-from shipcolav import grid, paths, results
+from shipcolav import grid, identity, paths, results
 from shipcolav.dqn import config_hash, prepare_config
 
 FREEZE = paths.PAPER_DATA / "base" / "FREEZE.json"
@@ -25,15 +33,32 @@ def _stored_runs() -> list[grid.RunSpec]:
     return specs
 
 
+def _freeze() -> dict:
+    if not FREEZE.is_file():
+        pytest.fail(f"{FREEZE} is missing: the freeze is committed beside the base network")
+    return json.loads(FREEZE.read_text(encoding="utf-8"))
+
+
 def test_the_freeze_is_recorded_beside_the_base_network() -> None:
-    freeze = json.loads(FREEZE.read_text(encoding="utf-8"))
+    freeze = _freeze()
     base = json.loads((paths.PAPER_DATA / "base" / results.CONFIG_FILE).read_text())
     assert len(freeze["freeze_commit"]) == 40
     assert freeze["base_config_hash"] == base["config_hash"]
+    assert freeze["hash_version"] == identity.HASH_VERSION
+    assert freeze["base_config_hash_v1"] == identity.config_hash_v1(base["config"])
 
 
-@pytest.mark.skipif(not paths.BASE_CHECKPOINT.exists(), reason="no committed base network")
+def test_the_simulator_behaves_as_at_the_freeze() -> None:
+    stored = _freeze()["behaviour_fingerprint"]
+    differences = identity.fingerprint_differences(stored, identity.behaviour_fingerprint())
+    assert not differences, (
+        "the simulator no longer does what it did when the stored runs were made:\n  "
+        + "\n  ".join(differences[:20]))
+
+
 def test_every_stored_run_is_what_the_current_code_would_make() -> None:
+    if not paths.BASE_CHECKPOINT.exists():
+        pytest.fail(f"{paths.BASE_CHECKPOINT} is missing: the base network is committed")
     profile = grid.PROFILES["paper"]
     stale = []
     specs = _stored_runs()

@@ -9,7 +9,10 @@
   this process) and with two (loky worker processes) give the same curve.csv, model.pt tensors and
   greedy.json, for a baseline and for transfers from the same base network.
 
-The limits (other CPU models, torch versions or thread counts) are in paper_tests/RELIABILITY.md.
+Both use profiles that take gradient steps (``smoke`` learns from the 5th decision on), so an
+interrupted run is compared with an uninterrupted one after real learning. Bit-identity holds on
+one machine and torch build with one thread per run; other CPU models, torch versions or thread
+counts may round differently, which no test here can see.
 """
 
 from __future__ import annotations
@@ -189,8 +192,9 @@ def test_the_grid_resumes_after_repeated_sigkill_and_matches_an_uninterrupted_ru
         assert str(directory.relative_to(killed / "runs")) in rerun, (directory, rerun)
 
     dirs = expected_dirs(killed)
-    for directory in dirs:
-        results.load_run(directory)  # complete and consistent, or raises naming it
+    for directory in dirs:  # complete and consistent (or raises naming it), and it trained
+        run = results.load_run(directory)
+        assert sum(run.curve["decisions"]) > run.config["learning_starts"], directory
     assert not _tmp_files(killed)
     assert not _check_nothing_partial(killed)
     assert differences(killed, reference, [*dirs, killed / "base"]) == []
@@ -198,9 +202,10 @@ def test_the_grid_resumes_after_repeated_sigkill_and_matches_an_uninterrupted_ru
 
 # --- Determinism across execution modes -----------------------------------------------------------
 
-# The base run is long enough for gradient steps (learning_starts = 300 decisions) and target
-# syncs; the transfer runs start from its trained layers and are kept short.
-DETERMINISM = grid.Profile("determinism", seeds=1, episodes=3, base_episodes=60,
+# Every run takes gradient steps (learning from the 9th decision on); the transfer runs start from
+# the base run's trained layers, and feature extraction must keep them through its own steps.
+DETERMINISM = grid.Profile("determinism", seeds=1, episodes=4, base_episodes=12,
+                           learning_starts=8,
                            description="test only: three configurations, gradient steps included")
 DETERMINISM_CONFIGURATIONS = (("baseline", "0"), ("finetune", "2"), ("feature_extraction", "3"))
 
@@ -234,8 +239,9 @@ def test_one_configuration_and_seed_give_one_result_alone_or_in_the_grid(tmp_pat
             grid.publish_base(small_grid, alone)
 
     dirs = [results.run_dir(alone, s.case, s.method, s.level, s.seed) for s in specs]
-    base_run = results.load_run(dirs[0])  # it took gradient steps and synced its target network
-    assert sum(base_run.curve["decisions"]) > base_run.config["learning_starts"] + 10
+    for directory in dirs:  # every run took gradient steps
+        run = results.load_run(directory)
+        assert sum(run.curve["decisions"]) > run.config["learning_starts"] + 5, directory
     for jobs in (1, 2):
         assert differences(alone, tmp_path / f"jobs{jobs}", dirs) == [], jobs
     # Feature extraction kept the trained base network's first three layers, bit for bit.

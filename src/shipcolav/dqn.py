@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import hashlib
-import json
 import os
 import sys
 import time
@@ -31,8 +29,7 @@ import torch.nn.functional as F
 from torch import nn
 
 import shipcolav
-import shipcolav.config
-from shipcolav import results, transfer
+from shipcolav import identity, results, transfer
 from shipcolav.network import N_ACTIONS
 from shipcolav.replay import Batch, ReplayBuffer
 
@@ -151,26 +148,13 @@ class DQNConfig:
         return cls(**values)
 
 
-HASH_EXCLUDED = ("seed", "checkpoint")
-"""Left out of ``config_hash``: all seeds of one configuration share it, and the base checkpoint
-counts by its own hash (``base_config_hash``), not by where its file lies."""
-
-
-def simulator_constants() -> list[tuple[str, str]]:
-    """(name, repr(value)) of every constant in ``shipcolav.config``: the simulator's identity."""
-    return [(c.name, repr(c.value)) for c in shipcolav.config.CONSTANTS]
+HASH_EXCLUDED = identity.HASH_EXCLUDED
 
 
 def config_hash(cfg: DQNConfig) -> str:
-    """First 12 hex digits of sha256 over the canonical JSON of ``cfg`` (less ``HASH_EXCLUDED``)
-    and of the simulator's constants, so that changing either changes the hash."""
-    payload = {
-        "hash_version": 1,
-        "dqn": {k: v for k, v in cfg.to_dict().items() if k not in HASH_EXCLUDED},
-        "simulator": simulator_constants(),
-    }
-    canonical = json.dumps(payload, sort_keys=True, separators=(",", ":"), allow_nan=False)
-    return hashlib.sha256(canonical.encode("utf-8")).hexdigest()[:12]
+    """The run identity of ``cfg``: ``identity.config_hash`` of its fields and of every simulator
+    constant (seed and checkpoint path left out), so changing either changes the hash."""
+    return identity.config_hash(cfg.to_dict())
 
 
 def prepare_config(cfg: DQNConfig) -> DQNConfig:
@@ -212,6 +196,28 @@ def make_optimizer(params: list[nn.Parameter], cfg: DQNConfig) -> torch.optim.Op
         except (RuntimeError, TypeError, ValueError):
             pass  # a torch build without fused CPU Adam: the plain one computes the same update
     return torch.optim.Adam(params, lr=cfg.learning_rate)
+
+
+def choose_action(q_network: nn.Module, obs: np.ndarray, epsilon: float,
+                  rng: np.random.Generator, obs_tensor: torch.Tensor | None = None) -> int:
+    """Epsilon-greedy (Mnih et al. 2015): with probability ``epsilon`` a uniform random action
+    of Table 1, otherwise argmax_a Q(obs, a). Draws one uniform number from ``rng`` per call,
+    and one more for a random action, so a run's exploration is reproducible from its seed.
+
+    Args:
+        q_network: the online network (called only for a greedy choice).
+        obs: one frame, (84, 84, 3) uint8.
+        epsilon: exploration rate in [0, 1].
+        rng: the run's exploration stream.
+        obs_tensor: an optional reusable (1, 84, 84, 3) uint8 buffer for the network's input.
+    """
+    if rng.random() < epsilon:
+        return int(rng.integers(N_ACTIONS))
+    if obs_tensor is None:
+        obs_tensor = torch.empty((1, *obs.shape), dtype=torch.uint8)
+    obs_tensor.numpy()[0] = obs
+    with torch.no_grad():
+        return int(q_network(obs_tensor).argmax(dim=1))
 
 
 def td_update(
@@ -305,12 +311,7 @@ def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True) -> 
         decisions = sim_steps = colreg_penalties = 0
         terminated = truncated = False
         while not (terminated or truncated):
-            if action_rng.random() < epsilon:
-                action = int(action_rng.integers(N_ACTIONS))
-            else:
-                obs_tensor.numpy()[0] = obs
-                with torch.no_grad():
-                    action = int(q_network(obs_tensor).argmax(dim=1))
+            action = choose_action(q_network, obs, epsilon, action_rng, obs_tensor)
             next_obs, reward, terminated, truncated, info = env.step(action)
             # A time-limit truncation is not terminal: s' still has a value to bootstrap from.
             replay.add(obs, action, reward, next_obs, terminated)

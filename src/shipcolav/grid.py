@@ -49,6 +49,9 @@ class Profile:
     episodes: int
     base_episodes: int
     description: str
+    learning_starts: int | None = None
+    """Decisions before the first gradient step; None keeps ``DQNConfig``'s (the paper's 300). A
+    profile whose runs are too short to reach 300 sets a smaller one, so that it still trains."""
 
 
 PROFILES: dict[str, Profile] = {
@@ -62,8 +65,9 @@ PROFILES: dict[str, Profile] = {
         "300 gradient steps after learning_starts): minutes",
     ),
     "smoke": Profile(
-        "smoke", seeds=1, episodes=2, base_episodes=2,
-        description="CI's end-to-end check: 1 seed, 2 episodes per run",
+        "smoke", seeds=1, episodes=2, base_episodes=2, learning_starts=4,
+        description="CI's end-to-end check: 1 seed, 2 episodes per run (about 10 decisions), "
+        "learning from the 5th decision on so that every run takes gradient steps",
     ),
 }
 
@@ -117,13 +121,15 @@ def make_config(spec: RunSpec, profile: Profile, base: Path) -> Any:
     """The DQNConfig of ``spec``; transfer runs start from the base network at ``base``."""
     from shipcolav.dqn import DQNConfig
 
+    schedule = {} if profile.learning_starts is None else {
+        "learning_starts": profile.learning_starts}
     if spec.case == "base":
-        return DQNConfig(case="base", seed=spec.seed, episodes=profile.base_episodes)
+        return DQNConfig(case="base", seed=spec.seed, episodes=profile.base_episodes, **schedule)
     transfer_run = spec.method != "baseline"
     return DQNConfig(
         case=spec.case, method=spec.method, level=spec.level, seed=spec.seed,
         episodes=profile.episodes,
-        checkpoint=str(base) if transfer_run else None,
+        checkpoint=str(base) if transfer_run else None, **schedule,
     )
 
 

@@ -1,0 +1,50 @@
+"""The golden replay: base seed 0 retrained by the code on main is the committed run, bit for bit.
+
+This is the test that catches any behavioural drift of the environment, the reward, the renderer,
+the network or the learner: the committed ``data/base/curve.csv`` (every episode's reward,
+decisions, outcome and COLREG terms) and ``data/base/model.pt`` (the network every transfer run
+starts from) must come out of ``dqn.train`` identical, byte for byte. It must pass before and after
+any refactor; a change of behaviour is made on purpose, as a new reading (SPEC, "Readings").
+
+About 70 s on one core (2,102 decisions, ~1,800 gradient steps), hence ``slow``; CI runs it.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+
+from shipcolav import dqn, paths, results
+
+BASE = paths.PAPER_DATA / "base"
+
+
+@pytest.mark.slow
+def test_retraining_base_seed_0_gives_the_committed_curve_and_network(tmp_path) -> None:
+    for name in (results.CONFIG_FILE, results.CURVE_FILE, results.MODEL_FILE):
+        if not (BASE / name).is_file():
+            pytest.fail(f"{BASE / name} is missing: the golden replay needs the committed base run")
+    stored = json.loads((BASE / results.CONFIG_FILE).read_text(encoding="utf-8"))
+    cfg = dqn.DQNConfig.from_dict(stored["config"])
+    assert dqn.config_hash(cfg) == stored["config_hash"], (
+        "the code's configuration hash for the base run differs from the committed one: a "
+        "constant or a setting changed")
+    run = dqn.train(cfg, tmp_path, progress=False)
+
+    new_curve = (run / results.CURVE_FILE).read_bytes().splitlines()
+    old_curve = (BASE / results.CURVE_FILE).read_bytes().splitlines()
+    first = next((i for i, (a, b) in enumerate(zip(new_curve, old_curve, strict=False)) if a != b),
+                 None)
+    assert first is None and len(new_curve) == len(old_curve), (
+        f"curve.csv drifted; first differing line {first}:\n  committed {old_curve[first]!r}\n"
+        f"  retrained {new_curve[first]!r}" if first is not None else
+        f"curve.csv has {len(new_curve)} lines, the committed one {len(old_curve)}")
+
+    new = torch.load(run / results.MODEL_FILE, weights_only=True)
+    old = torch.load(BASE / results.MODEL_FILE, weights_only=True)
+    moved = [k for k in old["state_dict"] if not torch.equal(new["state_dict"][k],
+                                                             old["state_dict"][k])]
+    assert not moved, f"model.pt drifted in {moved}"
+    assert (run / results.MODEL_FILE).read_bytes() == (BASE / results.MODEL_FILE).read_bytes()

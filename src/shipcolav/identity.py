@@ -1,0 +1,299 @@
+"""What makes a run what it is: the configuration hash and the simulator's behavioural fingerprint.
+
+A stored run is reused only while the code would make the same run again, so its identity must
+cover everything that can change its behaviour:
+
+* ``config_hash``: sha256 over the run's configuration (``dqn.DQNConfig`` as a dict, less the seed
+  and the checkpoint path) and over ``simulator_constants()``, every module-level constant of the
+  simulator's modules (``config``, ``dynamics``, ``colregs``, ``reward``, ``scenarios``, ``render``,
+  ``env``): the paper's constants of ``config.CONSTANTS``, the integrator's ``SUBSTEPS`` and
+  ``MAX_PIECE``, the case geometry of ``scenarios.CASES``, the colours and sizes of the frame.
+* ``behaviour_fingerprint``: what the simulator *does*, which no list of constants can cover (a
+  changed line of code): the return, outcome and decisions of scripted and seeded random episodes
+  in every case, and a digest of every frame they show the network. It is stored with the freeze
+  (``data/base/FREEZE.json``) and checked by ``paper_tests/test_freeze.py``; the learner's own
+  drift is caught by the golden replay (``paper_tests/test_golden.py``).
+
+Hash versions: version 1 (until 2026-12) hashed ``config.CONSTANTS`` only, so ``SUBSTEPS`` or the
+case geometry could change without changing any run's identity; version 2 hashes every constant
+above. The stored runs were re-keyed once from version 1 to 2 by ``python -m shipcolav.identity
+rekey`` (their version-1 hash is kept as ``config_hash_v1``), which is valid because none of the
+constants added in version 2 changed between the freeze commit and the re-keying (checked there
+against the golden replay and the fingerprint).
+
+This module imports no learner (no torch): hashing a configuration needs only its dict.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import importlib
+import json
+import math
+import types
+from collections.abc import Mapping
+from typing import Any
+
+HASH_VERSION = 2
+
+SIMULATOR_MODULES = ("config", "dynamics", "colregs", "reward", "scenarios", "render", "env")
+"""The modules whose constants define the simulator (STYLE's layers up to env/render)."""
+
+HASH_EXCLUDED = ("seed", "checkpoint")
+"""Left out of ``config_hash``: all seeds of one configuration share it, and the base checkpoint
+counts by its own hash (``base_config_hash``), not by where its file lies."""
+
+HASH_OMITTED_AT: dict[str, Any] = {}
+"""Configuration fields added after the reference runs were made, each with the value that
+reproduces the reference: at that value the field is left out of the hash, so adding the field
+keeps every stored run's identity, and any other value changes it."""
+
+
+DOCUMENTATION_FIELDS = ("description", "note", "source", "unit", "name")
+"""Fields of a constant's dataclass that document it and change no behaviour: left out of its
+canonical form, so rewording a case's description does not re-key the stored runs."""
+
+SKIPPED = ("config.CONSTANTS",)
+"""The table of ``config``'s constants with their documentation; its values are hashed one by one
+under their own names."""
+
+
+def _is_constant(name: str, value: Any) -> bool:
+    bare = name.lstrip("_")
+    if not bare or not bare[0].isalpha() or bare.upper() != bare:
+        return False
+    return not isinstance(value, (types.ModuleType, types.FunctionType, type))
+
+
+def _canonical(value: Any) -> str:
+    """A behaviour-only text of ``value``: repr, with dataclasses as their non-documentation
+    fields (recursively, also inside tuples, lists and dicts)."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        fields = ", ".join(f"{f.name}={_canonical(getattr(value, f.name))}"
+                           for f in dataclasses.fields(value) if f.name not in DOCUMENTATION_FIELDS)
+        return f"{type(value).__name__}({fields})"
+    if isinstance(value, (tuple, list)):
+        inner = ", ".join(_canonical(v) for v in value)
+        return f"({inner})" if isinstance(value, tuple) else f"[{inner}]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k!r}: {_canonical(v)}" for k, v in value.items()) + "}"
+    return repr(value)
+
+
+def simulator_constants() -> list[tuple[str, str]]:
+    """(``module.NAME``, repr(value)) of every constant of ``SIMULATOR_MODULES``, sorted: the
+    simulator's identity. A constant imported from another module counts where it is defined
+    and where it is used (the same value twice, harmless)."""
+    constants = []
+    for module_name in SIMULATOR_MODULES:
+        module = importlib.import_module(f"shipcolav.{module_name}")
+        for name, value in vars(module).items():
+            qualified = f"{module_name}.{name}"
+            if _is_constant(name, value) and qualified not in SKIPPED:
+                constants.append((qualified, _canonical(value)))
+    return sorted(constants)
+
+
+def config_hash(config: Mapping[str, Any]) -> str:
+    """First 12 hex digits of sha256 over the canonical JSON of ``config`` (a ``DQNConfig`` as a
+    dict, less ``HASH_EXCLUDED``, less the fields of ``HASH_OMITTED_AT`` at their reference value)
+    and of ``simulator_constants()``: changing any of them changes the hash."""
+    dqn = {k: v for k, v in config.items()
+           if k not in HASH_EXCLUDED and not (k in HASH_OMITTED_AT and v == HASH_OMITTED_AT[k])}
+    payload = {"hash_version": HASH_VERSION, "dqn": dqn, "simulator": simulator_constants()}
+    canonical = json.dumps(payload, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(canonical.encode("utf-8")).hexdigest()[:12]
+
+
+def config_hash_v1(config: Mapping[str, Any]) -> str:
+    """The version-1 hash (``config.CONSTANTS`` only), as the stored runs were first keyed; used
+    by ``rekey`` to check that a stored run is the configuration it claims to be."""
+    from shipcolav import config as constants
+
+    payload = {
+        "hash_version": 1,
+        "dqn": {k: v for k, v in config.items() if k not in HASH_EXCLUDED},
+        "simulator": [(c.name, repr(c.value)) for c in constants.CONSTANTS],
+    }
+    canonical = json.dumps(payload, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(canonical.encode("utf-8")).hexdigest()[:12]
+
+
+# --- The behavioural fingerprint ---------------------------------------------------------------
+
+FINGERPRINT_RANDOM_SEEDS = (0, 1, 2)
+"""Seeds of the uniform random episodes of the fingerprint, per case."""
+
+FINGERPRINT_DIGITS = 6
+"""Returns are stored rounded to this many decimals and compared within 10**-digits: exact on one
+machine, and safe against a last-bit difference of libm on another."""
+
+
+def _episode(env: Any, choose: Any) -> dict[str, Any]:
+    """One episode of ``choose(env) -> action`` from ``env`` just reset: return, its COLREG part
+    (Eq. 13), outcome, decisions, actions, and a digest of every observation the network sees."""
+    obs = env._observation()
+    frames = hashlib.sha256(obs.tobytes())
+    total, colregs, decisions, actions = 0.0, 0.0, 0, []
+    while True:
+        action = int(choose(env))
+        obs, reward, terminated, truncated, info = env.step(action)
+        frames.update(obs.tobytes())
+        actions.append(action)
+        total += float(reward)
+        colregs += float(info["reward_terms"]["colregs"])
+        decisions += 1
+        if terminated or truncated:
+            return {"return": round(total, FINGERPRINT_DIGITS),
+                    "colregs_reward": round(colregs, FINGERPRINT_DIGITS),
+                    "outcome": info["outcome"], "decisions": decisions,
+                    "actions": "".join(map(str, actions)),
+                    "frames_sha256": frames.hexdigest()[:16]}
+
+
+def _uniform(rng: Any) -> Any:
+    """A policy of uniform random actions of Table 1 drawn from ``rng``."""
+    from shipcolav.env import ACTIONS
+
+    return lambda _env: int(rng.integers(len(ACTIONS)))
+
+
+def behaviour_fingerprint() -> dict[str, dict[str, dict[str, Any]]]:
+    """Per case, per episode name: what the simulator does (``_episode``'s summary).
+
+    Episodes: ``keep_course``, ``turn_right`` / ``turn_left`` (25 deg to starboard / port first,
+    then the look-ahead of ``scripted.FirstTurnThenLookahead``) and ``random_{s}`` (uniform random
+    actions from ``numpy.random.default_rng(s)``). About 10 s for all five cases.
+    """
+    import numpy as np
+
+    from shipcolav import scripted
+    from shipcolav.env import ACTIONS, ShipEnv
+    from shipcolav.scenarios import CASES
+
+    policies: dict[str, Any] = {
+        "keep_course": scripted.keep_course,
+        "turn_right": scripted.FirstTurnThenLookahead(len(ACTIONS) - 1),
+        "turn_left": scripted.FirstTurnThenLookahead(0),
+    }
+    fingerprint: dict[str, dict[str, dict[str, Any]]] = {}
+    for case in CASES:
+        env = ShipEnv(case)
+        episodes = {}
+        for name, policy in policies.items():
+            env.reset(seed=0)
+            episodes[name] = _episode(env, policy)
+        for seed in FINGERPRINT_RANDOM_SEEDS:
+            env.reset(seed=seed)
+            episodes[f"random_{seed}"] = _episode(env, _uniform(np.random.default_rng(seed)))
+        env.close()
+        fingerprint[case] = episodes
+    return fingerprint
+
+
+def fingerprint_differences(stored: Mapping[str, Any], current: Mapping[str, Any]) -> list[str]:
+    """Where two fingerprints disagree, one line each ("case2 turn_right: outcome goal ->
+    collision"); empty when they agree (returns within ``FINGERPRINT_DIGITS``)."""
+    tolerance = 10.0 ** -FINGERPRINT_DIGITS
+    lines = []
+    for case in sorted(set(stored) | set(current)):
+        if case not in stored or case not in current:
+            lines.append(f"{case}: only in the {'current' if case in current else 'stored'} one")
+            continue
+        for name in sorted(set(stored[case]) | set(current[case])):
+            a, b = stored[case].get(name), current[case].get(name)
+            if a is None or b is None:
+                lines.append(f"{case} {name}: only in the {'current' if a is None else 'stored'}")
+                continue
+            for key in sorted(set(a) | set(b)):
+                x, y = a.get(key), b.get(key)
+                same = (math.isclose(x, y, rel_tol=0.0, abs_tol=tolerance)
+                        if isinstance(x, float) and isinstance(y, float) else x == y)
+                if not same:
+                    lines.append(f"{case} {name}: {key} {x!r} -> {y!r}")
+    return lines
+
+
+# --- Re-keying the stored runs from hash version 1 to 2 (done once, 2026-12-16) ---------------
+
+
+def _rekeyed(record: dict[str, Any], old: str, new: str, where: str) -> dict[str, Any]:
+    if record.get("config_hash") != old:
+        raise ValueError(f"{where}: config_hash {record.get('config_hash')!r}, expected {old!r}")
+    keyed = {}
+    for key, value in record.items():  # keep the key order; the v1 hash goes right after
+        keyed[key] = new if key == "config_hash" else value
+        if key == "config_hash":
+            keyed["config_hash_v1"] = old
+    return keyed
+
+
+def rekey(data: Any) -> int:
+    """Re-key every stored run under ``data`` (``base/`` and ``runs/``) from hash version 1 to 2.
+
+    Each run's stored hash must be the version-1 hash of its stored configuration (refused,
+    naming the file, otherwise). A transfer run's ``base_config_hash`` is re-keyed with its base,
+    so its own hash follows. config.json and result.json keep every other field (the provenance
+    of the code that trained them) and gain ``config_hash_v1``; ``base/model.pt`` is rewritten
+    with the same tensors and the new hash; FREEZE.json records both base hashes and the
+    behavioural fingerprint. Returns the number of runs re-keyed.
+    """
+    import json as json_module
+    from pathlib import Path
+
+    from shipcolav import results
+
+    root = Path(data)
+
+    def read(path: Path) -> dict[str, Any]:
+        return json_module.loads(path.read_text(encoding="utf-8"))
+
+    base_config = read(root / "base" / results.CONFIG_FILE)
+    old_base = config_hash_v1(base_config["config"])
+    if old_base != base_config["config_hash"]:
+        raise ValueError(f"{root}/base: stored hash {base_config['config_hash']} is not the v1 "
+                         f"hash {old_base} of its configuration")
+    new_base = config_hash(base_config["config"])
+    run_dirs = sorted(p.parent for p in root.glob("runs/*/*/layers=*/seed=*/config.json"))
+    n = 0
+    for directory in [root / "base", *run_dirs]:
+        stored = read(directory / results.CONFIG_FILE)
+        old = config_hash_v1(stored["config"])
+        if old != stored["config_hash"]:
+            raise ValueError(f"{directory}: stored hash {stored['config_hash']} is not the v1 "
+                             f"hash {old} of its configuration")
+        config = dict(stored["config"])
+        if config.get("base_config_hash") is not None:
+            if config["base_config_hash"] != old_base:
+                raise ValueError(f"{directory}: transfers from base {config['base_config_hash']},"
+                                 f" not from {old_base}")
+            config["base_config_hash"] = new_base
+        new = config_hash(config)
+        updated = _rekeyed({**stored, "config": config}, old, new, str(directory))
+        result_path = directory / results.RESULT_FILE
+        if result_path.exists():
+            results.write_json(result_path, _rekeyed(read(result_path), old, new, str(result_path)))
+        results.write_json(directory / results.CONFIG_FILE, updated)
+        n += 1
+    import torch
+
+    model = root / "base" / results.MODEL_FILE
+    checkpoint = torch.load(model, map_location="cpu", weights_only=True)
+    if checkpoint["config_hash"] != old_base:
+        raise ValueError(f"{model}: config_hash {checkpoint['config_hash']}, expected {old_base}")
+    results.write_checkpoint(model, checkpoint["state_dict"], checkpoint["config"], new_base)
+    freeze_path = root / "base" / "FREEZE.json"
+    freeze = read(freeze_path)
+    freeze.update({"base_config_hash": new_base, "base_config_hash_v1": old_base,
+                   "hash_version": HASH_VERSION, "behaviour_fingerprint": behaviour_fingerprint()})
+    results.write_json(freeze_path, freeze)
+    return n
+
+
+if __name__ == "__main__":
+    import sys
+
+    if len(sys.argv) != 3 or sys.argv[1] != "rekey":
+        sys.exit("usage: python -m shipcolav.identity rekey DATA")
+    print(f"re-keyed {rekey(sys.argv[2])} runs under {sys.argv[2]} to hash version {HASH_VERSION}")
