@@ -39,7 +39,8 @@ LEVELS: list[tuple[str, ...]] = [
     ("dynamics",),
     ("colregs", "reward"),
     ("scenarios",),
-    ("env", "render", "scripted"),
+    ("env", "render", "scripted", "identity"),
+    ("rollout", "watch"),  # clients of the environment: episodes replayed, and the viewer
     ("network",),
     ("transfer",),
     ("replay", "dqn"),
