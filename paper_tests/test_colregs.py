@@ -30,6 +30,7 @@ from shipcolav.colregs import (
     range_opening,
     relative_bearing,
 )
+from shipcolav.env import ShipEnv
 
 OWN = (0.0, 0.0, 0.0)
 D = 5000.0  # m, between the ships
@@ -254,3 +255,27 @@ def test_range_opening_along_a_straight_crossing() -> None:
     assert flags[0] is False and flags[-1] is True and switches == 1
     # CPA: p(t) = (6000 - 15 t, 6000 - 15 t): closest at t = 400 s
     assert flags[39] is False and flags[41] is True
+
+
+# --- The encounter is latched when the target ship enters R ---------------------------------------
+
+
+def test_an_encounter_is_judged_once_when_the_target_enters_r_and_kept():
+    """§4.2.2: the rule that applies is fixed when the target ship comes within R; turning away
+    afterwards (which moves the target to the other bow) must not re-judge it, or a give-way ship
+    could escape its duty by turning to port."""
+    target = (8000.0, 2000.0, 1.5 * math.pi)  # 8 km north, 2 km east, heading west
+    at_entry = (0.0, 0.0, 0.0)  # heading north: target 14 deg on the starboard bow
+    after_turn = (0.0, 0.0, math.radians(60.0))  # turned to port of it: target now on the port bow
+    assert encounter_type(at_entry, target) is Encounter.GIVE_WAY
+    assert encounter_type(after_turn, target) is Encounter.STAND_ON  # a fresh judgement differs
+    env = ShipEnv("base")
+    env.reset(seed=0)
+    env._latched = [None]
+    assert env._encounter(0, at_entry, target, Zone.COLREG) is Encounter.GIVE_WAY
+    assert env._encounter(0, after_turn, target, Zone.COLREG) is Encounter.GIVE_WAY
+    assert env._encounter(0, after_turn, target, Zone.MANDATORY) is Encounter.GIVE_WAY
+    # Leaving R forgets it; the next entry judges afresh.
+    assert env._encounter(0, after_turn, target, Zone.SAFE) is Encounter.CLEAR
+    assert env._encounter(0, after_turn, target, Zone.COLREG) is Encounter.STAND_ON
+    env.close()
