@@ -58,6 +58,22 @@ def solve_ivp_rate(steps: int = 300) -> float:
     return steps / (time.perf_counter() - t0)
 
 
+def frame_ms(draws: int = 200) -> float:
+    """Milliseconds per 84 x 84 frame of the observation renderer, one target ship in view (was a
+    timed test in paper_tests/test_render.py; speed belongs here)."""
+    from shipcolav.render import Renderer
+
+    renderer = Renderer(config.OBS_SIZE)
+    state = ((0.0, 0.0, 0.0), [(-3 * config.NM, 3 * config.NM, 4.7)], (6 * config.NM, 0.0))
+    renderer.draw(*state)  # the first draw initialises pygame
+    t0 = time.perf_counter()
+    for _ in range(draws):
+        renderer.draw(*state)
+    wall = time.perf_counter() - t0
+    renderer.close()
+    return 1e3 * wall / draws
+
+
 def run(quick: bool = False) -> list[dict[str, object]]:
     """Every simulator figure as rows (name, value, unit, target, met), medians over REPEATS
     (over QUICK's smaller sizes with ``quick``)."""
@@ -79,6 +95,10 @@ def run(quick: bool = False) -> list[dict[str, object]]:
                      "target": "", "met": None})
     rows.append({"name": "sim/solve_ivp/sim_steps_per_s", "value": ref, "unit": "1/s",
                  "target": "reference", "met": None})
+    frame = statistics.median(frame_ms(50 if quick else 200) for _ in range(repeats))
+    rows.append({"name": "sim/render/ms_per_frame", "value": frame, "unit": "ms",
+                 "target": "<= 0.5", "met": frame <= 0.5,
+                 "note": "84 x 84 observation, one target ship; small beside a training step"})
     return rows
 
 

@@ -42,3 +42,18 @@ def test_readme_shows_the_stored_base_learning_table() -> None:
     assert found.group(1).strip() == stored, "rerun replication/base_learning.py, paste its table"
     with open(paths.PAPER_DATA / "base_learning.csv", newline="") as f:
         assert len(list(csv.DictReader(f))) == 10
+
+
+def test_the_stored_greedy_rollout_is_the_committed_base_network_s() -> None:
+    """data/base/greedy.json is what data/base/model.pt does greedily (0.1 s): a replaced network
+    or a stale rollout fails here, not in a figure."""
+    from shipcolav.evaluate import evaluate
+
+    base = paths.PAPER_DATA / "base"
+    stored = json.loads((base / "greedy.json").read_text(encoding="utf-8"))
+    rollout = evaluate(base / results.MODEL_FILE, "base", episodes=1)["rollouts"][0]
+    assert (rollout["outcome"], rollout["decisions"], rollout["sim_steps"]) == (
+        stored["outcome"], stored["decisions"], stored["sim_steps"])
+    assert rollout["return"] == stored["return"]
+    assert rollout["own_ship"] == stored["own_path"]
+    assert rollout["target_ships"] == stored["target_paths"]

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import importlib.util
+import math
 from pathlib import Path
 
 import numpy as np
@@ -273,36 +274,63 @@ def test_the_report_script_writes_a_partial_grid_and_says_so(tmp_path, monkeypat
 # --- The stored table against the stored runs -----------------------------------------------------
 
 
-def read_verdicts(path: Path) -> dict[tuple[str, str], tuple[str, str]]:
-    with open(path, newline="", encoding="utf-8") as f:
-        return {(r["claim_id"], r["check"]): (r["check_verdict"], r["claim_verdict"])
-                for r in csv.DictReader(f)}
+def _same_cell(stored: str, recomputed: object) -> bool:
+    """A CSV cell as stored against its recomputed value: numbers within 1e-9 (relative), so a
+    last-bit difference of another CPU's libm passes and any real change fails; text exactly."""
+    text = "" if recomputed is None else str(recomputed)
+    if isinstance(recomputed, (int, float)) and not isinstance(recomputed, bool) and stored:
+        try:
+            return math.isclose(float(stored), float(recomputed), rel_tol=1e-9, abs_tol=1e-9)
+        except ValueError:
+            return False
+    return stored == text
 
 
-def test_the_stored_claims_table_matches_the_stored_runs():
-    """data/claims.csv holds the verdicts of the finished runs in data/runs, whatever part of the
-    grid that is; runs still training (no result.json) are missing, as replication/claims.py
-    counts them."""
+def test_the_stored_claims_table_matches_the_stored_runs_number_for_number():
+    """data/claims.csv holds exactly what the stored runs give: every estimate, interval,
+    p-value, value and verdict of every check (not only the verdicts), so a claim pointed at the
+    wrong case or line, or a changed statistic, fails here. The committed paper grid must be
+    there: a data/ without runs or without the table fails rather than passing empty."""
     rerun = "rerun python replication/claims.py (it reads data/runs, writes data/claims.csv)"
-    if not any((paths.RUNS / case).exists() for case in study.TARGET_CASES):
-        assert not paths.CLAIMS.exists(), (
-            f"{paths.CLAIMS} exists but {paths.RUNS} holds no target-case run it could come from"
-        )
-        return
+    assert any((paths.RUNS / case).exists() for case in study.TARGET_CASES), (
+        f"{paths.RUNS} holds no target-case run: the paper grid is committed")
+    assert paths.CLAIMS.exists(), f"{paths.CLAIMS} is missing: {rerun}"
     loaded = study.load_study(paths.DATA, partial=True)
-    if not paths.CLAIMS.exists():
-        assert loaded.n_runs == 0, (
-            f"{paths.CLAIMS} missing while {loaded.n_runs} target-case runs are finished: {rerun}"
-        )
-        return
-    recomputed = {(r["claim_id"], r["check"]): (r["check_verdict"], r["claim_verdict"])
+    assert loaded.n_runs > 0
+    recomputed = {(str(r["claim_id"]), str(r["check"])): r
                   for r in claims.rows(claims.evaluate(loaded))}
-    stored = read_verdicts(paths.CLAIMS)
-    stale = sorted(k for k in set(stored) | set(recomputed) if stored.get(k) != recomputed.get(k))
-    assert not stale, (
-        f"{paths.CLAIMS} disagrees with the {loaded.n_runs} finished target-case runs in "
-        f"{paths.RUNS} on {len(stale)} check(s), e.g. "
-        + ", ".join(f"{cid} check {n}: stored {stored.get((cid, n))}, runs give "
-                    f"{recomputed.get((cid, n))}" for cid, n in stale[:5])
-        + f": {rerun}"
-    )
+    with open(paths.CLAIMS, newline="", encoding="utf-8") as f:
+        reader = csv.DictReader(f)
+        assert reader.fieldnames == list(claims.CSV_COLUMNS)
+        stored = {(r["claim_id"], r["check"]): r for r in reader}
+    assert set(stored) == set(recomputed), (
+        f"checks only stored: {sorted(set(stored) - set(recomputed))[:5]}, only recomputed: "
+        f"{sorted(set(recomputed) - set(stored))[:5]}: {rerun}")
+    stale = [f"{cid} check {n} {column}: stored {stored[cid, n][column]!r}, runs give "
+             f"{recomputed[cid, n][column]!r}"
+             for cid, n in sorted(stored) for column in claims.CSV_COLUMNS
+             if not _same_cell(stored[cid, n][column], recomputed[cid, n][column])]
+    assert not stale, (f"{paths.CLAIMS} disagrees with the {loaded.n_runs} finished target-case "
+                       f"runs in {paths.RUNS} in {len(stale)} cell(s), e.g.\n  "
+                       + "\n  ".join(stale[:8]) + f"\n{rerun}")
+
+
+def test_report_md_holds_the_claims_section_the_stored_runs_give():
+    """The generated part of REPORT.md (between the markers) is what replication/claims.py writes
+    from the stored runs now: header, claims table and where each line ends, character for
+    character."""
+    script = load_script("claims")
+    loaded = study.load_study(paths.DATA, partial=True)
+    results = claims.evaluate(loaded)
+    expected = script.report_section(loaded, results, paths.DATA)
+    text = paths.REPORT.read_text(encoding="utf-8")
+    begin, end = script.MARKERS
+    assert begin in text and end in text, f"{paths.REPORT} lacks the claims markers"
+    section = text.split(begin, 1)[1].split(end, 1)[0].strip("\n")
+    if section != expected:
+        import difflib
+
+        diff = "\n".join(list(difflib.unified_diff(section.splitlines(), expected.splitlines(),
+                                                   "REPORT.md", "from data/", lineterm=""))[:30])
+        pytest.fail(f"REPORT.md's claims section is stale; rerun python replication/claims.py\n"
+                    f"{diff}")

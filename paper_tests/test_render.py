@@ -7,7 +7,6 @@ exact ``config`` colour: present when the element is in view, absent when it is 
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Iterator
 
 import numpy as np
@@ -231,14 +230,3 @@ def test_returned_frames_are_independent(renderer: Renderer) -> None:
     kept = a.copy()
     renderer.draw(OWN, [], WAYPOINT)
     np.testing.assert_array_equal(a, kept)
-
-
-def test_draw_is_cheap(renderer: Renderer) -> None:
-    """Rendering must stay small beside a 13 ms training step (SPEC); measured ~0.05 ms."""
-    state = (OWN, [(-3 * NM, 3 * NM, 4.7)], WAYPOINT)
-    renderer.draw(*state)
-    n = 200
-    start = time.perf_counter()
-    for _ in range(n):
-        renderer.draw(*state)
-    assert (time.perf_counter() - start) / n < 2e-3  # generous: the CPUs are shared

@@ -9,6 +9,7 @@ configuration hash), the output directory (under a file, read-only) and a full d
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import io
 import json
@@ -144,13 +145,43 @@ def test_every_bad_command_line_fails_the_same_as_python_m_shipcolav(tmp_path, c
     assert problems == {}
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root ignores permissions: a read-only directory "
-                    "stays writable (the under-a-file variant above still runs)")
+@contextlib.contextmanager
+def _read_only_directory(path: Path):
+    """``path`` as a directory nobody can write into, root included: ``chmod 500`` for a normal
+    user; for root (who ignores permission bits) the immutable attribute (``chattr +i``), or else
+    a read-only tmpfs mounted there. Fails, naming what was tried, when none works."""
+    path.mkdir()
+    if os.geteuid() != 0:
+        path.chmod(0o500)
+        try:
+            yield path
+        finally:
+            path.chmod(0o700)
+        return
+    tried = []
+    for lock, unlock in ((["chattr", "+i", str(path)], ["chattr", "-i", str(path)]),
+                         (["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(path)],
+                          ["umount", str(path)])):
+        try:
+            done = subprocess.run(lock, capture_output=True, text=True, timeout=30, check=False)
+        except FileNotFoundError as exc:
+            tried.append(f"{lock[0]}: {exc}")
+            continue
+        if done.returncode == 0:
+            try:
+                yield path
+            finally:
+                subprocess.run(unlock, capture_output=True, timeout=30, check=False)
+            return
+        tried.append(f"{' '.join(lock[:2])}: {done.stderr.strip()}")
+    pytest.fail("cannot make a directory read-only for root here: " + "; ".join(tried))
+
+
 def test_a_read_only_output_directory_is_refused_in_one_line(tmp_path):
-    read_only = tmp_path / "read_only"
-    read_only.mkdir()
-    read_only.chmod(0o500)
-    try:
+    with _read_only_directory(tmp_path / "read_only") as read_only:
+        probe = read_only / "probe"
+        with pytest.raises(OSError):
+            probe.mkdir()  # the mechanism works: nothing can be created there
         for command, extra in (("grid", ["--profile", "smoke", "--cases", "base"]),
                                ("train", ["--episodes", "2"])):
             for out in (read_only, read_only / "sub"):
@@ -162,8 +193,6 @@ def test_a_read_only_output_directory_is_refused_in_one_line(tmp_path):
                 lines = [line for line in done.stderr.splitlines() if "error:" in line]
                 assert len(lines) == 1 and str(read_only) in lines[0], done.stderr
         assert list(read_only.iterdir()) == []
-    finally:
-        read_only.chmod(0o700)
 
 
 # --- The library's own boundaries -----------------------------------------------------------------

@@ -190,6 +190,13 @@ def outcome_table(loaded: study.Study) -> str:
     return "\n".join(lines)
 
 
+def report_section(loaded: study.Study, results: list[claims.ClaimResult], data: Path,
+                   n_base: int | None = None) -> str:
+    """REPORT.md's generated section: the header, the claims table and where each line ends."""
+    return (header(loaded, results, data, n_base) + "\n\n" + claims.markdown_table(results)
+            + "\n\n" + outcome_table(loaded))
+
+
 def update_report(path: Path, section: str) -> None:
     """Put ``section`` between the markers of ``path`` (appended if absent), atomically."""
     begin, end = MARKERS
@@ -221,8 +228,7 @@ def main(argv: list[str] | None = None) -> None:
     csv_path = args.data / paths.CLAIMS.name
     n_base = study.base_runs_present(args.data, loaded.grid)
     atomic_write_text(csv_path, csv_text(results))
-    update_report(paths.REPORT, header(loaded, results, args.data, n_base) + "\n\n"
-                  + claims.markdown_table(results) + "\n\n" + outcome_table(loaded))
+    update_report(paths.REPORT, report_section(loaded, results, args.data, n_base))
     counts = claims.summary(results)
     print(f"wrote {csv_path} and {paths.REPORT} from {grid_progress(loaded, n_base)}: "
           + ", ".join(f"{v} {k}" for k, v in counts.items()))
