@@ -23,7 +23,8 @@ collision are checked every 5 s of simulated time (each sub-step); collision win
 
 **info**: ``sim_steps``, ``outcome`` (None while running), ``reward_terms``, ``time`` [s],
 ``own_ship`` [x, y, heading], ``target_ships`` [[x, y, course], ...], ``colregs`` (per target ship
-the latched encounter and the zone at the end of the action).
+the latched encounter and the zone at the end of the action); with ``record_trace`` set, also
+``trace``: the action's simulation steps as ``trace_action`` returns them (for a viewer).
 """
 
 from __future__ import annotations
@@ -57,6 +58,8 @@ class ShipEnv(gym.Env):
     """Own ship steering to a waypoint past target ships, seen as pixels (see module doc)."""
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 4}
+    record_trace = False
+    """Set True to get each action's simulation steps in ``info["trace"]`` (off when training)."""
 
     def __init__(self, case: str | Case = "base", render_mode: str | None = None) -> None:
         self.case = case if isinstance(case, Case) else get_case(case)
@@ -138,12 +141,16 @@ class ShipEnv(gym.Env):
         return self._observation(), self._info(0, dict.fromkeys(TERMS, 0.0))
 
     def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        terms, sim_steps, truncated = self._advance(self._checked_action(action))
+        trace: list[dict[str, Any]] | None = [] if self.record_trace else None
+        terms, sim_steps, truncated = self._advance(self._checked_action(action), trace)
         reward = sum(terms.values())
         terminated = self.outcome is not None and not truncated
         if self.render_mode == "human":
             self.render()
-        return self._observation(), reward, terminated, truncated, self._info(sim_steps, terms)
+        info = self._info(sim_steps, terms)
+        if trace is not None:
+            info["trace"] = trace
+        return self._observation(), reward, terminated, truncated, info
 
     def _checked_action(self, action: Any) -> int:
         if self.outcome is not None:
@@ -157,7 +164,7 @@ class ShipEnv(gym.Env):
         return index
 
     def _advance(
-        self, index: int, trace: list[dict[str, float]] | None = None
+        self, index: int, trace: list[dict[str, Any]] | None = None
     ) -> tuple[dict[str, float], int, bool]:
         """Run action ``index`` to completion or episode end; no rendering (Fig. 2: the frames
         between the start and completion of an action are never given to the network). With
@@ -194,7 +201,10 @@ class ShipEnv(gym.Env):
                 total = sum(terms.values())
                 trace.append({"time": self.time, "heading": own.heading, "yaw_rate": own.yaw_rate,
                               "reward": total - (trace[-1]["cum_total"] if trace else 0.0),
-                              "cum_total": total, **{f"cum_{k}": v for k, v in terms.items()}})
+                              "cum_total": total, **{f"cum_{k}": v for k, v in terms.items()},
+                              "x": own.x, "y": own.y,
+                              "target_ships": [list(t) for t in self.targets],
+                              "colregs": self._info(sim_steps, terms)["colregs"]})
             if event is not None:
                 self.outcome = event
                 break
@@ -205,12 +215,13 @@ class ShipEnv(gym.Env):
                 break
         return terms, sim_steps, truncated
 
-    def trace_action(self, action: int) -> list[dict[str, float]]:
+    def trace_action(self, action: int) -> list[dict[str, Any]]:
         """Take ``action`` like ``step`` and return its simulation steps (Fig. 2): per step the
         time [s], heading [rad], yaw rate [rad/s], that step's reward, the running sum of each
-        of Eq. 12's terms (``cum_goal`` ... ``cum_dev``) and of their total (``cum_total``).
-        Advances this environment."""
-        trace: list[dict[str, float]] = []
+        of Eq. 12's terms (``cum_goal`` ... ``cum_dev``) and of their total (``cum_total``),
+        the own ship's position ``x``, ``y`` [m] and, as ``info`` has them, ``target_ships``
+        and ``colregs``. Advances this environment."""
+        trace: list[dict[str, Any]] = []
         self._advance(self._checked_action(action), trace)
         return trace
 
