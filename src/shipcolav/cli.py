@@ -1,4 +1,4 @@
-"""Command line: ``python -m shipcolav {train, evaluate, constants, grid}``.
+"""Command line: ``python -m shipcolav {train, evaluate, watch, constants, grid}``.
 
 ``grid`` is a slot: its arguments go unparsed to ``shipcolav.grid.main(argv) -> int``, imported
 only when the command is used.
@@ -13,6 +13,8 @@ Examples::
     python -m shipcolav train --case case1 --seed 3 --episodes 200 --out data \\
         --from-checkpoint data/base/model.pt --method finetune --layers 3
     python -m shipcolav evaluate --model data/base/model.pt --case base --episodes 1 --out e.json
+    python -m shipcolav watch --rollout data/base/greedy.json          # in a window
+    python -m shipcolav watch --rollout data/base/greedy.json --save base.gif
     python -m shipcolav constants
 """
 
@@ -120,6 +122,39 @@ def _add_evaluate(sub: Any) -> None:
                    help="JSON file to write (atomically)")
 
 
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a positive number")
+    return value
+
+
+def _add_watch(sub: Any) -> None:
+    p = sub.add_parser(
+        "watch", help="play one episode in the gameplay window (Fig. 5), or save it as GIF/MP4",
+        description="Play one episode, every simulation step, in the gameplay window with an "
+        "overlay (time, decision, action, reward terms, encounters): from a network's greedy "
+        "policy, or from a stored rollout (a run's greedy.json, replayed through the environment "
+        "and checked against its stored return). Keys: space pauses, the right arrow steps one "
+        "simulation step, q quits.",
+    )
+    source = p.add_mutually_exclusive_group(required=True)
+    source.add_argument("--model", type=Path, metavar="PATH",
+                        help="a run's model.pt: play its greedy policy")
+    source.add_argument("--rollout", type=Path, metavar="PATH",
+                        help="a run's greedy.json: replay it (no weights needed)")
+    p.add_argument("--case", choices=shipcolav.CASE_NAMES,
+                   help="encounter (§4.1); default: the one the model or the run was trained in")
+    p.add_argument("--fps", type=_positive_float, default=10.0,
+                   help="simulation steps (20 s each) per second (default: 10)")
+    p.add_argument("--save", type=Path, metavar="FILE",
+                   help="write the episode to FILE (.gif or .mp4) instead of opening a window")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar while saving")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``python -m shipcolav`` argument parser."""
     parser = argparse.ArgumentParser(
@@ -129,6 +164,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_train(sub)
     _add_evaluate(sub)
+    _add_watch(sub)
     sub.add_parser("constants", help="print the table of every model constant (Markdown)")
     # Listed for --help only: main() hands "grid ..." to shipcolav.grid before parsing.
     sub.add_parser("grid", help="run the whole study (see python -m shipcolav grid --help)",
@@ -181,6 +217,8 @@ def _run(args: argparse.Namespace) -> int:
 
         print(constants_table())
         return 0
+    if args.command == "watch":
+        return _watch(args)
 
     import torch
 
@@ -209,6 +247,70 @@ def _run(args: argparse.Namespace) -> int:
         print(f"{args.out}: {summary['outcomes']}")
         return 0
     raise AssertionError(args.command)  # argparse allows no other command
+
+
+def _greedy_policy(model: Path) -> tuple[Any, str]:
+    """The greedy policy of a checkpoint, as ``shipcolav.evaluate`` runs it, and its case."""
+    import torch
+
+    from shipcolav.network import QNetwork
+    from shipcolav.transfer import load_checkpoint
+
+    torch.set_num_threads(1)
+    checkpoint = load_checkpoint(model)
+    q_network = QNetwork()
+    q_network.load_state_dict(checkpoint["state_dict"])
+    q_network.eval()
+
+    def policy(obs: Any) -> int:
+        with torch.no_grad():
+            return int(q_network(torch.from_numpy(obs.copy())[None]).argmax(dim=1))
+
+    return policy, checkpoint["config"].get("case", "base")
+
+
+def _watch(args: argparse.Namespace) -> int:
+    from shipcolav import rollout, watch
+    from shipcolav.env import ShipEnv
+    from shipcolav.scenarios import get_case
+
+    if args.save is not None:
+        if args.save.suffix.lower() not in watch.FORMATS:
+            raise UsageError(f"--save {args.save}: write a .gif or an .mp4")
+        if args.save.is_dir():
+            raise UsageError(f"--save {args.save} is a directory, expected a file name")
+        _check_out_dir(args.save.parent)
+    if args.model is not None:
+        policy, trained_in = _greedy_policy(args.model)
+        case = args.case or trained_in
+        moments = list(rollout.play(ShipEnv(case), policy))
+        source, label = args.model, f"greedy policy of {args.model}"
+        check = "greedy policy"
+    else:
+        stored = rollout.read_rollout(args.rollout, args.case)
+        moments = rollout.replay(stored)
+        case = stored.case
+        source, label = args.rollout, f"replay of {args.rollout}"
+        check = "replayed: the stored outcome and return, reproduced"
+    last = moments[-1]
+    print(f"{source} in {case}: {last.outcome}, return {last.reward:.1f}, {last.decision} "
+          f"decisions, {last.step} simulation steps ({check})")
+    make_frame = watch.FrameMaker(get_case(case), label)
+    if args.save is not None:
+        count = watch.save(moments, make_frame, args.save, fps=args.fps,
+                           progress=not args.no_progress, total=len(moments))
+        width, height = make_frame.size
+        print(f"wrote {args.save}: {count} frames of {width} x {height} px at {args.fps:g} fps, "
+              f"{args.save.stat().st_size / 1024:.0f} KiB")
+        return 0
+    import pygame
+
+    try:
+        watch.show(moments, make_frame, fps=args.fps, title=f"shipcolav watch: {case}")
+    except pygame.error as exc:
+        raise UsageError(f"cannot open the gameplay window ({exc}); on a machine without a "
+                         "display, use --save FILE.gif") from None
+    return 0
 
 
 def _grid(argv: list[str]) -> int:
