@@ -8,6 +8,8 @@ on fake runs written by ``_fake_study`` (never into the repository's data/).
 from __future__ import annotations
 
 import importlib.util
+import itertools
+import json
 import sys
 from pathlib import Path
 
@@ -116,15 +118,53 @@ def test_fig4_names_the_missing_rollouts(figures):
     assert "base/greedy.json" not in message
 
 
-def test_fig4_draws_every_case(figures):
-    from shipcolav.scenarios import CASES
+def write_played_greedy(directory: Path, case: str, actions: list[int]) -> dict:
+    """A greedy.json the environment reproduces (fig4 replays it): ``actions``, cycled, played
+    to the episode's end and stored as the grid stores a greedy episode."""
+    from shipcolav.env import ShipEnv
 
+    env = ShipEnv(case)
+    _, info = env.reset(seed=0)
+    own, targets = [info["own_ship"][:2]], [[t[:2]] for t in info["target_ships"]]
+    total, steps = 0.0, 0
+    for action in itertools.cycle(actions):
+        _, reward, terminated, truncated, info = env.step(action)
+        total, steps = total + reward, steps + info["sim_steps"]
+        own.append(info["own_ship"][:2])
+        for path, ship in zip(targets, info["target_ships"], strict=True):
+            path.append(ship[:2])
+        if terminated or truncated:
+            break
+    write_greedy(directory, own, targets, outcome=info["outcome"], ret=total)
+    return {"decisions": len(own) - 1, "sim_steps": steps}
+
+
+def test_fig4_draws_every_case_along_the_simulated_track(figures, saved):
+    episodes = {}
     for case in ("base", *study.TARGET_CASES):
-        targets = [[[ts.x, ts.y], [ts.x, ts.y - 5000]] for ts in CASES[case].target_ships]
         directory = run_dir(paths.DATA, case, "baseline", "0", 0)  # base: the base network's run
-        write_greedy(directory, [[-11112, 0], [0, 3000], [11000, 0]], targets)
+        episodes[case] = write_played_greedy(directory, case, [6, 3, 3, 0, 3])
     script("fig4").main([])
     assert drew(figures, "fig4")
+    for ax, case in zip(saved[-1].axes, episodes, strict=False):
+        lines = {line.get_label(): line for line in ax.get_lines()}
+        track = lines["own ship after training (every 20 s step)"].get_xdata()
+        marks = lines["own ship at each decision"].get_xdata()
+        assert len(track) == episodes[case]["sim_steps"] + 1  # every step, not the decisions
+        assert len(marks) == episodes[case]["decisions"] + 1
+
+
+def test_fig4_refuses_a_rollout_it_cannot_replay(figures):
+    for case in ("base", *study.TARGET_CASES):
+        write_played_greedy(run_dir(paths.DATA, case, "baseline", "0", 0), case, [6, 3])
+    tampered = run_dir(paths.DATA, "case3", "baseline", "0", 0) / "greedy.json"
+    data = json.loads(tampered.read_text(encoding="utf-8"))
+    data["return"] += 5.0
+    tampered.write_text(json.dumps(data), encoding="utf-8")
+    with pytest.raises(SystemExit, match=r"case3/baseline/layers=0/seed=0/greedy.json \(case3\): "
+                       r"the replay ends"):
+        script("fig4").main([])
+    assert not (figures / "fig4.png").exists()
 
 
 def test_fig3_and_fig2_need_no_results(figures):
