@@ -334,3 +334,34 @@ def test_report_md_holds_the_claims_section_the_stored_runs_give():
                                                    "REPORT.md", "from data/", lineterm=""))[:30])
         pytest.fail(f"REPORT.md's claims section is stale; rerun python replication/claims.py\n"
                     f"{diff}")
+
+
+@pytest.mark.parametrize("name", ["report_intro", "readme_results", "readme_base"])
+def test_every_number_of_the_hand_written_prose_is_what_the_stored_runs_give(name):
+    """The hand-written paragraphs of REPORT.md and README.md hold no number typed by hand: each
+    is a placeholder of ``replication/templates/{name}.md`` filled from the stored runs, and the
+    file must hold the template rendered now."""
+    script = load_script("claims")
+    loaded = study.load_study(paths.DATA, partial=True)
+    results = claims.evaluate(loaded)
+    target = script.prose_targets(paths.DATA)[name]
+    expected = script.render_prose(name, loaded, results, paths.DATA)
+    begin, end = script.prose_markers(name)
+    text = target.read_text(encoding="utf-8")
+    assert begin in text and end in text, f"{target.name} lacks the markers of {name}"
+    block = text.split(begin, 1)[1].split(end, 1)[0].strip("\n")
+    assert block == expected, (f"{target.name}'s {name} is stale: rerun python "
+                               "replication/claims.py")
+
+
+def test_a_placeholder_that_names_nothing_is_an_error_naming_it():
+    from shipcolav import prose
+
+    loaded = study.load_study(paths.DATA, partial=True)
+    ctx = prose.Context(loaded, claims.evaluate(loaded), paths.DATA)
+    assert prose.render("AUC {{est 5.1.1-c:1}}", ctx) == "AUC -159"
+    for bad, named in (("{{nonsense}}", "unknown placeholder"), ("{{est 9.9-z:1}}", "9.9-z"),
+                       ("{{est 5.1.1-c:7}}", "no check"), ("{{final case9/baseline/0}}", "case9"),
+                       ("{{collisions case1/baseline/0 99}}", "no block 99")):
+        with pytest.raises(prose.ProseError, match=named):
+            prose.render(bad, ctx)

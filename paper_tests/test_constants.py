@@ -147,3 +147,33 @@ def test_readme_constants_table_is_generated_from_config() -> None:
         "README constants table is stale: paste the output of `python -m shipcolav constants` "
         "between the markers"
     )
+
+
+def test_the_readme_s_departures_quote_the_simulator_as_it_is() -> None:
+    """The numbers of README's "Where this replication departs" are the simulator's: the gain, the
+    completion thresholds, and a 25 deg starboard turn of the base ship (peak heading, duration in
+    simulation steps of SIM_DT, distance covered)."""
+    import math
+
+    from shipcolav.env import ShipEnv
+
+    readme = " ".join((Path(__file__).resolve().parents[1] / "README.md").read_text(
+        encoding="utf-8").split())
+    env = ShipEnv("base")
+    env.reset(seed=0)
+    trace = env.trace_action(len(config.ACTIONS_DEG) - 1)
+    env.close()
+    peak = max(math.degrees(t["heading"]) for t in trace)
+    duration = trace[-1]["time"]
+    quoted = {
+        f"k = {config.RUDDER_GAIN:g} with u1 = k": "Eq. 11's gain",
+        f"peaks at {peak:.0f} deg and takes about {duration:.0f} s ({len(trace)} steps of "
+        f"{config.SIM_DT:.0f} s)": "the 25 deg turn",
+        f"covers about {config.SPEED * duration / 1000:.1f} km": "one decision's distance",
+        f"Heading within {config.COMPLETION_HEADING_DEG:g} deg (§3.2.2) and yaw rate below "
+        f"{config.COMPLETION_YAW_RATE_DEG_S:g} deg/s": "the completion test",
+        f"after at least {config.MIN_ACTION_DURATION:.0f} s": "the minimum action length",
+    }
+    missing = [f"{what}: {text!r}" for text, what in quoted.items() if text not in readme]
+    assert not missing, ("README.md quotes other numbers than the simulator has:\n"
+                         + "\n".join(missing))

@@ -44,7 +44,7 @@ LEVELS: list[tuple[str, ...]] = [
     ("network",),
     ("transfer",),
     ("replay", "dqn"),
-    ("evaluate", "plotting", "study", "claims"),
+    ("evaluate", "plotting", "study", "claims", "prose"),
     ("grid",),
     ("cli", "__main__"),
 ]

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from shipcolav import claims, paths, study
+from shipcolav import claims, paths, prose, study
 from shipcolav.results import atomic_write_text
 
 MARKERS = ("<!-- claims: begin (written by replication/claims.py) -->", "<!-- claims: end -->")
@@ -197,9 +197,9 @@ def report_section(loaded: study.Study, results: list[claims.ClaimResult], data:
             + "\n\n" + outcome_table(loaded))
 
 
-def update_report(path: Path, section: str) -> None:
-    """Put ``section`` between the markers of ``path`` (appended if absent), atomically."""
-    begin, end = MARKERS
+def update_report(path: Path, section: str, markers: tuple[str, str] = MARKERS) -> None:
+    """Put ``section`` between ``markers`` in ``path`` (appended if absent), atomically."""
+    begin, end = markers
     block = f"{begin}\n{section}\n{end}"
     text = path.read_text(encoding="utf-8") if path.exists() else "# Report\n"
     if begin in text and end in text:
@@ -209,6 +209,37 @@ def update_report(path: Path, section: str) -> None:
     else:
         text = text.rstrip("\n") + "\n\n" + block + "\n"
     atomic_write_text(path, text)
+
+
+# --- Hand-written prose whose numbers come from the runs ----------------------------------------
+
+TEMPLATES = Path(__file__).resolve().parent / "templates"
+PROSE = {"report_intro": "REPORT.md", "readme_results": "README.md", "readme_base": "README.md"}
+"""Template (``replication/templates/{name}.md``) -> the file it is rendered into, between the
+markers ``prose_markers(name)``; only for the paper profile's data (the README shows the paper's
+results, never a quick run's)."""
+
+
+def prose_markers(name: str) -> tuple[str, str]:
+    return (f"<!-- {name}: begin (rendered by replication/claims.py from "
+            f"replication/templates/{name}.md; edit that file) -->", f"<!-- {name}: end -->")
+
+
+def prose_targets(data: Path) -> dict[str, Path]:
+    """Each template's target file for results root ``data``: REPORT.md is ``paths.REPORT``; the
+    README only for the paper's own data/."""
+    targets = {"report_intro": paths.REPORT}
+    if data.resolve() == paths.PAPER_DATA.resolve():
+        targets.update({name: paths.REPO_ROOT / file for name, file in PROSE.items()
+                        if file == "README.md"})
+    return targets
+
+
+def render_prose(name: str, loaded: study.Study, results: list[claims.ClaimResult],
+                 data: Path) -> str:
+    """Template ``name`` with its numbers filled from the stored runs (``shipcolav.prose``)."""
+    template = (TEMPLATES / f"{name}.md").read_text(encoding="utf-8")
+    return prose.render(template, prose.Context(loaded, results, data)).strip("\n")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -227,8 +258,20 @@ def main(argv: list[str] | None = None) -> None:
     results = claims.evaluate(loaded)
     csv_path = args.data / paths.CLAIMS.name
     n_base = study.base_runs_present(args.data, loaded.grid)
+    texts = {}
+    if loaded.grid.profile == "paper" and loaded.complete:
+        try:  # every template rendered before anything is written
+            texts = {name: render_prose(name, loaded, results, args.data)
+                     for name in prose_targets(args.data)}
+        except prose.ProseError as exc:
+            sys.exit(f"claims: cannot fill the report's prose: {exc}")
     atomic_write_text(csv_path, csv_text(results))
     update_report(paths.REPORT, report_section(loaded, results, args.data, n_base))
+    for name, text in texts.items():
+        target = prose_targets(args.data)[name]
+        if name != "report_intro" and prose_markers(name)[0] not in target.read_text("utf-8"):
+            sys.exit(f"claims: {target} lacks the markers of {name}")
+        update_report(target, text, prose_markers(name))
     counts = claims.summary(results)
     print(f"wrote {csv_path} and {paths.REPORT} from {grid_progress(loaded, n_base)}: "
           + ", ".join(f"{v} {k}" for k, v in counts.items()))
