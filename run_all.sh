@@ -78,7 +78,7 @@ echo "== training the grid (profile $profile, $jobs jobs) into $SHIPCOLAV_DATA"
 
 # --- Step 3: figures, tables and the claims report, from the stored results --------------------
 echo "== figures, tables, claims -> $SHIPCOLAV_FIGURES"
-for name in fig1 fig2 fig3 fig4 fig5 fig6 fig7 fig8 table1 base_learning claims; do
+for name in fig1 fig2 fig3 fig4 fig5 fig6 fig7 fig8 table1 base_learning claims gifs; do
   echo "-- replication/$name.py"
   "$PY" "replication/$name.py"
 done

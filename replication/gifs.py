@@ -1,0 +1,84 @@
+"""The README's animations: one small GIF per case of the trained own ship's greedy episode in the
+gameplay window (Fig. 5), every simulation step that is shown drawn by the environment's renderer.
+
+The episodes are the stored greedy rollouts (``greedy.json``), replayed through the environment
+(``shipcolav.rollout``; a replay that does not reproduce its stored outcome and return stops the
+script). Which run per case, fixed by configuration rather than by result:
+
+* base: the base network (the baseline of seed 0 in the base case; ``data/base`` is a copy), the
+  network every transfer starts from;
+* cases 1-4: finetuning 3 conv, seed 0, a transferred network (the paper's subject). Of the two
+  candidates we considered, this one and the baseline of seed 0 (Fig. 4's), it is the one whose
+  four episodes all show what §4.1 describes: each reaches the waypoint, turning to starboard in
+  cases 1-3 and to port in case 4 (the baseline of seed 0 first turns to port in case 1). We chose
+  it after looking at both sets of four; seed 0 is the first seed, not the best one.
+
+Frames: ``shipcolav.watch.FrameMaker`` at scale 0.75 (672 x 450 px: the scene shrunk with a box
+filter, the overlay drawn at that size), every second simulation step (40 s of simulated time) and
+always the last, 5 frames per second. Each GIF stays well under 1 MB (a test checks the committed
+ones). Every profile trains seed 0 of every configuration, so the runs exist in any results root;
+another profile's GIFs go to its own figure folder and show its own (less trained) networks.
+A missing or unreproducible rollout is named and the script exits 1.
+
+Writes figures/watch_{case}.gif.
+
+    python replication/gifs.py [--data DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from shipcolav import paths, rollout, study, watch
+from shipcolav.results import run_dir
+from shipcolav.scenarios import get_case
+
+RUNS = {
+    "base": ("baseline", "0", "the base network"),
+    "case1": ("finetune", "3", "finetune 3 conv, seed 0"),
+    "case2": ("finetune", "3", "finetune 3 conv, seed 0"),
+    "case3": ("finetune", "3", "finetune 3 conv, seed 0"),
+    "case4": ("finetune", "3", "finetune 3 conv, seed 0"),
+}
+SCALE, EVERY, FPS = 0.75, 2, 5.0
+
+
+def greedy_file(data: Path, case: str) -> Path:
+    """The rollout animated for ``case``."""
+    method, level, _ = RUNS[case]
+    return run_dir(data, case, method, level, 0) / study.GREEDY_FILE
+
+
+def frames_of(moments: list[rollout.Moment]) -> list[rollout.Moment]:
+    """Every EVERY-th moment from the reset, and the last one."""
+    chosen = moments[::EVERY]
+    return chosen if chosen[-1] is moments[-1] else [*chosen, moments[-1]]
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="the README's GIFs, one per case")
+    parser.add_argument("--data", type=Path, default=paths.DATA, help="results root")
+    data = parser.parse_args(argv).data
+    episodes, problems = {}, []
+    for case in RUNS:
+        try:
+            episodes[case] = rollout.replay(rollout.read_rollout(greedy_file(data, case), case))
+        except rollout.ReplayError as exc:
+            problems.append(str(exc))
+    if problems:
+        sys.exit("gifs: cannot make them:\n  " + "\n  ".join(problems))
+    for case, moments in episodes.items():
+        target = paths.FIGURES / f"watch_{case}.gif"
+        make_frame = watch.FrameMaker(get_case(case), RUNS[case][2], scale=SCALE)
+        start = time.perf_counter()
+        count = watch.save(frames_of(moments), make_frame, target, fps=FPS, progress=False)
+        last = moments[-1]
+        print(f"wrote {target}: {count} frames, {target.stat().st_size / 1024:.0f} KiB, "
+              f"{time.perf_counter() - start:.1f} s ({last.outcome}, return {last.reward:.1f})")
+
+
+if __name__ == "__main__":
+    main()
