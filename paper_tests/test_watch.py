@@ -178,6 +178,18 @@ def test_window_keys_pause_step_and_quit(base_moments, frame_maker) -> None:
     assert all(on_screen.values()) and sorted(on_screen) == [0, 1, 2]
 
 
+def test_right_arrow_while_playing_steps_and_pauses(base_moments, frame_maker) -> None:
+    import pygame
+
+    def on_frame(index: int, frame: np.ndarray) -> None:
+        if index == 3:
+            post_keys(pygame.K_RIGHT)
+            # q after 0.3 s; at 1000 fps, unpaused playback would have reached the end by then.
+            pygame.time.set_timer(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_q), 300, 1)
+
+    assert watch.show(base_moments, frame_maker, fps=1000, on_frame=on_frame) == [0, 1, 2, 3, 4]
+
+
 def test_window_plays_to_the_end_under_the_dummy_driver(base_moments, frame_maker) -> None:
     shown = watch.show(base_moments[:12], frame_maker, fps=1000)
     assert shown == list(range(12))
