@@ -4,9 +4,11 @@ A run's ``greedy.json`` (``shipcolav.grid.write_greedy``) keeps the outcome, the
 ships' positions at the start and after every decision, but not the actions, and only the base
 network's weights are committed. The environment is deterministic, so a stored rollout is replayed
 instead: at each decision, of Table 1's seven actions (previewed with ``ShipEnv.preview``) the one
-that ends where the stored path goes next is taken. The actions end hundreds of metres apart,
-so the match is unambiguous (``POSITION_TOLERANCE``); a rollout that no action continues, or whose
-replay ends with another outcome or return, raises :class:`ReplayError` naming where it parted.
+that ends nearest where the stored path goes next is taken. It must lie within
+``POSITION_TOLERANCE`` of it, and nearer than any other action: actions usually end hundreds of
+metres apart, but an episode's last action may end after one simulation step, where Table 1's
+actions part by centimetres. A rollout that no action continues, or whose replay ends with
+another outcome or return, raises :class:`ReplayError` naming where it parted.
 
 :func:`play` turns an episode into :class:`Moment` s, one at the reset and one per simulation step
 (``ShipEnv.record_trace``), which is what the viewer (``shipcolav.watch``) and Fig. 4 draw.
@@ -29,10 +31,15 @@ from shipcolav.env import ACTIONS, ShipEnv
 from shipcolav.reward import TERMS
 from shipcolav.scenarios import get_case
 
-POSITION_TOLERANCE = 1.0
+POSITION_TOLERANCE = 1e-3
 """m. Our choice: how far a replayed position may lie from the stored one. Replays on the machine
-that wrote the grid match to the bit (0 m); any two of Table 1's actions end hundreds of metres
-apart, so 1 m leaves room for another platform's floating point and none for a wrong action."""
+that wrote the grid match to the bit (0 m, all 411 stored rollouts); 1 mm leaves room for another
+platform's floating point over ~20 km, and is below the 6 cm by which two actions can part when
+the episode ends one simulation step into the last action (case1/finetune/layers=2/seed=7)."""
+
+TIE_MARGIN = 1e-6
+"""m. Our choice: the nearest action must be nearer than the next by this much, else two actions
+reproduce the stored position equally and the replay cannot tell which was taken."""
 
 RETURN_TOLERANCE = 1e-6
 """Relative (and absolute, for returns near 0). Our choice: a replay sums the same rewards in the
@@ -200,10 +207,10 @@ def recover_actions(rollout: StoredRollout, env: ShipEnv | None = None) -> list[
         misses = sorted((math.dist((after.own.x, after.own.y), target), a)
                         for a, after in ((a, env.preview(a)[2]) for a in range(len(ACTIONS))))
         (miss, action), (second, _) = misses[0], misses[1]
-        if miss > POSITION_TOLERANCE or second <= POSITION_TOLERANCE:
+        if miss > POSITION_TOLERANCE or second - miss < TIE_MARGIN:
             raise ReplayError(f"{where}: at decision {k} no single action reaches the stored "
-                              f"position (nearest {miss:.1f} m off): the rollout does not come "
-                              "from this environment")
+                              f"position (nearest {miss:.3f} m off, next {second:.3f} m): the "
+                              "rollout does not come from this environment")
         _, reward, terminated, truncated, info = env.step(action)
         actions.append(action)
         total += float(reward)
