@@ -119,6 +119,15 @@ def test_the_case_comes_from_the_run_or_the_caller(tmp_path) -> None:
     assert rollout.read_rollout(BASE_ROLLOUT).case == "base"  # from data/base/config.json
 
 
+def test_a_last_action_that_parts_by_centimetres_is_still_told_apart() -> None:
+    # This run reaches the goal one 20 s step into its 8th action, where actions 0, 1 and 2 end
+    # 6 cm apart (a tolerance of metres would call it ambiguous).
+    stored = rollout.read_rollout(
+        paths.PAPER_DATA / "runs/case1/finetune/layers=2/seed=7/greedy.json")
+    actions = rollout.recover_actions(stored)
+    assert len(actions) == len(stored.own_path) - 1 and actions[-1] == 0
+
+
 @pytest.mark.slow
 def test_every_stored_rollout_replays() -> None:
     files = sorted(paths.PAPER_DATA.glob("runs/*/*/*/*/greedy.json"))
