@@ -334,8 +334,13 @@ def test_readme_gifs_are_small_current_and_shown(case) -> None:
     gifs = gifs_script()
     path = paths.REPO_ROOT / "figures" / f"watch_{case}.gif"
     moments = rollout.replay(rollout.read_rollout(gifs.greedy_file(paths.PAPER_DATA, case), case))
+    shown = gifs.frames_of(moments)
+    make_frame = watch.FrameMaker(get_case(case), gifs.RUNS[case][2], scale=gifs.SCALE)
     with Image.open(path) as gif:
-        assert gif.n_frames == len(gifs.frames_of(moments))
-        assert gif.size == watch.FrameMaker(get_case(case), scale=gifs.SCALE).size
+        assert gif.n_frames == len(shown)
+        assert gif.size == make_frame.size
+        for i in (0, len(shown) // 2, len(shown) - 1):  # current: rerun replication/gifs.py
+            gif.seek(i)
+            assert (np.asarray(gif.convert("RGB")) == make_frame(shown[i])).all(), (case, i)
     assert path.stat().st_size < 500_000  # "well under 1 MB each"
     assert f"figures/watch_{case}.gif" in (paths.REPO_ROOT / "README.md").read_text()
