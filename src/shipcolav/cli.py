@@ -101,6 +101,9 @@ def _add_train(sub: Any) -> None:
         if f.type in ("bool", bool):
             hyper.add_argument(flag, action=argparse.BooleanOptionalAction, default=f.default,
                                help=help_of(name))
+        elif isinstance(f.default, str):  # e.g. --precision fp32|bf16
+            hyper.add_argument(flag, choices=f.metadata.get("choices"), default=f.default,
+                               help=help_of(name))
         else:
             kind = int if isinstance(f.default, int) else float
             hyper.add_argument(flag, type=kind, default=f.default, metavar=kind.__name__.upper(),

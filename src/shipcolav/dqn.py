@@ -29,14 +29,21 @@ import torch.nn.functional as F
 from torch import nn
 
 import shipcolav
-from shipcolav import identity, results, transfer
+from shipcolav import identity, network, results, transfer
 from shipcolav.network import N_ACTIONS
 from shipcolav.replay import Batch, ReplayBuffer
 
+PRECISIONS = ("fp32", "bf16")
+"""``DQNConfig.precision``: fp32, the reference's numerics, or bf16 on the CPU's matrix units."""
 
-def _f(default: Any, help: str) -> Any:
-    """A dataclass field whose help text (its source and reason) also serves as ``--help``."""
-    return field(default=default, metadata={"help": help})
+
+def _f(default: Any, help: str, choices: tuple[str, ...] | None = None) -> Any:
+    """A dataclass field whose help text (its source and reason) also serves as ``--help``;
+    ``choices``, for a text field, the values it takes (the CLI offers exactly those)."""
+    metadata: dict[str, Any] = {"help": help}
+    if choices is not None:
+        metadata["choices"] = choices
+    return field(default=default, metadata=metadata)
 
 
 @dataclass(frozen=True)
@@ -113,6 +120,14 @@ class DQNConfig:
     torch_threads: int = _f(
         1, "anchor: SPEC (one run per core, one thread each: 1.5x the throughput of 2 threads)"
     )
+    precision: str = _f(
+        "fp32", "our choice: arithmetic of the training step and the greedy action. fp32: the "
+        "reference's numerics. bf16: the conv trunk's weights and activations in bf16 on the "
+        "CPU's AMX / AVX512-BF16 units, with fp32 master weights, gradient norm, Adam state and "
+        "dueling head (network.Bf16Weights); ~3x cheaper per step, shown equivalent on the base "
+        "case (data/bf16_base.md); needs a CPU with bf16 instructions",
+        choices=PRECISIONS,
+    )
 
     def __post_init__(self) -> None:
         if self.case not in shipcolav.CASE_NAMES:
@@ -133,10 +148,16 @@ class DQNConfig:
         for name in ("learning_rate", "huber_delta", "reward_scale", "max_grad_norm"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"unknown precision {self.precision!r}; expected one of {PRECISIONS}")
 
     def to_dict(self) -> dict[str, Any]:
-        """All fields as a JSON-ready dict."""
-        return dataclasses.asdict(self)
+        """All fields as a JSON-ready dict, less the fields added after the reference runs
+        (``identity.HASH_OMITTED_AT``) while they hold the reference's value: a reference run's
+        config.json and model.pt stay byte for byte what they were (``from_dict`` restores the
+        default)."""
+        return {k: v for k, v in dataclasses.asdict(self).items()
+                if not (k in identity.HASH_OMITTED_AT and v == identity.HASH_OMITTED_AT[k])}
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> DQNConfig:
@@ -180,6 +201,44 @@ def prepare_config(cfg: DQNConfig) -> DQNConfig:
     return dataclasses.replace(cfg, base_config_hash=expected)
 
 
+def bf16_unavailable() -> str | None:
+    """Why this machine cannot run ``precision="bf16"``, or None when it can: it needs oneDNN
+    and a CPU with bf16 instructions (AMX-BF16 or AVX512-BF16, as torch's cpuinfo reports)."""
+    if not torch.backends.mkldnn.is_available():
+        return "this torch build has no oneDNN (mkldnn)"
+    capabilities = torch.cpu.get_capabilities()
+    if not (capabilities.get("amx_bf16") or capabilities.get("avx512_bf16")):
+        return (f"this CPU ({capabilities.get('cpu_name') or 'unknown'}) has neither AMX-BF16 "
+                "nor AVX512-BF16")
+    if not torch.ops.mkldnn._is_mkldnn_bf16_supported():
+        return "oneDNN reports no bf16 support on this CPU"
+    return None
+
+
+def check_precision(precision: str) -> None:
+    """Refuse, in one line, a precision that is unknown or that this machine cannot run."""
+    if precision not in PRECISIONS:
+        raise ValueError(f"unknown precision {precision!r}; expected one of {PRECISIONS}")
+    if precision == "bf16":
+        why = bf16_unavailable()
+        if why is not None:
+            raise ValueError(f"precision bf16 needs the CPU's bf16 instructions, but {why}; "
+                             "train with precision fp32")
+
+
+def prepare_network(q_network: nn.Module, precision: str) -> nn.Module:
+    """Lay out the fp32 master weights for ``precision`` (in place; returns ``q_network``).
+
+    fp32 keeps the network's channels-last layout (its convolutions read it). In bf16 the masters
+    feed no convolution (``network.Bf16Weights`` does), only Adam, whose fused kernel takes about
+    half the time on dense NCHW tensors (benchmarks/bf16.py); ``train`` restores channels-last
+    before saving, so every model.pt has one layout.
+    """
+    if precision == "bf16":
+        q_network.to(memory_format=torch.contiguous_format)
+    return q_network
+
+
 def epsilon_at(episode: int, cfg: DQNConfig) -> float:
     """Exploration rate of episode ``episode`` (0-based): linear from ``epsilon_start`` to
     ``epsilon_end`` over the first ``exploration_fraction`` of the episodes, then constant."""
@@ -199,7 +258,8 @@ def make_optimizer(params: list[nn.Parameter], cfg: DQNConfig) -> torch.optim.Op
 
 
 def choose_action(q_network: nn.Module, obs: np.ndarray, epsilon: float,
-                  rng: np.random.Generator, obs_tensor: torch.Tensor | None = None) -> int:
+                  rng: np.random.Generator, obs_tensor: torch.Tensor | None = None,
+                  precision: str = "fp32") -> int:
     """Epsilon-greedy (Mnih et al. 2015): with probability ``epsilon`` a uniform random action
     of Table 1, otherwise argmax_a Q(obs, a). Draws one uniform number from ``rng`` per call,
     and one more for a random action, so a run's exploration is reproducible from its seed.
@@ -210,13 +270,21 @@ def choose_action(q_network: nn.Module, obs: np.ndarray, epsilon: float,
         epsilon: exploration rate in [0, 1].
         rng: the run's exploration stream.
         obs_tensor: an optional reusable (1, 84, 84, 3) uint8 buffer for the network's input.
+        precision: "fp32" (the network itself) or "bf16" (its ``network.Bf16Weights``: the copies
+            the next gradient step reuses).
     """
     if rng.random() < epsilon:
         return int(rng.integers(N_ACTIONS))
     if obs_tensor is None:
         obs_tensor = torch.empty((1, *obs.shape), dtype=torch.uint8)
     obs_tensor.numpy()[0] = obs
-    with torch.no_grad():
+    if precision == "bf16":
+        weights = network.bf16_weights(q_network)
+        weights.tensors()  # re-cast outside inference mode: the copies are autograd leaves
+        with torch.inference_mode():
+            return int(weights.forward(obs_tensor).argmax(dim=1))
+    # inference_mode, not no_grad: the same kernels (the same bits), less autograd bookkeeping.
+    with torch.inference_mode():
         return int(q_network(obs_tensor).argmax(dim=1))
 
 
@@ -233,10 +301,14 @@ def td_update(
     when terminated), then Adam on ``trainable`` after clipping their gradient norm.
 
     ``train`` calls it once per decision after ``learning_starts``; the benchmarks time it bare.
+    With ``cfg.precision`` "bf16" the same step runs through ``network.Bf16Weights``
+    (``_td_update_bf16``); the fp32 step below is the reference's arithmetic, untouched.
 
     Returns:
         The loss before the step, as a float.
     """
+    if cfg.precision == "bf16":
+        return _td_update_bf16(q_network, target_network, optimizer, trainable, batch, cfg)
     # Only the TD target sees scaled rewards (reward_scale's help says why).
     scaled_rewards = torch.from_numpy(batch.rewards) * cfg.reward_scale
     not_terminated = 1.0 - torch.from_numpy(batch.terminated).to(torch.float32)
@@ -254,6 +326,38 @@ def td_update(
     return loss.item()
 
 
+def _td_update_bf16(
+    q_network: nn.Module,
+    target_network: nn.Module,
+    optimizer: torch.optim.Optimizer,
+    trainable: list[nn.Parameter],
+    batch: Batch,
+    cfg: DQNConfig,
+) -> float:
+    """``td_update`` in bf16: both forward passes and the backward pass on the bf16 copies of
+    the weights (the conv trunk on the AMX units, the head in fp32), then the bf16 gradients cast
+    into the fp32 masters' ``.grad``, clipped and applied by Adam in fp32 as in ``td_update``."""
+    online, target = network.bf16_weights(q_network), network.bf16_weights(target_network)
+    scaled_rewards = torch.from_numpy(batch.rewards) * cfg.reward_scale
+    not_terminated = 1.0 - torch.from_numpy(batch.terminated).to(torch.float32)
+    with torch.no_grad():
+        next_q_values = target.forward(torch.from_numpy(batch.next_obs)).amax(dim=1)
+        td_targets = scaled_rewards + cfg.gamma * next_q_values * not_terminated
+    q_values = online.forward(torch.from_numpy(batch.obs))
+    actions = torch.from_numpy(batch.actions).unsqueeze(1)
+    current_q_values = q_values.gather(1, actions).squeeze(1)
+    loss = F.huber_loss(current_q_values, td_targets, delta=cfg.huber_delta)
+    gradients = torch.autograd.grad(loss, online.leaves_of(trainable))
+    for p in trainable:
+        if p.grad is None:
+            p.grad = torch.empty_like(p)
+    torch._foreach_copy_([p.grad for p in trainable], list(gradients))
+    nn.utils.clip_grad_norm_(trainable, cfg.max_grad_norm)
+    optimizer.step()
+    online.mark_stale()  # the fused Adam kernel bumps no version counter
+    return loss.item()
+
+
 def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True) -> Path:
     """Train one run and store it under ``results.run_dir(out_dir, ...)``.
 
@@ -265,6 +369,7 @@ def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True) -> 
     Returns:
         The run directory, holding config.json, curve.csv, model.pt and, last, result.json.
     """
+    check_precision(cfg.precision)  # before anything is read or written
     cfg = prepare_config(cfg)
     run_hash = config_hash(cfg)
     run_path = results.run_dir(out_dir, cfg.case, cfg.method, cfg.level, cfg.seed)
@@ -284,6 +389,7 @@ def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True) -> 
     q_network = transfer.build_network(
         cfg.method, cfg.level, cfg.checkpoint, cfg.base_config_hash, cfg.seed
     )
+    prepare_network(q_network, cfg.precision)
     target_network = copy.deepcopy(q_network).requires_grad_(False)
     trainable = transfer.trainable_parameters(q_network)
     optimizer = make_optimizer(trainable, cfg)
@@ -311,7 +417,8 @@ def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True) -> 
         decisions = sim_steps = colreg_penalties = 0
         terminated = truncated = False
         while not (terminated or truncated):
-            action = choose_action(q_network, obs, epsilon, action_rng, obs_tensor)
+            action = choose_action(q_network, obs, epsilon, action_rng, obs_tensor,
+                                   cfg.precision)
             next_obs, reward, terminated, truncated, info = env.step(action)
             # A time-limit truncation is not terminal: s' still has a value to bootstrap from.
             replay.add(obs, action, reward, next_obs, terminated)
@@ -346,6 +453,7 @@ def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True) -> 
     env.close()
 
     # --- Results: result.json last, as the completion marker.
+    q_network.to(memory_format=torch.channels_last)  # one model.pt layout, whatever the precision
     results.write_curve(run_path / results.CURVE_FILE, rows)
     results.write_checkpoint(
         run_path / results.MODEL_FILE, q_network.state_dict(), cfg.to_dict(), run_hash

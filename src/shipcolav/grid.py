@@ -52,6 +52,9 @@ class Profile:
     learning_starts: int | None = None
     """Decisions before the first gradient step; None keeps ``DQNConfig``'s (the paper's 300). A
     profile whose runs are too short to reach 300 sets a smaller one, so that it still trains."""
+    precision: str = "fp32"
+    """``DQNConfig.precision`` of every run (``--precision``): fp32 is the reference; a bf16 grid
+    is another set of runs, compared only with bf16 runs."""
 
 
 PROFILES: dict[str, Profile] = {
@@ -123,6 +126,7 @@ def make_config(spec: RunSpec, profile: Profile, base: Path) -> Any:
 
     schedule = {} if profile.learning_starts is None else {
         "learning_starts": profile.learning_starts}
+    schedule["precision"] = profile.precision  # every run of a grid in one arithmetic
     if spec.case == "base":
         return DQNConfig(case="base", seed=spec.seed, episodes=profile.base_episodes, **schedule)
     transfer_run = spec.method != "baseline"
@@ -281,15 +285,22 @@ def run_grid(
     cases: tuple[str, ...] | None = None,
     progress: bool = True,
     base: str | os.PathLike | None = None,
+    precision: str | None = None,
 ) -> dict[str, Any]:
     """Run the base runs, publish the base network, then the transfer runs; return a summary.
 
     ``cases`` limits the grid (``("base",)`` runs only the base runs). ``base`` is the base
     network transfers start from (default: ``default_base(out)``); when it is the grid's own
-    ``{out}/base/model.pt``, the base run of BASE_SEED is published there first. The summary
+    ``{out}/base/model.pt``, the base run of BASE_SEED is published there first. ``precision``
+    (None: the profile's, fp32) is every run's ``DQNConfig.precision``. The summary
     (also written to ``{out}/grid.json``) lists every run with its status: done, skipped, failed.
     """
     profile = get_profile(profile_name)
+    if precision is not None:
+        from shipcolav.dqn import check_precision
+
+        check_precision(precision)  # one line, before anything is written or trained
+        profile = dataclasses.replace(profile, precision=precision)
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
     if scheduler and backend != "dask":
@@ -362,15 +373,27 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--base", default=None,
                         help="base network to transfer from (default: the committed "
                         "data/base/model.pt, else the grid's own base run of seed 0)")
+    parser.add_argument("--precision", default="fp32", choices=("fp32", "bf16"),
+                        help="every run's DQNConfig.precision: fp32 (the reference) or bf16 "
+                        "(needs --out; transfers then start from the grid's own bf16 base run "
+                        "unless --base names another)")
     args = parser.parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         parser.error(f"--jobs must be a positive integer, got {args.jobs}")
     from shipcolav import paths
 
-    out = Path(args.out) if args.out else paths.profile_data(args.profile)
+    fp32_home = paths.profile_data(args.profile)
+    if args.precision != "fp32" and (args.out is None or Path(args.out).resolve()
+                                     == fp32_home.resolve()):
+        parser.error(f"--precision {args.precision} needs an --out of its own: {fp32_home} "
+                     "holds the fp32 runs, which it would retrain")
+    out = Path(args.out) if args.out else fp32_home
+    if args.precision != "fp32" and args.base is None:
+        args.base = str(base_checkpoint(out))
     try:
         summary = run_grid(args.profile, out, args.jobs, args.backend, args.scheduler,
-                           tuple(args.cases) if args.cases else None, base=args.base)
+                           tuple(args.cases) if args.cases else None, base=args.base,
+                           precision=args.precision)
     except (ValueError, OSError, RuntimeError) as exc:  # CheckpointError, PermissionError too
         message = " ".join(str(exc).split())  # one line, whatever the message held
         print(f"error: {message}", file=sys.stderr)

@@ -44,10 +44,11 @@ HASH_EXCLUDED = ("seed", "checkpoint")
 """Left out of ``config_hash``: all seeds of one configuration share it, and the base checkpoint
 counts by its own hash (``base_config_hash``), not by where its file lies."""
 
-HASH_OMITTED_AT: dict[str, Any] = {}
+HASH_OMITTED_AT: dict[str, Any] = {"precision": "fp32"}
 """Configuration fields added after the reference runs were made, each with the value that
 reproduces the reference: at that value the field is left out of the hash, so adding the field
-keeps every stored run's identity, and any other value changes it."""
+keeps every stored run's identity, and any other value changes it. ``precision`` (issue 12): the
+reference runs are fp32."""
 
 
 DOCUMENTATION_FIELDS = ("description", "note", "source", "unit", "name")
