@@ -57,3 +57,17 @@ def test_the_stored_greedy_rollout_is_the_committed_base_network_s() -> None:
     assert rollout["return"] == stored["return"]
     assert rollout["own_ship"] == stored["own_path"]
     assert rollout["target_ships"] == stored["target_paths"]
+
+
+def test_the_stored_zero_shot_episodes_are_the_committed_base_network_s() -> None:
+    """data/base/zero_shot.json (the base network played greedily in every case, read by the
+    report) is what data/base/model.pt does now."""
+    from shipcolav import CASE_NAMES
+    from shipcolav.evaluate import evaluate
+
+    base = paths.PAPER_DATA / "base"
+    stored = json.loads((base / "zero_shot.json").read_text(encoding="utf-8"))
+    assert sorted(stored) == sorted(CASE_NAMES)
+    for case in CASE_NAMES:
+        rollout = evaluate(base / results.MODEL_FILE, case, episodes=1)["rollouts"][0]
+        assert {k: rollout[k] for k in stored[case]} == stored[case], case

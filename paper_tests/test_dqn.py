@@ -10,7 +10,8 @@ import pytest
 from shipcolav import dqn, transfer
 from shipcolav.dqn import DQNConfig, config_hash, epsilon_at
 
-RUN_FIELDS = {"case", "method", "level", "seed", "episodes", "checkpoint", "base_config_hash"}
+RUN_FIELDS = {"case", "method", "level", "seed", "episodes", "checkpoint", "base_config_hash",
+              "reading"}
 
 
 def test_every_hyperparameter_says_where_its_value_comes_from():

@@ -35,7 +35,7 @@ TOP_LEVEL = [
 # package: the training loop writes through it and the figure scripts read through it, so it sits
 # at the bottom with config rather than where STYLE.md's data-flow list names it.
 LEVELS: list[tuple[str, ...]] = [
-    ("__init__", "config", "paths", "results", "architecture"),
+    ("__init__", "config", "paths", "results", "architecture", "readings"),
     ("dynamics",),
     ("colregs", "reward"),
     ("scenarios",),

@@ -32,7 +32,8 @@ from shipcolav.architecture import TRANSFER_LEVELS
 
 _METHOD_FLAGS = {"finetune": "finetune", "feature-extraction": "feature_extraction"}
 _LEVELS = tuple(TRANSFER_LEVELS)
-_RUN_FIELDS = ("case", "method", "level", "seed", "episodes", "checkpoint", "base_config_hash")
+_RUN_FIELDS = ("case", "method", "level", "seed", "episodes", "checkpoint", "base_config_hash",
+               "reading")
 """DQNConfig fields set by the run flags; every other field is a hyperparameter flag."""
 
 
@@ -54,6 +55,20 @@ def _int_at_least(minimum: int, words: str):
 
     return parse
 
+
+def _reading(text: str) -> str:
+    """An argparse type: a reading's name (shipcolav.readings), refused naming the known ones."""
+    from shipcolav import readings
+
+    try:
+        readings.get_reading(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
+_READING_HELP = ("the reading of the paper (shipcolav.readings): reference (default) or a named "
+                 "set of changes to it, whose DQN settings become the defaults")
 
 _positive_int = _int_at_least(1, "not a positive integer")
 _non_negative_int = _int_at_least(0, "negative")
@@ -90,6 +105,8 @@ def _add_train(sub: Any) -> None:
     p.add_argument("--layers", choices=_LEVELS,
                    help="transfer level: the first 1-4 conv layers, or 4+2fc = the whole network")
     p.add_argument("--base-config-hash", metavar="HASH", help=help_of("base_config_hash"))
+    p.add_argument("--reading", type=_reading, default="reference", metavar="NAME",
+                   help=_READING_HELP)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     hyper = p.add_argument_group(
         "hyperparameters (DQNConfig; each says where its value comes from)"
@@ -121,6 +138,8 @@ def _add_evaluate(sub: Any) -> None:
     p.add_argument("--episodes", type=_positive_int, required=True, metavar="K",
                    help="number of greedy episodes")
     p.add_argument("--seed", type=_non_negative_int, default=0, help="seed of the first reset")
+    p.add_argument("--reading", type=_reading, default="reference", metavar="NAME",
+                   help="the reading whose simulator the episodes run in (shipcolav.readings)")
     p.add_argument("--out", type=Path, required=True, metavar="FILE",
                    help="JSON file to write (atomically)")
 
@@ -197,9 +216,17 @@ def _train_config(args: argparse.Namespace) -> Any:
     hyper = {
         f.name: getattr(args, f.name) for f in _dqn_fields() if f.name not in _RUN_FIELDS
     }
+    from shipcolav import readings
+
+    reading = readings.get_reading(args.reading)
+    defaults = {f.name: f.default for f in _dqn_fields()}
+    for name, value in (reading.dqn.items() if reading is not None else ()):
+        if hyper[name] == defaults[name]:  # not set on the command line: the reading's value
+            hyper[name] = value
     cfg = DQNConfig(
         case=args.case, method=method, level=level, seed=args.seed, episodes=args.episodes,
-        checkpoint=checkpoint, base_config_hash=args.base_config_hash, **hyper,
+        checkpoint=checkpoint, base_config_hash=args.base_config_hash, reading=args.reading,
+        **hyper,
     )
     return prepare_config(cfg)
 
@@ -244,7 +271,7 @@ def _run(args: argparse.Namespace) -> int:
         if args.out.is_dir():
             raise UsageError(f"--out {args.out} is a directory, expected a file name")
         _check_out_dir(args.out.parent)
-        summary = evaluate(args.model, args.case, args.episodes, args.seed)
+        summary = evaluate(args.model, args.case, args.episodes, args.seed, reading=args.reading)
         args.out.parent.mkdir(parents=True, exist_ok=True)
         write_json(args.out, summary)
         print(f"{args.out}: {summary['outcomes']}")

@@ -83,6 +83,22 @@ def encounter_type(
     return Encounter.GIVE_WAY if beta < _STBD_END else Encounter.STAND_ON
 
 
+def reciprocal(course_a: float, course_b: float, tolerance: float) -> bool:
+    """Whether two courses [rad] are opposite within ``tolerance`` [rad]."""
+    return abs((course_a - course_b) % TWO_PI - math.pi) <= tolerance
+
+
+def head_on_against_route(own: tuple[float, float, float], target: tuple[float, float, float],
+                          waypoint: tuple[float, float], half_sector: float) -> bool:
+    """The ``head-on`` reading's test (``shipcolav.readings``): ``target`` bears within
+    ``half_sector`` [rad] of the own ship's course to ``waypoint`` and steers a course reciprocal
+    to it within the same tolerance. The own ship's heading does not enter: a ship that turned
+    before the target came within R still meets it head-on on its route."""
+    course = math.atan2(waypoint[1] - own[1], waypoint[0] - own[0])
+    beta = relative_bearing(own[0], own[1], course, target[0], target[1])
+    return _within_bow(beta, half_sector) and reciprocal(target[2], course, half_sector)
+
+
 def range_opening(own: tuple[float, float, float], own_speed: float,
                   target: tuple[float, float, float], target_speed: float) -> bool:
     """Whether the distance between the two ships is increasing (past their closest approach)."""

@@ -29,7 +29,7 @@ import torch.nn.functional as F
 from torch import nn
 
 import shipcolav
-from shipcolav import identity, network, results, transfer
+from shipcolav import identity, network, readings, results, transfer
 from shipcolav.network import N_ACTIONS
 from shipcolav.replay import Batch, ReplayBuffer
 
@@ -72,6 +72,11 @@ class DQNConfig:
     base_config_hash: str | None = _f(
         None, "configuration hash the base checkpoint must carry; None: the hash its own stored "
         "configuration gives under the current code (refuses a stale base)",
+    )
+    reading: str = _f(
+        readings.REFERENCE, "the reading of the paper this run belongs to (shipcolav.readings): "
+        "reference (the frozen configuration) or a named set of changes to it; its DQN changes "
+        "must be set in the other fields, its simulator changes reach the environment",
     )
 
     # --- DQN (anchors: SPEC "DQN"; the paper gives no hyperparameters) ----------------------------
@@ -132,6 +137,11 @@ class DQNConfig:
     def __post_init__(self) -> None:
         if self.case not in shipcolav.CASE_NAMES:
             raise ValueError(f"unknown case {self.case!r}; expected one of {shipcolav.CASE_NAMES}")
+        reading = readings.get_reading(self.reading)  # a ValueError naming the known ones
+        for name, value in (reading.dqn.items() if reading is not None else ()):
+            if getattr(self, name) != value:
+                raise ValueError(f"reading {self.reading!r} sets {name} = {value!r}, the "
+                                 f"configuration has {getattr(self, name)!r}")
         level = transfer.check_method_level(self.method, self.level, self.checkpoint)
         object.__setattr__(self, "level", level)
         for name in ("episodes", "batch_size", "buffer_size", "train_frequency", "target_sync",
@@ -385,7 +395,7 @@ def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True) -> 
     # --- Environment, networks, optimiser, replay.
     from shipcolav.env import ShipEnv  # imported here: the learner's modules load without pygame
 
-    env = ShipEnv(case=cfg.case)
+    env = ShipEnv(case=cfg.case, reading=cfg.reading)
     q_network = transfer.build_network(
         cfg.method, cfg.level, cfg.checkpoint, cfg.base_config_hash, cfg.seed
     )

@@ -37,8 +37,16 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from shipcolav import config
-from shipcolav.colregs import Encounter, Zone, colreg_zone, encounter_type, range_opening
+from shipcolav import config, readings
+from shipcolav.colregs import (
+    Encounter,
+    Zone,
+    colreg_zone,
+    encounter_type,
+    head_on_against_route,
+    range_opening,
+    reciprocal,
+)
 from shipcolav.dynamics import SUBSTEPS, ShipState, Steering, straight_line
 from shipcolav.reward import (
     TERMS,
@@ -61,8 +69,16 @@ class ShipEnv(gym.Env):
     record_trace = False
     """Set True to get each action's simulation steps in ``info["trace"]`` (off when training)."""
 
-    def __init__(self, case: str | Case = "base", render_mode: str | None = None) -> None:
+    def __init__(self, case: str | Case = "base", render_mode: str | None = None,
+                 reading: str = readings.REFERENCE) -> None:
         self.case = case if isinstance(case, Case) else get_case(case)
+        self.reading = reading
+        definition = readings.get_reading(reading)  # a ValueError naming the known ones
+        self._route_head_on: frozenset[int] = frozenset()
+        if definition is not None and definition.simulator.get("head_on") == "route":
+            self._head_on_half_sector = math.radians(
+                definition.simulator["head_on_half_sector_deg"])
+            self._route_head_on = self.head_on_ships(self.case, self._head_on_half_sector)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; choose human or rgb_array")
         self.render_mode = render_mode
@@ -107,11 +123,30 @@ class ShipEnv(gym.Env):
             self._latched[i] = None
             return Encounter.CLEAR
         if self._latched[i] is None:
-            self._latched[i] = encounter_type(pose, target)
+            self._latched[i] = self._judge(i, pose, target)
         ts = self.case.target_ships[i]
         if range_opening(pose, self.case.own_ship.speed, target, ts.speed):
             return Encounter.CLEAR
         return self._latched[i]
+
+    @staticmethod
+    def head_on_ships(case: Case, half_sector: float) -> frozenset[int]:
+        """Indices of ``case``'s head-on ships under the ``head-on`` reading: target ships whose
+        course is reciprocal, within ``half_sector`` [rad], to the own ship's starting course to
+        the waypoint (a static property of the scenario: case 2's target ship 2 only)."""
+        x, y, _ = case.own_start
+        course = math.atan2(case.waypoint[1] - y, case.waypoint[0] - x)
+        return frozenset(i for i, ts in enumerate(case.target_ships)
+                         if reciprocal(math.radians(ts.course_deg), course, half_sector))
+
+    def _judge(self, i: int, pose: tuple[float, float, float],
+               target: tuple[float, float, float]) -> Encounter:
+        """Target ship i's encounter as it enters R: the reference's sectors
+        (``colregs.encounter_type``), except for a head-on ship under the ``head-on`` reading."""
+        if i in self._route_head_on and head_on_against_route(
+                pose, target, self.case.waypoint, self._head_on_half_sector):
+            return Encounter.HEAD_ON
+        return encounter_type(pose, target)
 
     def _info(self, sim_steps: int, terms: dict[str, float]) -> dict[str, Any]:
         own = (self.own.x, self.own.y, self.own.heading)

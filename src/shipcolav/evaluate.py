@@ -30,7 +30,8 @@ def _positions(info: dict[str, Any]) -> tuple[list[float], list[list[float]]]:
     return own, targets
 
 
-def evaluate(model_path: str | os.PathLike, case: str, episodes: int, seed: int = 0) -> dict:
+def evaluate(model_path: str | os.PathLike, case: str, episodes: int, seed: int = 0,
+             reading: str = "reference") -> dict:
     """Run the greedy policy of ``model_path`` for ``episodes`` episodes of ``case``.
 
     Args:
@@ -38,6 +39,7 @@ def evaluate(model_path: str | os.PathLike, case: str, episodes: int, seed: int 
         case: one of ``shipcolav.CASE_NAMES``.
         episodes: number of episodes.
         seed: passed to the first ``env.reset``.
+        reading: the reading whose simulator the episodes run in (``shipcolav.readings``).
 
     Returns:
         The dict described in the module docstring.
@@ -48,7 +50,7 @@ def evaluate(model_path: str | os.PathLike, case: str, episodes: int, seed: int 
     q_network = QNetwork()
     q_network.load_state_dict(checkpoint["state_dict"])
     q_network.eval()
-    env = ShipEnv(case=case)
+    env = ShipEnv(case=case, reading=reading)
     obs_tensor = torch.empty((1, *env.observation_space.shape), dtype=torch.uint8)
 
     rollouts = []

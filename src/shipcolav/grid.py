@@ -32,7 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from shipcolav import results
+from shipcolav import CASE_NAMES, readings, results
 from shipcolav.architecture import CONFIGURATIONS, TARGET_CASES
 
 BASE_SEED = 0  # the base network is the base run of this seed (chosen before any run, not best)
@@ -55,6 +55,9 @@ class Profile:
     precision: str = "fp32"
     """``DQNConfig.precision`` of every run (``--precision``): fp32 is the reference; a bf16 grid
     is another set of runs, compared only with bf16 runs."""
+    reading: str = "reference"
+    """The reading of the paper the grid runs (``shipcolav.readings``): its DQN changes are set in
+    every run's configuration, its simulator changes reach the environment."""
 
 
 PROFILES: dict[str, Profile] = {
@@ -127,6 +130,9 @@ def make_config(spec: RunSpec, profile: Profile, base: Path) -> Any:
     schedule = {} if profile.learning_starts is None else {
         "learning_starts": profile.learning_starts}
     schedule["precision"] = profile.precision  # every run of a grid in one arithmetic
+    reading = readings.get_reading(profile.reading)
+    if reading is not None:
+        schedule = {**schedule, **reading.dqn, "reading": profile.reading}
     if spec.case == "base":
         return DQNConfig(case="base", seed=spec.seed, episodes=profile.base_episodes, **schedule)
     transfer_run = spec.method != "baseline"
@@ -214,7 +220,24 @@ def publish_base(profile: Profile, out: Path) -> Path:
                  results.RESULT_FILE):
         if (source / name).exists():
             results.atomic_write_bytes(target_dir / name, (source / name).read_bytes())
+    write_zero_shot(target_dir)
     return base_checkpoint(out)
+
+
+ZERO_SHOT_FILE = "zero_shot.json"
+
+
+def write_zero_shot(base_dir: Path, reading: str = "reference") -> None:
+    """``{base_dir}/zero_shot.json``: the base network's greedy episode in every case, before any
+    transfer (outcome, return, decisions per case), so reports read it without running torch."""
+    from shipcolav.evaluate import evaluate
+
+    episodes = {}
+    for case in CASE_NAMES:
+        rollout = evaluate(base_dir / results.MODEL_FILE, case, episodes=1,
+                           reading=reading)["rollouts"][0]
+        episodes[case] = {k: rollout[k] for k in ("outcome", "return", "decisions", "sim_steps")}
+    results.write_json(base_dir / ZERO_SHOT_FILE, episodes)
 
 
 def check_base(path: Path) -> str:
@@ -286,6 +309,7 @@ def run_grid(
     progress: bool = True,
     base: str | os.PathLike | None = None,
     precision: str | None = None,
+    reading: str = "reference",
 ) -> dict[str, Any]:
     """Run the base runs, publish the base network, then the transfer runs; return a summary.
 
@@ -295,7 +319,8 @@ def run_grid(
     (None: the profile's, fp32) is every run's ``DQNConfig.precision``. The summary
     (also written to ``{out}/grid.json``) lists every run with its status: done, skipped, failed.
     """
-    profile = get_profile(profile_name)
+    profile = dataclasses.replace(get_profile(profile_name), reading=reading)
+    definition = readings.get_reading(reading)  # a ValueError naming the known ones
     if precision is not None:
         from shipcolav.dqn import check_precision
 
@@ -305,7 +330,12 @@ def run_grid(
         raise ValueError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
     if scheduler and backend != "dask":
         raise ValueError("--scheduler needs --backend dask")
-    cases = tuple(dict.fromkeys(cases)) if cases else ("base", *TARGET_CASES)
+    if cases:
+        cases = tuple(dict.fromkeys(cases))
+    elif definition is None:
+        cases = ("base", *TARGET_CASES)
+    else:  # the cases the reading changes; a reading that keeps the base case trains no base
+        cases = (*(() if definition.base == "reference" else ("base",)), *definition.cases)
     unknown = [c for c in cases if c not in ("base", *TARGET_CASES)]
     if unknown:
         raise ValueError(f"unknown case(s) {unknown}; choose from base, {', '.join(TARGET_CASES)}")
@@ -314,7 +344,12 @@ def run_grid(
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"--jobs must be a positive integer, got {jobs!r}")
     out = Path(out)
-    base_path = Path(base) if base else default_base(out)
+    if base:
+        base_path = Path(base)
+    elif definition is not None and definition.base == "retrain":
+        base_path = base_checkpoint(out)  # its own base network, trained under the reading
+    else:
+        base_path = default_base(out)
     own_base = base_path.resolve() == base_checkpoint(out).resolve()
     targets = tuple(c for c in cases if c != "base")
     if targets and not own_base:
@@ -328,7 +363,9 @@ def run_grid(
     start = time.perf_counter()
     reports: list[dict[str, Any]] = []
     with _backend(backend, jobs, scheduler):
-        reports += _parallel(base_runs(profile), profile, out, base_path, "base runs", progress)
+        if definition is None or "base" in cases:  # a reading keeping the base case: none
+            reports += _parallel(base_runs(profile), profile, out, base_path, "base runs",
+                                 progress)
         if targets:
             if own_base:
                 publish_base(profile, out)
@@ -370,6 +407,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="dask scheduler address tcp://HOST:PORT (default: a LocalCluster)")
     parser.add_argument("--cases", nargs="+", default=None, metavar="CASE",
                         help="only these cases (base = the base runs only)")
+    parser.add_argument("--reading", default="reference", metavar="NAME",
+                        help="the reading of the paper to run (shipcolav.readings; default: "
+                        "reference); its runs go to data/readings/NAME, and only the cases it "
+                        "can change are trained")
     parser.add_argument("--base", default=None,
                         help="base network to transfer from (default: the committed "
                         "data/base/model.pt, else the grid's own base run of seed 0)")
@@ -382,7 +423,13 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--jobs must be a positive integer, got {args.jobs}")
     from shipcolav import paths
 
-    fp32_home = paths.profile_data(args.profile)
+    try:
+        readings.get_reading(args.reading)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    fp32_home = (paths.profile_data(args.profile) if args.reading == readings.REFERENCE
+                 else paths.reading_data(args.reading, args.profile))
     if args.precision != "fp32" and (args.out is None or Path(args.out).resolve()
                                      == fp32_home.resolve()):
         parser.error(f"--precision {args.precision} needs an --out of its own: {fp32_home} "
@@ -393,7 +440,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         summary = run_grid(args.profile, out, args.jobs, args.backend, args.scheduler,
                            tuple(args.cases) if args.cases else None, base=args.base,
-                           precision=args.precision)
+                           precision=args.precision, reading=args.reading)
     except (ValueError, OSError, RuntimeError) as exc:  # CheckpointError, PermissionError too
         message = " ".join(str(exc).split())  # one line, whatever the message held
         print(f"error: {message}", file=sys.stderr)

@@ -35,6 +35,8 @@ import types
 from collections.abc import Mapping
 from typing import Any
 
+from shipcolav import readings
+
 HASH_VERSION = 2
 
 SIMULATOR_MODULES = ("config", "dynamics", "colregs", "reward", "scenarios", "render", "env")
@@ -44,7 +46,7 @@ HASH_EXCLUDED = ("seed", "checkpoint")
 """Left out of ``config_hash``: all seeds of one configuration share it, and the base checkpoint
 counts by its own hash (``base_config_hash``), not by where its file lies."""
 
-HASH_OMITTED_AT: dict[str, Any] = {"precision": "fp32"}
+HASH_OMITTED_AT: dict[str, Any] = {"reading": readings.REFERENCE, "precision": "fp32"}
 """Configuration fields added after the reference runs were made, each with the value that
 reproduces the reference: at that value the field is left out of the hash, so adding the field
 keeps every stored run's identity, and any other value changes it. ``precision`` (issue 12): the
@@ -102,7 +104,11 @@ def config_hash(config: Mapping[str, Any]) -> str:
     and of ``simulator_constants()``: changing any of them changes the hash."""
     dqn = {k: v for k, v in config.items()
            if k not in HASH_EXCLUDED and not (k in HASH_OMITTED_AT and v == HASH_OMITTED_AT[k])}
-    payload = {"hash_version": HASH_VERSION, "dqn": dqn, "simulator": simulator_constants()}
+    payload: dict[str, Any] = {"hash_version": HASH_VERSION, "dqn": dqn,
+                               "simulator": simulator_constants()}
+    reading = readings.get_reading(config.get("reading", readings.REFERENCE))
+    if reading is not None:  # a reading's runs are keyed by what it changes, not by its name only
+        payload["reading"] = reading.definition()
     canonical = json.dumps(payload, sort_keys=True, separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(canonical.encode("utf-8")).hexdigest()[:12]
 
@@ -160,12 +166,15 @@ def _uniform(rng: Any) -> Any:
     return lambda _env: int(rng.integers(len(ACTIONS)))
 
 
-def behaviour_fingerprint() -> dict[str, dict[str, dict[str, Any]]]:
+def behaviour_fingerprint(reading: str = readings.REFERENCE,
+                          cases: tuple[str, ...] | None = None
+                          ) -> dict[str, dict[str, dict[str, Any]]]:
     """Per case, per episode name: what the simulator does (``_episode``'s summary).
 
     Episodes: ``keep_course``, ``turn_right`` / ``turn_left`` (25 deg to starboard / port first,
     then the look-ahead of ``scripted.FirstTurnThenLookahead``) and ``random_{s}`` (uniform random
-    actions from ``numpy.random.default_rng(s)``). About 10 s for all five cases.
+    actions from ``numpy.random.default_rng(s)``), in the simulator of ``reading``, for ``cases``
+    (None: all five). About 10 s for all five cases.
     """
     import numpy as np
 
@@ -179,8 +188,8 @@ def behaviour_fingerprint() -> dict[str, dict[str, dict[str, Any]]]:
         "turn_left": scripted.FirstTurnThenLookahead(0),
     }
     fingerprint: dict[str, dict[str, dict[str, Any]]] = {}
-    for case in CASES:
-        env = ShipEnv(case)
+    for case in CASES if cases is None else cases:
+        env = ShipEnv(case, reading=reading)
         episodes = {}
         for name, policy in policies.items():
             env.reset(seed=0)

@@ -39,3 +39,13 @@ def profile_data(profile: str) -> Path:
     """Results root of a grid profile: data/ for the paper profile, data/{profile} otherwise, so
     a quick or smoke run never mixes with the paper's results."""
     return PAPER_DATA if profile == "paper" else PAPER_DATA / profile
+
+
+READINGS: Path = PAPER_DATA / "readings"
+
+
+def reading_data(reading: str, profile: str = "paper") -> Path:
+    """Results root of a reading's grid: data/readings/{reading} for the paper profile,
+    data/readings/{reading}/{profile} otherwise."""
+    root = READINGS / reading
+    return root if profile == "paper" else root / profile

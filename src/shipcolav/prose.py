@@ -177,10 +177,14 @@ def _collision_table(ctx: Context, *specs: str) -> str:
 
 
 def _zero_shot(ctx: Context, case: str) -> str:
-    from shipcolav.evaluate import evaluate
-
-    model = ctx.data / "base" / "model.pt"
-    rollout = evaluate(model, case, episodes=1)["rollouts"][0]
+    path = ctx.data / "base" / "zero_shot.json"  # written by grid.write_zero_shot
+    try:
+        episodes = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ProseError(f"{path} is missing (grid.write_zero_shot writes it)") from None
+    if case not in episodes:
+        raise ProseError(f"{path} has no case {case!r}")
+    rollout = episodes[case]
     verbs = {"goal": "reaches the waypoint", "collision": "collides",
              "off_chart": "leaves the chart", "timeout": "runs out of time"}
     verb = verbs.get(rollout["outcome"], rollout["outcome"])

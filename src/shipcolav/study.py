@@ -80,7 +80,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from shipcolav import paths
+from shipcolav import identity, paths
 from shipcolav.architecture import (
     CONFIGURATIONS,
     LAYERS,
@@ -644,7 +644,10 @@ def read_grid(data_root: str | os.PathLike = paths.DATA,
 
 
 def _hyperparameters(run: Run) -> dict[str, Any]:
-    return {k: v for k, v in run.config.items() if k not in IDENTITY_FIELDS}
+    # A field added after the reference runs counts as absent at its reference value, as in the
+    # configuration hash (identity.HASH_OMITTED_AT).
+    return {k: v for k, v in run.config.items() if k not in IDENTITY_FIELDS
+            and not (k in identity.HASH_OMITTED_AT and v == identity.HASH_OMITTED_AT[k])}
 
 
 def run_label(case: str, method: str, level: str, seed: int) -> str:
@@ -846,3 +849,29 @@ def freeze_commit(base: Mapping[str, Any], data_root: str | os.PathLike | None =
     if not commit:
         return "not recorded"
     return f"{commit}{' (with uncommitted changes)' if base.get('git_dirty') else ''}"
+
+
+def load_reading(name: str, partial: bool = False,
+                 reference_root: str | os.PathLike | None = None) -> Study:
+    """The study as reading ``name`` sees it (``shipcolav.readings``): the reading's own runs
+    under ``data/readings/{name}/`` for the cases it retrains, and the reference's runs for the
+    cases it cannot change (reused, not retrained). ``reference`` is ``load_study(data/)``.
+
+    Raises:
+        ValueError: an unknown reading (naming the known ones).
+        StudyDataError: as ``load_study``, for either part.
+    """
+    from shipcolav import readings
+
+    reference = Path(reference_root) if reference_root is not None else paths.PAPER_DATA
+    definition = readings.get_reading(name)
+    if definition is None:
+        return load_study(reference, partial=partial)
+    root = reference / "readings" / name
+    own = load_study(root, cases=definition.cases, partial=partial)
+    reused = tuple(c for c in TARGET_CASES if c not in definition.cases)
+    if not reused:
+        return own
+    kept = load_study(reference, cases=reused, grid=own.grid, partial=partial)
+    return Study(own.grid, {**kept.curves, **own.curves}, {**kept.runs, **own.runs}, own.base,
+                 own.ignored + kept.ignored, {**kept.missing, **own.missing})

@@ -1,0 +1,182 @@
+"""Readings (SPEC "Readings", ``shipcolav.readings``): documented, keyed by what they change, and
+the ``head-on`` reading judged as the paper builds case 2 while every other case keeps its meaning.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import statistics
+import subprocess
+import sys
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from _grid_runs import subprocess_env
+from shipcolav import identity, paths, readings, scripted, study
+from shipcolav.dqn import DQNConfig, config_hash
+from shipcolav.env import ShipEnv
+
+# --- The registry ------------------------------------------------------------------------------
+
+
+def test_every_reading_documents_every_change() -> None:
+    assert readings.names()[0] == readings.REFERENCE
+    fields = {f.name for f in dataclasses.fields(DQNConfig)}
+    for reading in readings.READINGS.values():
+        assert reading.summary and reading.changes, reading.name
+        for change in reading.changes:
+            assert len(change.what) > 20 and len(change.why) > 40, (reading.name, change)
+        assert set(reading.dqn) <= fields, reading.name
+        json.dumps(reading.definition())  # JSON-ready: it enters the configuration hash
+        assert reading.compare_with in readings.names()
+
+
+def test_an_unknown_reading_is_refused_in_one_line_naming_the_known_ones() -> None:
+    with pytest.raises(ValueError, match="unknown reading 'nope'; known: reference, head-on"):
+        readings.get_reading("nope")
+    with pytest.raises(ValueError, match="nope"):
+        DQNConfig(reading="nope")
+    with pytest.raises(ValueError, match="nope"):
+        ShipEnv("case2", reading="nope")
+    done = subprocess.run([sys.executable, "-m", "shipcolav", "grid", "--reading", "nope"],
+                          env=subprocess_env(), capture_output=True, text=True, timeout=120,
+                          check=False)
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert [ln for ln in done.stderr.splitlines() if ln.strip()] == [
+        f"error: unknown reading 'nope'; known: {', '.join(readings.names())}"]
+
+
+def test_a_reading_s_runs_are_keyed_by_what_it_changes(monkeypatch) -> None:
+    reference = config_hash(DQNConfig())
+    stored = json.loads((paths.PAPER_DATA / "base" / "config.json").read_text())["config_hash"]
+    assert reference == stored, "the reference's runs keep their hash"
+    assert config_hash(DQNConfig(reading="head-on")) != reference
+    early = DQNConfig(reading="exploit-early", exploration_fraction=0.1)
+    assert config_hash(early) != config_hash(dataclasses.replace(early, reading="reference"))
+    # Editing a reading after its runs exist makes them stale.
+    before = config_hash(DQNConfig(reading="head-on"))
+    edited = dataclasses.replace(readings.READINGS["head-on"],
+                                 simulator={"head_on": "route", "head_on_half_sector_deg": 30.0})
+    monkeypatch.setitem(readings.READINGS, "head-on", edited)
+    assert config_hash(DQNConfig(reading="head-on")) != before
+
+
+def test_a_configuration_must_carry_its_reading_s_settings() -> None:
+    with pytest.raises(ValueError, match="exploration_fraction"):
+        DQNConfig(reading="exploit-early")  # 0.5, the reference's
+    assert DQNConfig(reading="exploit-early", exploration_fraction=0.1).reading == "exploit-early"
+
+
+def test_the_schedule_reading_s_numbers_are_the_reference_data_s() -> None:
+    results = [json.loads(p.read_text()) for p in
+               sorted(paths.PAPER_DATA.glob("runs/*/*/layers=*/seed=*/result.json"))]
+    assert len(results) == 410
+    per_episode = statistics.median(r["decisions"] / r["episodes"] for r in results)
+    assert round(per_episode, 2) == readings.SCHEDULE_DECISIONS_PER_EPISODE
+    assert max(r["decisions"] for r in results) == readings.SCHEDULE_LONGEST_RUN
+    dqn = readings.READINGS["schedule"].dqn
+    assert dqn["learning_starts"] == dqn["target_sync"] == round(10 * per_episode)
+    assert dqn["buffer_size"] >= readings.SCHEDULE_LONGEST_RUN
+
+
+# --- head-on: case 2 carries its head-on rule; nothing else changes ------------------------------
+
+
+def _first_judgement(case: str, reading: str, policy) -> str | None:
+    """How target ship 2 is judged when it first comes within R along ``policy``'s path."""
+    env = ShipEnv(case, reading=reading)
+    env.reset(seed=0)
+    while env.outcome is None:
+        for step in env.trace_action(policy(env)):
+            judged = step["colregs"][1][0]
+            if judged is not None:
+                env.close()
+                return judged
+    env.close()
+    return None
+
+
+@pytest.mark.parametrize("path", ["keep_course", "turn_right"])
+def test_case_2_s_paths_of_the_paper_meet_target_ship_2_head_on(path: str) -> None:
+    policy = {"keep_course": scripted.keep_course,
+              "turn_right": scripted.FirstTurnThenLookahead(6)}[path]
+    assert _first_judgement("case2", "head-on", policy) == "head-on"
+    if path == "turn_right":  # what the reading corrects: the reference judges it stand-on
+        assert _first_judgement("case2", "reference", policy) == "crossing stand-on"
+
+
+def test_random_episodes_of_case_2_never_meet_target_ship_2_head_on_in_the_reference() -> None:
+    """The measurement the reading rests on (its ``why``)."""
+    counts = {}
+    for reading in ("reference", "head-on"):
+        env, rng, seen = ShipEnv("case2", reading=reading), np.random.default_rng(0), Counter()
+        for _ in range(100):
+            env.reset(seed=0)
+            first, done = None, False
+            while not done:
+                _, _, terminated, truncated, info = env.step(int(rng.integers(7)))
+                first = first or info["colregs"][1][0]
+                done = terminated or truncated
+            seen[first] += 1
+        counts[reading] = seen
+    assert counts["reference"] == Counter({"crossing give-way": 53, "crossing stand-on": 47})
+    assert counts["head-on"] == Counter({"head-on": 100})
+
+
+def test_head_on_changes_no_other_case_and_no_other_ship() -> None:
+    """Statically, no target ship of the base case or cases 1, 3, 4 (nor case 2's target ship 1)
+    is a head-on ship; and the simulator's fingerprint of those cases is the reference's, so their
+    runs are reused, not retrained."""
+    import math
+
+    from shipcolav.scenarios import CASES
+
+    half = math.radians(readings.HEAD_ON_ROUTE_HALF_SECTOR_DEG)
+    ships = {name: ShipEnv.head_on_ships(case, half) for name, case in CASES.items()}
+    assert ships == {"base": frozenset(), "case1": frozenset(), "case2": frozenset({1}),
+                     "case3": frozenset(), "case4": frozenset()}
+    definition = readings.READINGS["head-on"]
+    unchanged = tuple(c for c in CASES if c not in definition.cases)
+    assert unchanged == ("base", "case1", "case3", "case4") and definition.base == "reference"
+    stored = json.loads((paths.PAPER_DATA / "base" / "FREEZE.json").read_text())
+    fingerprint = identity.behaviour_fingerprint("head-on", unchanged)
+    assert identity.fingerprint_differences(
+        {c: stored["behaviour_fingerprint"][c] for c in unchanged}, fingerprint) == []
+
+
+# --- The grid and the study of a reading ---------------------------------------------------------
+
+
+def test_a_reading_s_grid_trains_only_what_it_changes(tmp_path) -> None:
+    out = tmp_path / "head-on"
+    done = subprocess.run(
+        [sys.executable, "-m", "shipcolav", "grid", "--profile", "smoke", "--reading", "head-on",
+         "--out", str(out), "--jobs", "2"],
+        env=subprocess_env(), capture_output=True, text=True, timeout=600, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    trained = sorted(p.parent.relative_to(out / "runs").as_posix()
+                     for p in out.glob("runs/*/*/layers=*/seed=*/result.json"))
+    assert len(trained) == 10 and all(t.startswith("case2/") for t in trained), trained
+    for name in trained:
+        config = json.loads((out / "runs" / name / "config.json").read_text())
+        assert config["config"]["reading"] == "head-on"
+        if "/baseline/" not in name:
+            assert config["config"]["base_config_hash"] == json.loads(
+                (paths.PAPER_DATA / "base" / "config.json").read_text())["config_hash"]
+    assert not (out / "base").exists(), "head-on keeps the reference's base network"
+
+
+def test_a_reading_s_study_reuses_the_reference_s_unchanged_cases(tmp_path) -> None:
+    from _fake_study import write_study
+
+    reference = write_study(tmp_path / "data", seeds=(0, 1), episodes=3, profile="quick")
+    own = write_study(tmp_path / "data" / "readings" / "head-on", seeds=(0, 1), episodes=3,
+                      cases=("case2",), profile="quick")
+    assert own.exists()
+    loaded = study.load_reading("head-on", reference_root=reference)
+    assert {case for case, _, _ in loaded.runs} == set(study.TARGET_CASES)
+    assert all(r.path.is_relative_to(own) == (case == "case2")
+               for (case, _, _), group in loaded.runs.items() for r in group)
