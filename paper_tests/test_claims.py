@@ -12,6 +12,7 @@ table stale).
 from __future__ import annotations
 
 import csv
+import dataclasses
 import importlib.util
 import math
 from pathlib import Path
@@ -275,15 +276,16 @@ def test_the_report_script_writes_a_partial_grid_and_says_so(tmp_path, monkeypat
 
 
 def _same_cell(stored: str, recomputed: object) -> bool:
-    """A CSV cell as stored against its recomputed value: numbers within 1e-9 (relative), so a
+    """A CSV cell as stored against its recomputed text: numbers within 1e-9 (relative), so a
     last-bit difference of another CPU's libm passes and any real change fails; text exactly."""
     text = "" if recomputed is None else str(recomputed)
-    if isinstance(recomputed, (int, float)) and not isinstance(recomputed, bool) and stored:
-        try:
-            return math.isclose(float(stored), float(recomputed), rel_tol=1e-9, abs_tol=1e-9)
-        except ValueError:
-            return False
-    return stored == text
+    try:
+        a, b = float(stored), float(text)
+    except ValueError:
+        return stored == text
+    if math.isnan(a) or math.isnan(b):
+        return math.isnan(a) and math.isnan(b)
+    return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-9)
 
 
 def test_the_stored_claims_table_matches_the_stored_runs_number_for_number():
@@ -365,3 +367,45 @@ def test_a_placeholder_that_names_nothing_is_an_error_naming_it():
                        ("{{collisions case1/baseline/0 99}}", "no block 99")):
         with pytest.raises(prose.ProseError, match=named):
             prose.render(bad, ctx)
+
+
+# --- Version 2 ------------------------------------------------------------------------------------
+
+
+def test_version_2_keeps_version_1_and_names_real_claims():
+    v1 = {c.id: c for c in claims.CLAIMS}
+    v2 = {c.id: c for c in claims.CLAIMS_V2}
+    assert set(v1) < set(v2), "version 2 extends version 1"
+    revised = {cid for cid in v1 if dataclasses.replace(v2[cid], contradicts=(), overlaps=())
+               != v1[cid]}
+    assert revised == {"5.1.2-g", "5.2.2-a.case3", "5.2.2-a.case4"}
+    for a, b, _ in (*claims.CONTRADICTIONS, *claims.OVERLAPS):
+        assert a in v2 and b in v2, (a, b)
+    assert v2["5.1.2-i"].contradicts == ("5.1.2-d",) and v2["5.1.2-d"].contradicts == ("5.1.2-i",)
+    # 43 claims; 4 overlapping pairs make 39 independent results
+    assert len(claims.independent_groups(claims.CLAIMS_V2)) == len(v2) - len(claims.OVERLAPS)
+    # the central finding reads the gain over the baseline in cases 2, 3 and 4, deeper levels only
+    central = v2["5.2-a.finetune"]
+    assert {ln.case for k in central.checks for ln in k.lines} == {"case2", "case3", "case4"}
+    assert {ln.level for k in central.checks for ln in k.lines} == {"0", "3", "4", "4+2fc"}
+
+
+def test_the_stored_version_2_table_matches_the_stored_runs_number_for_number():
+    loaded = study.load_study(paths.DATA, partial=True)
+    recomputed = {(r["claim_id"], r["check"]): r
+                  for r in claims.rows_v2(claims.evaluate(loaded, claims.CLAIMS_V2))}
+    path = paths.DATA / "claims_v2.csv"
+    assert path.exists(), f"{path} is missing: rerun python replication/claims.py"
+    with open(path, newline="", encoding="utf-8") as f:
+        reader = csv.DictReader(f)
+        assert reader.fieldnames == list(claims.CSV_COLUMNS_V2)
+        stored = {(r["claim_id"], r["check"]): r for r in reader}
+    assert set(stored) == set(recomputed)
+    stale = [(key, column) for key in sorted(stored) for column in claims.CSV_COLUMNS_V2
+             if not _same_cell(stored[key][column], recomputed[key][column])]
+    assert not stale, f"{path} is stale in {stale[:5]}: rerun python replication/claims.py"
+    script = load_script("claims")
+    begin, end = script.MARKERS_V2
+    text = paths.REPORT.read_text(encoding="utf-8")
+    section = text.split(begin, 1)[1].split(end, 1)[0].strip("\n")
+    assert section == script.report_section_v2(claims.evaluate(loaded, claims.CLAIMS_V2))

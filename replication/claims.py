@@ -197,6 +197,42 @@ def report_section(loaded: study.Study, results: list[claims.ClaimResult], data:
             + "\n\n" + outcome_table(loaded))
 
 
+MARKERS_V2 = ("<!-- claims_v2: begin (written by replication/claims.py) -->",
+              "<!-- claims_v2: end -->")
+
+
+def csv_text_v2(results: list[claims.ClaimResult]) -> str:
+    """data/claims_v2.csv's text: ``claims.CSV_COLUMNS_V2``, one row per check."""
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=claims.CSV_COLUMNS_V2, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(claims.rows_v2(results))
+    return buffer.getvalue()
+
+
+def report_section_v2(results: list[claims.ClaimResult]) -> str:
+    """REPORT.md's version-2 section: counts, structure notes and the table."""
+    counts = claims.summary(results)
+    return "\n".join([
+        "## Claims, version 2",
+        "",
+        "Version 1 (above) is kept as it was. Version 2 re-reads §5 and §6 as a reviewer would, "
+        "fixed before any reading's runs existed (`shipcolav.claims.CLAIMS_V2`): it adds the "
+        "paper's central finding (5.2-a: the gain of transfer over the baseline falls as "
+        "similarity falls, case 2 > case 3 > case 4, at the deeper levels; 5.2-b: most at the "
+        "deepest) and §5.2.1's case 2 vs case 3 comparison (5.2.1-j), and re-reads 5.2.2-a "
+        "(about 3 conv) and 5.1.2-g (1-3 conv, where learning has started). Same statistics "
+        "and rule as version 1.",
+        "",
+        f"- **Result**: {len(results)} claims: {counts['reproduced']} reproduced, "
+        f"{counts['not reproduced']} not reproduced, {counts['inconclusive']} inconclusive, "
+        f"{counts[study.PENDING]} pending.",
+        claims.structure_notes(results),
+        "",
+        claims.markdown_table(results),
+    ])
+
+
 def update_report(path: Path, section: str, markers: tuple[str, str] = MARKERS) -> None:
     """Put ``section`` between ``markers`` in ``path`` (appended if absent), atomically."""
     begin, end = markers
@@ -265,8 +301,11 @@ def main(argv: list[str] | None = None) -> None:
                      for name in prose_targets(args.data)}
         except prose.ProseError as exc:
             sys.exit(f"claims: cannot fill the report's prose: {exc}")
+    results_v2 = claims.evaluate(loaded, claims.CLAIMS_V2)
     atomic_write_text(csv_path, csv_text(results))
+    atomic_write_text(args.data / "claims_v2.csv", csv_text_v2(results_v2))
     update_report(paths.REPORT, report_section(loaded, results, args.data, n_base))
+    update_report(paths.REPORT, report_section_v2(results_v2), MARKERS_V2)
     for name, text in texts.items():
         target = prose_targets(args.data)[name]
         if name != "report_intro" and prose_markers(name)[0] not in target.read_text("utf-8"):

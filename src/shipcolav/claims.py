@@ -42,6 +42,7 @@ ways (5.2.2-a) says so in its ``reading``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -143,6 +144,11 @@ class Claim:
     sentence: str
     checks: tuple[Check, ...]
     reading: str = ""
+    contradicts: tuple[str, ...] = ()
+    """Claims (ids) the paper states that cannot hold together with this one (version 2)."""
+    overlaps: tuple[str, ...] = ()
+    """Claims (ids) that test the same comparisons, or a part of them (version 2): they are not
+    independent results."""
 
     @property
     def statistics(self) -> tuple[str, ...]:
@@ -456,6 +462,140 @@ CLAIMS: tuple[Claim, ...] = tuple(_claims())
 """Every claim of §5 this package tests, in the paper's order."""
 
 
+# --- Version 2 (fixed before any reading's runs existed) -----------------------------------------
+
+CONTRADICTIONS = (
+    ("5.1.2-i", "5.1.2-d",
+     "case 2, feature extraction: rising with the level vs 4 conv below 1-3 conv"),
+    ("5.2.1-g", "5.2.1-i",
+     "case 4, finetuning: falling with the level (3 conv above 4 conv) vs 3 conv the worst"),
+    ("5.1-a", "5.1.1-f",
+     "finetuning gains equal in cases 1 and 2 vs the whole network's gain smaller in case 1"),
+    ("5.1.1-b.case2", "5.1.1-e.case2",
+     "case 2, finetuning: rising with the level vs 4 conv below 3 conv"),
+)
+"""Pairs of the paper's own statements of which at most one can hold (version 2)."""
+
+OVERLAPS = (
+    ("5.1.1-d.case1", "5.1.1-e.case1", "5.1.1-d's 3 conv > 4 conv is 5.1.1-e"),
+    ("5.1.1-d.case2", "5.1.1-e.case2", "5.1.1-d's 3 conv > 4 conv is 5.1.1-e"),
+    ("5.2.1-b", "5.2.1-c", "5.2.1-b's 3 conv > 4 conv and > 4 conv + 2 fc are 5.2.1-c"),
+    ("5.2.1-f", "5.2.2-c", "the same five comparisons, read as <= and as <"),
+)
+"""Claims that test the same comparisons, wholly or in part (version 2)."""
+
+
+def _claims_v2() -> list[Claim]:
+    """Version 1's claims re-read as a reviewer would (``CLAIMS_V2``'s docstring)."""
+    partners: dict[str, list[str]] = {}
+    for a, b, _ in CONTRADICTIONS:
+        partners.setdefault(a, []).append(b)
+        partners.setdefault(b, []).append(a)
+    overlapping: dict[str, list[str]] = {}
+    for a, b, _ in OVERLAPS:
+        overlapping.setdefault(a, []).append(b)
+        overlapping.setdefault(b, []).append(a)
+    revised: dict[str, Claim] = {}
+    for case in ("case3", "case4"):
+        revised[f"5.2.2-a.{case}"] = Claim(
+            f"5.2.2-a.{case}", "5.2.2",
+            "When applying the feature extraction method in cases 3 and 4, convolution layer "
+            "transfer shows significant performance drops compared to other lines [...] Even "
+            "though we verified that the three convolution layer transfer extracts the most "
+            "shared feature [...]",
+            each("auc", case, FE, ("3",), "less", line(case, *BASE))
+            + against("auc", line(case, FE, "3"), "less", case, FE, ("1", "2")),
+            f"version 2: the paragraph is about 3 conv: in {case_label(case)} feature extraction "
+            "3 conv below the baseline and below 1 and 2 conv (4 conv left out: 5.2.2-e puts it "
+            "lowest in case 4)",
+        )
+    revised["5.1.2-g"] = Claim(
+        "5.1.2-g", "5.1.2",
+        "Other layers' transfer level shows higher reward than the baseline at the beginning; "
+        "when dealing with different ship dynamic features, all layer levels do benefit the "
+        "learning process at the very beginning.",
+        each("early_mean", "case1", FE, ("1", "2", "3"), "greater", line("case1", *BASE)),
+        "version 2: 'other layers' are 1-3 conv (the paragraph opened with 4 conv), and 'the "
+        "beginning' is where learning has started: episodes 10-30 % (every case-1 run takes its "
+        "first gradient step by episode 37 of 400)",
+    )
+    out = []
+    for claim in CLAIMS:
+        claim = revised.get(claim.id, claim)
+        out.append(dataclasses.replace(claim, contradicts=tuple(partners.get(claim.id, ())),
+                                       overlaps=tuple(overlapping.get(claim.id, ()))))
+    # §5.2.1: "Compared to case 2 [...] the higher layer transfers fewer shared features in case 3"
+    out.append(Claim(
+        "5.2.1-j", "5.2.1",
+        "Compared to case 2, the similarity is decreasing, the higher layer transfers fewer "
+        "shared features in case 3, and more training time is required to finetune the target "
+        "network to deal with case-specific features.",
+        tuple(diff("auc", gain("case3", FT, lv), "less", gain("case2", FT, lv))
+              for lv in ("4", "4+2fc")),
+        "version 2: finetuning 4 conv and 4 conv + 2 fc gain less over the baseline in case 3 "
+        "than in case 2",
+    ))
+    # §5.2 and §6: the central finding, which version 1 checked only piecewise.
+    central = ("Features extracted by the base network pretrained in the base case are effective "
+               "in case 3, while they can be harmful in case 4 due to the large similarity "
+               "changes. [§6] Deeper layer transfers [...] are preferable when there is a high "
+               "similarity between base and target cases [...] their effectiveness decreases "
+               "with reduced similarity.")
+    for method, levels in ((FT, ("3", "4", "4+2fc")), (FE, ("3", "4"))):
+        out.append(Claim(
+            f"5.2-a.{method}", "5.2", central,
+            tuple(diff("auc", gain(hi, method, lv), "greater", gain(lo, method, lv))
+                  for lv in levels for hi, lo in (("case2", "case3"), ("case3", "case4"))),
+            f"version 2: {study.METHOD_LABELS[method]}, deeper levels ("
+            + ", ".join(study.LEVEL_LABELS[lv] for lv in levels)
+            + "): the gain over the baseline falls as similarity falls, case 2 > case 3 > case 4",
+        ))
+    for method in (FT, FE):
+        drop = {lv: ((1.0, Line("case2", method, lv)), (-1.0, Line("case2", BL, "0")),
+                     (-1.0, Line("case4", method, lv)), (1.0, Line("case4", BL, "0")))
+                for lv in ("1", "4")}
+        out.append(Claim(
+            f"5.2-b.{method}", "5.2",
+            "The similarity between case pairs notably influences the transferability in deeper "
+            "convolution layers, regardless of the type of features processed. [§6]",
+            (diff("auc", drop["4"], "greater", drop["1"]),),
+            f"version 2: {study.METHOD_LABELS[method]}: the gain lost from case 2 to case 4 is "
+            "larger for 4 conv than for 1 conv",
+        ))
+    return out
+
+
+CLAIMS_V2: tuple[Claim, ...] = tuple(_claims_v2())
+"""Claims, version 2 (fixed before the readings' runs): version 1 re-read as a reviewer would.
+It adds the paper's central finding (5.2-a: the gain of transfer falls with similarity, case 2 >
+case 3 > case 4, at the deeper levels; 5.2-b: most at the deepest) and §5.2.1's case 2 vs case 3
+comparison (5.2.1-j); re-reads 5.2.2-a (about 3 conv) and 5.1.2-g (1-3 conv, where learning has
+started); and marks the paper's contradictory pairs (``CONTRADICTIONS``: at most one of each can
+hold) and overlapping claims (``OVERLAPS``: not independent results). Version 1 (``CLAIMS``) stays
+as it was, for the reference."""
+
+
+def independent_groups(claims: Sequence[Claim]) -> list[list[str]]:
+    """Claim ids grouped by overlap (connected through ``Claim.overlaps``), in table order: the
+    number of groups is the number of independent results."""
+    ids = [c.id for c in claims]
+    parent = {i: i for i in ids}
+
+    def root(i: str) -> str:
+        while parent[i] != i:
+            i = parent[i]
+        return i
+
+    for c in claims:
+        for other in c.overlaps:
+            if other in parent:
+                parent[root(other)] = root(c.id)
+    groups: dict[str, list[str]] = {}
+    for i in ids:
+        groups.setdefault(root(i), []).append(i)
+    return list(groups.values())
+
+
 # --- Evaluation -----------------------------------------------------------------------------------
 
 
@@ -671,3 +811,31 @@ def summary(results: Sequence[ClaimResult]) -> dict[str, int]:
     for cr in results:
         counts[cr.verdict] += 1
     return counts
+
+
+CSV_COLUMNS_V2 = (*CSV_COLUMNS, "contradicts", "overlaps")
+"""data/claims_v2.csv: ``CSV_COLUMNS`` and, per row, the claim's contradictory and overlapping
+claims (ids separated by spaces)."""
+
+
+def rows_v2(results: Sequence[ClaimResult]) -> list[dict[str, str]]:
+    """The rows of data/claims_v2.csv (columns ``CSV_COLUMNS_V2``)."""
+    by_id = {cr.claim.id: cr.claim for cr in results}
+    return [{**row, "contradicts": " ".join(by_id[row["claim_id"]].contradicts),
+             "overlaps": " ".join(by_id[row["claim_id"]].overlaps)} for row in rows(results)]
+
+
+def structure_notes(results: Sequence[ClaimResult]) -> str:
+    """Version 2's preface: how many independent results the claims are, and each contradictory
+    pair with both verdicts (at most one can be reproduced)."""
+    verdict = {cr.claim.id: cr.verdict for cr in results}
+    groups = independent_groups([cr.claim for cr in results])
+    lines = [
+        f"- **{len(results)} claims, {len(groups)} independent results**: "
+        + "; ".join(f"{a} and {b} overlap ({why})" for a, b, why in OVERLAPS) + ".",
+        "- **The paper contradicts itself** in these pairs; at most one of each can hold:",
+    ]
+    for a, b, why in CONTRADICTIONS:
+        lines.append(f"  - {a} ({verdict.get(a, 'n/a')}) vs {b} ({verdict.get(b, 'n/a')}): "
+                     f"{why}")
+    return "\n".join(lines)

@@ -235,13 +235,37 @@ def final_std(curves: np.ndarray, fraction: float = FINAL_FRACTION) -> np.ndarra
     return curves[:, -_window(curves.shape[1], fraction):].std(axis=1)
 
 
+EARLY_WINDOW = (0.1, 0.3)
+"""``early_mean``'s window, as fractions of the episodes: the start of learning, not of the run.
+Measured on the reference: every case-1 run takes its first gradient step (decision 300) by
+episode 37 of 400 (9.25 %), so episodes 40-120 are the first fifth of the run after learning
+started (claims version 2, 5.1.2-g)."""
+
+
+def early_mean(curves: np.ndarray, window: tuple[float, float] = EARLY_WINDOW) -> np.ndarray:
+    """Mean reward of each seed over episodes ``[window[0] * n, window[1] * n)`` (at least one).
+
+    Args:
+        curves: shape ``(n_seeds, n_episodes)``.
+
+    Returns:
+        Shape ``(n_seeds,)``.
+    """
+    curves = _as_curves(curves)
+    n = curves.shape[1]
+    start = min(int(window[0] * n), n - 1)
+    stop = max(start + 1, int(window[1] * n))
+    return curves[:, start:stop].mean(axis=1)
+
+
 STATISTICS = {"auc": auc, "final_mean": final_mean, "initial_mean": initial_mean,
-              "final_std": final_std}
+              "final_std": final_std, "early_mean": early_mean}
 STATISTIC_LABELS = {
     "auc": "mean reward over all episodes (AUC)",
     "final_mean": "mean reward over the last 20 % of episodes",
     "initial_mean": "mean reward over the first 20 % of episodes",
     "final_std": "std of the reward within a run over the last 20 % of episodes",
+    "early_mean": "mean reward over episodes 10-30 % (just after learning starts)",
 }
 
 
