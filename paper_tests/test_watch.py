@@ -18,6 +18,7 @@ from shipcolav.env import ShipEnv
 from shipcolav.scenarios import get_case
 
 BASE_ROLLOUT = paths.PAPER_DATA / "base" / "greedy.json"
+CASE2_ROLLOUT = paths.PAPER_DATA / "runs/case2/baseline/layers=0/seed=0/greedy.json"
 REPLICATION = paths.REPO_ROOT / "replication"
 
 
@@ -283,6 +284,10 @@ def bad_argvs(tmp_path: Path) -> list[tuple[list[str], str]]:
         (["--rollout", base, "--fps", "0"], "'0'"),
         (["--rollout", base, "--save", str(tmp_path / "base.avi")], ".gif or an .mp4"),
         (["--rollout", base, "--save", str(a_directory)], "is a directory"),
+        (["--rollout", base, "--reading", "bogus"], "unknown reading 'bogus'"),
+        # The head-on reading judges case 2's target ship 2 otherwise: same track, another return.
+        (["--rollout", str(CASE2_ROLLOUT), "--reading", "head-on"],
+         "(case2, reading head-on): the replay ends goal with return"),
     ]
 
 
@@ -308,6 +313,13 @@ def test_watch_saves_the_base_rollout(tmp_path, capsys) -> None:
     assert "reproduced" in out and f"wrote {target}: 75 frames of 896 x 600 px" in out
     with Image.open(target) as gif:
         assert gif.n_frames == stored["sim_steps"] + 1
+
+
+def test_watch_replays_under_a_reading_that_keeps_the_simulator(tmp_path, capsys) -> None:
+    code, out, err = run(["--rollout", str(BASE_ROLLOUT), "--reading", "exploit-early",
+                          "--save", str(tmp_path / "b.gif"), "--no-progress"], capsys)
+    assert code == 0, err
+    assert "in base (reading exploit-early): goal" in out and "reproduced" in out
 
 
 def test_watch_plays_a_network(tmp_path, capsys) -> None:

@@ -170,6 +170,9 @@ def _add_watch(sub: Any) -> None:
                         help="a run's greedy.json: replay it (no weights needed)")
     p.add_argument("--case", choices=shipcolav.CASE_NAMES,
                    help="encounter (§4.1); default: the one the model or the run was trained in")
+    p.add_argument("--reading", type=_reading, metavar="NAME",
+                   help="the reading whose simulator plays the episode (shipcolav.readings); "
+                   "default: the one the model or the run was trained in")
     p.add_argument("--fps", type=_positive_float, default=10.0,
                    help="simulation steps (20 s each) per second (default: 10)")
     p.add_argument("--save", type=Path, metavar="FILE",
@@ -279,8 +282,9 @@ def _run(args: argparse.Namespace) -> int:
     raise AssertionError(args.command)  # argparse allows no other command
 
 
-def _greedy_policy(model: Path) -> tuple[Any, str]:
-    """The greedy policy of a checkpoint, as ``shipcolav.evaluate`` runs it, and its case."""
+def _greedy_policy(model: Path) -> tuple[Any, dict[str, Any]]:
+    """The greedy policy of a checkpoint, as ``shipcolav.evaluate`` runs it, and the
+    configuration it was trained with."""
     import torch
 
     from shipcolav.network import QNetwork
@@ -296,7 +300,7 @@ def _greedy_policy(model: Path) -> tuple[Any, str]:
         with torch.no_grad():
             return int(q_network(torch.from_numpy(obs.copy())[None]).argmax(dim=1))
 
-    return policy, checkpoint["config"].get("case", "base")
+    return policy, checkpoint["config"]
 
 
 def _watch(args: argparse.Namespace) -> int:
@@ -311,21 +315,25 @@ def _watch(args: argparse.Namespace) -> int:
             raise UsageError(f"--save {args.save} is a directory, expected a file name")
         _check_out_dir(args.save.parent)
     if args.model is not None:
-        policy, trained_in = _greedy_policy(args.model)
-        case = args.case or trained_in
-        moments = list(rollout.play(ShipEnv(case), policy))
+        policy, trained = _greedy_policy(args.model)
+        case = args.case or trained.get("case", "base")
+        reading = args.reading or trained.get("reading", "reference")
+        moments = list(rollout.play(ShipEnv(case, reading=reading), policy))
         source, label = args.model, f"greedy policy of {args.model}"
         check = "greedy policy"
     else:
-        stored = rollout.read_rollout(args.rollout, args.case)
+        stored = rollout.read_rollout(args.rollout, args.case, args.reading)
         moments = rollout.replay(stored)
-        case = stored.case
+        case, reading = stored.case, stored.reading
         source, label = args.rollout, f"replay of {args.rollout}"
         check = "replayed: the stored outcome and return, reproduced"
     last = moments[-1]
     plural = "" if last.decision == 1 else "s"
-    print(f"{source} in {case}: {last.outcome}, return {last.reward:.1f}, {last.decision} "
+    where = case if reading == "reference" else f"{case} (reading {reading})"
+    print(f"{source} in {where}: {last.outcome}, return {last.reward:.1f}, {last.decision} "
           f"decision{plural}, {last.step} simulation steps ({check})")
+    if reading != "reference":
+        label = f"{label} (reading {reading})"
     make_frame = watch.FrameMaker(get_case(case), label)
     if args.save is not None:
         count = watch.save(moments, make_frame, args.save, fps=args.fps,

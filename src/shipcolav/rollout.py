@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from shipcolav import CASE_NAMES, config, results
+from shipcolav import CASE_NAMES, config, readings, results
 from shipcolav.env import ACTIONS, ShipEnv
 from shipcolav.reward import TERMS
 from shipcolav.scenarios import get_case
@@ -134,27 +134,33 @@ class StoredRollout:
 
     path: Path
     case: str
+    reading: str
+    """The reading whose simulator made it (``shipcolav.readings``)."""
     outcome: str | None
     episode_return: float
     own_path: tuple[tuple[float, float], ...]
     target_paths: tuple[tuple[tuple[float, float], ...], ...]
 
 
-def _case_beside(path: Path) -> str | None:
-    """The case in the run's config.json next to ``path``, if there is one."""
+def _config_beside(path: Path) -> dict[str, Any]:
+    """The configuration in the run's config.json next to ``path`` ({} if there is none)."""
     try:
         with open(path.parent / results.CONFIG_FILE, encoding="utf-8") as f:
-            return json.load(f)["config"]["case"]
+            found = json.load(f)["config"]
     except (OSError, ValueError, KeyError, TypeError):
-        return None
+        return {}
+    return found if isinstance(found, dict) else {}
 
 
-def read_rollout(path: str | os.PathLike, case: str | None = None) -> StoredRollout:
-    """Read a ``greedy.json``; ``case`` defaults to the one its run's config.json names.
+def read_rollout(path: str | os.PathLike, case: str | None = None,
+                 reading: str | None = None) -> StoredRollout:
+    """Read a ``greedy.json``; ``case`` and ``reading`` default to those its run's config.json
+    names (a run without a reading is the reference's).
 
     Raises:
         ReplayError: the file is missing or malformed, no case is known, or the stored ships do
             not start where the case's do.
+        ValueError: an unknown reading.
     """
     path = Path(path)
     try:
@@ -173,7 +179,10 @@ def read_rollout(path: str | os.PathLike, case: str | None = None) -> StoredRoll
                           "greedy.json has them)") from None
     if not own:
         raise ReplayError(f"rollout {path} has an empty own_path")
-    case = case or _case_beside(path)
+    beside = _config_beside(path)
+    case = case or beside.get("case")
+    reading = reading or beside.get("reading") or readings.REFERENCE
+    readings.get_reading(reading)  # a ValueError naming the known ones
     if case is None:
         raise ReplayError(f"rollout {path}: no {results.CONFIG_FILE} beside it names its case; "
                           f"pass --case ({', '.join(CASE_NAMES)})")
@@ -185,7 +194,7 @@ def read_rollout(path: str | os.PathLike, case: str | None = None) -> StoredRoll
     ):
         raise ReplayError(f"rollout {path} does not start as {case} does ({len(targets)} target "
                           f"ships stored, {len(scenario.target_ships)} in {case}): wrong --case?")
-    return StoredRollout(path, case, stored[0], stored[1], own, targets)
+    return StoredRollout(path, case, reading, stored[0], stored[1], own, targets)
 
 
 def recover_actions(rollout: StoredRollout, env: ShipEnv | None = None) -> list[int]:
@@ -196,10 +205,11 @@ def recover_actions(rollout: StoredRollout, env: ShipEnv | None = None) -> list[
         ReplayError: at a decision no action reaches the stored position, or two do, or the
             replay's outcome or return differs from the stored one.
     """
-    env = env or ShipEnv(rollout.case)
+    env = env or ShipEnv(rollout.case, reading=rollout.reading)
     env.reset(seed=0)
     actions, total, outcome = [], 0.0, None
-    where = f"rollout {rollout.path} ({rollout.case})"
+    where = f"rollout {rollout.path} ({rollout.case}"
+    where += ")" if rollout.reading == readings.REFERENCE else f", reading {rollout.reading})"
     for k, target in enumerate(rollout.own_path[1:], start=1):
         if outcome is not None:
             raise ReplayError(f"{where}: the replay ended ({outcome}) at decision {k - 1} but "
@@ -238,4 +248,5 @@ def replay_policy(actions: Iterable[int]) -> Policy:
 def replay(rollout: StoredRollout, env: ShipEnv | None = None) -> list[Moment]:
     """Every :class:`Moment` of ``rollout``, replayed and checked (:func:`recover_actions`)."""
     actions = recover_actions(rollout, env)
-    return list(play(env or ShipEnv(rollout.case), replay_policy(actions)))
+    env = env or ShipEnv(rollout.case, reading=rollout.reading)
+    return list(play(env, replay_policy(actions)))
