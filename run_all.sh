@@ -82,4 +82,10 @@ for name in fig1 fig2 fig3 fig4 fig5 fig6 fig7 fig8 table1 base_learning claims 
   echo "-- replication/$name.py"
   "$PY" "replication/$name.py"
 done
+if [ "$profile" = paper ]; then  # the readings (data/readings/) are the paper profile's
+  for name in forest reading_figures; do
+    echo "-- replication/$name.py"
+    "$PY" "replication/$name.py"
+  done
+fi
 echo "== done: $SHIPCOLAV_FIGURES and $SHIPCOLAV_DATA are up to date"

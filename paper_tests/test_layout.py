@@ -44,7 +44,7 @@ LEVELS: list[tuple[str, ...]] = [
     ("network",),
     ("transfer",),
     ("replay", "dqn"),
-    ("evaluate", "plotting", "study", "claims", "prose"),
+    ("evaluate", "plotting", "study", "claims", "prose", "robustness"),
     ("grid",),
     ("cli", "__main__"),
 ]

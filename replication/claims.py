@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from shipcolav import claims, paths, prose, study
+from shipcolav import claims, paths, prose, readings, robustness, study
 from shipcolav.results import atomic_write_text
 
 MARKERS = ("<!-- claims: begin (written by replication/claims.py) -->", "<!-- claims: end -->")
@@ -233,6 +233,68 @@ def report_section_v2(results: list[claims.ClaimResult]) -> str:
     ])
 
 
+MARKERS_ROBUSTNESS = ("<!-- robustness: begin (written by replication/claims.py) -->",
+                      "<!-- robustness: end -->")
+
+
+def robustness_section(by_reading: dict[str, study.Study],
+                       results: dict[str, list[claims.ClaimResult]]) -> str:
+    """REPORT.md's robustness section: which readings have runs, the claim x reading table of
+    version-2 verdicts and each claim's class (``shipcolav.robustness``)."""
+    rows = robustness.classify(results)
+    names = list(results)
+    counts = robustness.counts(rows)
+    def reused(name: str) -> str:
+        if name == "reference":
+            return ""
+        kept = [c for c in study.TARGET_CASES if c not in readings.READINGS[name].cases]
+        return f" ({', '.join(kept)} reused from the reference)" if kept else ""
+
+    progress = "; ".join(f"`{name}`: {loaded.n_runs} of {loaded.n_runs_expected} target-case "
+                         f"runs{reused(name)}" for name, loaded in by_reading.items())
+    registered = ", ".join(f"`{n}`" for n in readings.READINGS if n not in results)
+    return "\n".join([
+        "## Robustness: which verdicts survive the paper's unknowns",
+        "",
+        "Each reading (`shipcolav.readings`) changes the reference one factor at a time, each "
+        "change resting on the paper's words or a measurement, and was committed with claims "
+        "version 2 before its runs existed. A claim is **robust** when every reading that has "
+        "measured it gives the verdict of the reading it is compared with (the reference; for "
+        "readings in bf16, the `bf16` reading), **reading-dependent** when one flips it, and "
+        "**untested** while no other reading has measured it. A pending verdict: that "
+        "reading's runs for it are not in data/ yet.",
+        "",
+        f"- **Readings with runs**: {progress}.",
+        f"- **Registered, no runs yet**: {registered or 'none'}.",
+        f"- **Classes** (claims version 2, {len(rows)} claims): {counts['robust']} robust, "
+        f"{counts['reading-dependent']} reading-dependent, {counts['untested']} untested.",
+        "- **Gains per line and reading**: `figures/forest.png` (`replication/forest.py`); "
+        "Figs. 7-8 per reading: `figures/readings/<name>/`.",
+        "",
+        robustness.markdown(rows, names),
+    ])
+
+
+def robustness_csv(results: dict[str, list[claims.ClaimResult]]) -> str:
+    """data/robustness.csv: claim_id, one verdict column per reading, class, flipped_by."""
+    rows = robustness.classify(results)
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(["claim_id", *results, "class", "flipped_by"])
+    for row in rows:
+        writer.writerow([row.claim_id, *(row.verdicts[n] for n in results), row.klass,
+                         " ".join(row.flipped_by)])
+    return buffer.getvalue()
+
+
+def reading_results(root: Path) -> tuple[dict[str, study.Study],
+                                         dict[str, list[claims.ClaimResult]]]:
+    """Every reading with runs under ``root``, loaded, and its version-2 claims."""
+    by_reading = robustness.load_readings(robustness.readings_with_runs(root), root)
+    return by_reading, {name: claims.evaluate(loaded, claims.CLAIMS_V2)
+                        for name, loaded in by_reading.items()}
+
+
 def update_report(path: Path, section: str, markers: tuple[str, str] = MARKERS) -> None:
     """Put ``section`` between ``markers`` in ``path`` (appended if absent), atomically."""
     begin, end = markers
@@ -306,6 +368,18 @@ def main(argv: list[str] | None = None) -> None:
     atomic_write_text(args.data / "claims_v2.csv", csv_text_v2(results_v2))
     update_report(paths.REPORT, report_section(loaded, results, args.data, n_base))
     update_report(paths.REPORT, report_section_v2(results_v2), MARKERS_V2)
+    if args.data.resolve() == paths.PAPER_DATA.resolve() and loaded.complete:
+        try:
+            by_reading, per_reading = reading_results(args.data)
+        except (study.StudyDataError, ValueError) as exc:
+            sys.exit(f"claims: cannot load the readings under {args.data}/readings:\n{exc}")
+        for name, reading_claims in per_reading.items():
+            if name != "reference":
+                atomic_write_text(paths.reading_data(name) / "claims_v2.csv",
+                                  csv_text_v2(reading_claims))
+        atomic_write_text(args.data / "robustness.csv", robustness_csv(per_reading))
+        update_report(paths.REPORT, robustness_section(by_reading, per_reading),
+                      MARKERS_ROBUSTNESS)
     for name, text in texts.items():
         target = prose_targets(args.data)[name]
         if name != "report_intro" and prose_markers(name)[0] not in target.read_text("utf-8"):

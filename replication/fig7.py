@@ -39,14 +39,23 @@ def learning_curves(cases: Sequence[str], name: str, argv: list[str] | None = No
     the complete lines, marking each panel that lacks any)."""
     parser = argparse.ArgumentParser(description=f"{name}: learning curves of {', '.join(cases)}")
     parser.add_argument("--data", type=Path, default=paths.DATA, help="results root")
+    parser.add_argument("--reading", default="reference", metavar="NAME",
+                        help="draw a reading's runs (shipcolav.readings; its unchanged cases are "
+                             "the reference's) into figures/readings/NAME/")
     parser.add_argument("--partial", action="store_true",
                         help="grid still training: draw only the lines complete over every seed "
                              "and mark each panel 'runs missing: N'")
     args = parser.parse_args(argv)
     data = args.data
+    out_dir = None
     try:
-        loaded = study.load_study(data, cases=cases, partial=args.partial)
-    except study.StudyDataError as exc:
+        if args.reading != "reference":
+            loaded = study.load_reading(args.reading, partial=args.partial)
+            data = paths.reading_data(args.reading)
+            out_dir = paths.FIGURES / "readings" / args.reading
+        else:
+            loaded = study.load_study(data, cases=cases, partial=args.partial)
+    except (study.StudyDataError, ValueError) as exc:
         sys.exit(f"{name}: cannot draw it from {data}:\n{exc}")
     if loaded.missing:
         left_out = ", ".join(f"{c}/{m}/layers={lv}" for c, m, lv in loaded.missing)
@@ -93,14 +102,15 @@ def learning_curves(cases: Sequence[str], name: str, argv: list[str] | None = No
         f"Lines: mean over {len(grid.seeds)} seeds; shading: ± one standard deviation across "
         f"seeds. Each seed's curve is a trailing\nmoving average over {window} episodes. "
         f"Profile: {profile}; {grid.episodes} episodes per run."
+        + ("" if args.reading == "reference" else f" Reading: {args.reading}.")
         + ("" if loaded.complete else
            f"\nPARTIAL GRID ({loaded.n_runs} of {loaded.n_runs_expected} runs): only lines "
            f"complete over all {len(grid.seeds)} seeds are drawn."),
         ha="center", va="top", fontsize=7,
     )
     fig.tight_layout()
-    plotting.save(fig, name)
-    print(f"wrote {paths.FIGURES / name}.png and .pdf")
+    written = plotting.save(fig, name, out_dir)
+    print(f"wrote {written[0]} and .pdf")
 
 
 def main(argv: list[str] | None = None) -> None:

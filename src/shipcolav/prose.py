@@ -37,6 +37,10 @@ Arguments: a claim is ``ID`` (all its checks) or ``ID:1,2`` (those checks); a li
 ``margin``                      the equivalence margin (reward)
 ``base_first_turn SIDE``        the base seeds whose greedy policy turns to SIDE first
 ``base_greedy_returns``         lowest-highest greedy return of the base seeds
+``n_claims_v2``                 claims of version 2
+``robust CLASS``                version-2 claims of robustness class CLASS (robust,
+                                reading-dependent, untested) over the readings with runs
+``readings_with_runs``          the readings other than the reference with runs in data/
 ==============================  ==============================================================
 """
 
@@ -55,7 +59,7 @@ import numpy as np
 
 from shipcolav import claims, study
 
-PLACEHOLDER = re.compile(r"\{\{\s*([a-z_]+)((?:\s+[^\s{}]+)*)\s*\}\}")
+PLACEHOLDER = re.compile(r"\{\{\s*([a-z_0-9]+)((?:\s+[^\s{}]+)*)\s*\}\}")
 BLOCK_EPISODES = 50
 """Episodes per block of the collision table (400-episode runs: 8 blocks)."""
 
@@ -72,6 +76,20 @@ class Context:
     results: list[claims.ClaimResult]
     data: Path
     _rows: list[dict[str, Any]] = field(default_factory=list)
+
+    _robustness: list[Any] = field(default_factory=list)
+    _readings: list[str] = field(default_factory=list)
+
+    def robustness_rows(self) -> list[Any]:
+        """``robustness.classify`` over every reading with runs under ``data`` (computed once)."""
+        if not self._robustness:
+            from shipcolav import robustness
+
+            self._readings = robustness.readings_with_runs(self.data)
+            by_reading = robustness.load_readings(self._readings, self.data)
+            self._robustness = robustness.classify(
+                {n: claims.evaluate(lo, claims.CLAIMS_V2) for n, lo in by_reading.items()})
+        return self._robustness
 
     @property
     def rows(self) -> list[dict[str, Any]]:
@@ -261,6 +279,26 @@ FILLERS: dict[str, Callable[..., str]] = {
     "base_first_turn": _base_first_turn,
     "base_greedy_returns": _base_greedy_returns,
 }
+
+
+def _robust(ctx: Context, klass: str) -> str:
+    rows = ctx.robustness_rows()
+    if klass not in ("robust", "reading-dependent", "untested"):
+        raise ProseError(f"no robustness class {klass!r}")
+    return str(sum(r.klass == klass for r in rows))
+
+
+def _readings_with_runs(ctx: Context) -> str:
+    ctx.robustness_rows()
+    others = [f"`{n}`" for n in ctx._readings[1:]]
+    return ", ".join(others) if others else "none yet"
+
+
+FILLERS.update({
+    "n_claims_v2": lambda ctx: str(len(claims.CLAIMS_V2)),
+    "robust": _robust,
+    "readings_with_runs": _readings_with_runs,
+})
 
 
 def render(template: str, ctx: Context) -> str:

@@ -1,0 +1,69 @@
+"""The robustness table (``shipcolav.robustness``): classes worked by hand, and the stored table
+and REPORT section recomputed from data/."""
+
+from __future__ import annotations
+
+import importlib.util
+from dataclasses import dataclass
+from pathlib import Path
+
+from shipcolav import paths, readings, robustness
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@dataclass(frozen=True)
+class _Claim:
+    id: str
+
+
+@dataclass(frozen=True)
+class _Result:
+    claim: _Claim
+    verdict: str
+
+
+def _results(**verdicts: str) -> list[_Result]:
+    return [_Result(_Claim(cid), v) for cid, v in verdicts.items()]
+
+
+def test_classes_by_hand(monkeypatch) -> None:
+    ref = _results(a="reproduced", b="inconclusive", c="not reproduced", d="reproduced")
+    head_on = _results(a="reproduced", b="reproduced", c="pending", d="reproduced")
+    bf16 = _results(a="reproduced", b="inconclusive", c="not reproduced", d="inconclusive")
+    change = (readings.Change("x" * 30, "y" * 50),)
+    monkeypatch.setitem(readings.READINGS, "bf16", readings.Reading("bf16", "test only", change))
+    monkeypatch.setitem(readings.READINGS, "in-bf16", readings.Reading(
+        "in-bf16", "test only", change, compare_with="bf16"))
+    later = _results(a="reproduced", b="inconclusive", c="not reproduced", d="reproduced")
+    rows = {r.claim_id: r for r in robustness.classify(
+        {"reference": ref, "head-on": head_on, "bf16": bf16, "in-bf16": later})}
+    assert (rows["a"].klass, rows["a"].flipped_by) == ("robust", ())
+    assert (rows["b"].klass, rows["b"].flipped_by) == ("reading-dependent", ("head-on",))
+    assert (rows["c"].klass, rows["c"].flipped_by) == ("robust", ())  # head-on's c is pending
+    # d: bf16 flips it against the reference; in-bf16 is compared with bf16, and flips it back
+    assert rows["d"].flipped_by == ("bf16", "in-bf16")
+    only_reference = robustness.classify({"reference": ref})
+    assert {r.klass for r in only_reference} == {"untested"}
+
+
+def _claims_script():
+    spec = importlib.util.spec_from_file_location("replication_claims",
+                                                  REPO / "replication" / "claims.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_stored_robustness_table_is_what_data_gives() -> None:
+    """data/robustness.csv and REPORT.md's robustness section, recomputed from data/ and
+    data/readings/ (a reading still training counts its finished lines only, as the script)."""
+    script = _claims_script()
+    by_reading, per_reading = script.reading_results(paths.PAPER_DATA)
+    stored = (paths.PAPER_DATA / "robustness.csv").read_text(encoding="utf-8")
+    assert stored == script.robustness_csv(per_reading), (
+        "data/robustness.csv is stale: rerun python replication/claims.py")
+    begin, end = script.MARKERS_ROBUSTNESS
+    text = paths.REPORT.read_text(encoding="utf-8")
+    section = text.split(begin, 1)[1].split(end, 1)[0].strip("\n")
+    assert section == script.robustness_section(by_reading, per_reading)

@@ -1,0 +1,128 @@
+"""Which verdicts are the paper's and which are our reading's: claims version 2 under every reading.
+
+A claim is **robust** when every reading that has measured it gives it the verdict its comparison
+reading gives (``Reading.compare_with``: the reference, or the ``bf16`` reading for readings run in
+bf16), and **reading-dependent** when some reading flips it (the readings are named). A claim that
+only the reference has measured so far (the other readings' runs not yet in data/) is
+**untested** for robustness: no class is claimed for it.
+
+Pure functions over loaded studies (``study.load_reading``); ``replication/claims.py`` writes the
+table into REPORT.md and data/robustness.csv, ``replication/forest.py`` draws the gains.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from shipcolav import claims, paths, readings, study
+
+ROBUST, DEPENDENT, UNTESTED = "robust", "reading-dependent", "untested"
+
+
+def readings_with_runs(root: Path | None = None) -> list[str]:
+    """The reference, then every registered reading with at least one finished run under
+    ``{root}/readings/{name}/runs`` (root: ``paths.PAPER_DATA``)."""
+    root = paths.PAPER_DATA if root is None else Path(root)
+    found = [readings.REFERENCE]
+    for name in readings.READINGS:
+        if any((root / "readings" / name).glob("runs/*/*/layers=*/seed=*/result.json")):
+            found.append(name)
+    return found
+
+
+def load_readings(names: Sequence[str], root: Path | None = None) -> dict[str, study.Study]:
+    """Each reading's study (``study.load_reading``, partial: lines still training are missing,
+    and the claims reading them pending)."""
+    return {name: study.load_reading(name, partial=True, reference_root=root) for name in names}
+
+
+@dataclass(frozen=True)
+class Row:
+    """One claim across the readings: its verdict in each, its class, who flips it."""
+
+    claim_id: str
+    verdicts: Mapping[str, str]
+    klass: str
+    flipped_by: tuple[str, ...]
+
+
+def classify(results: Mapping[str, Sequence[claims.ClaimResult]]) -> list[Row]:
+    """One ``Row`` per claim of the reference's results, in table order.
+
+    Args:
+        results: reading name -> that reading's evaluated claims (the same claims, same order);
+            it must hold the reference.
+    """
+    by_reading = {name: {cr.claim.id: cr.verdict for cr in rs} for name, rs in results.items()}
+    rows = []
+    for cr in results[readings.REFERENCE]:
+        cid = cr.claim.id
+        verdicts = {name: by_reading[name][cid] for name in results}
+        flipped, compared = [], 0
+        for name, verdict in verdicts.items():
+            if name == readings.REFERENCE or verdict == study.PENDING:
+                continue
+            base = readings.READINGS[name].compare_with
+            against = verdicts.get(base, study.PENDING)
+            if against == study.PENDING:
+                continue
+            compared += 1
+            if verdict != against:
+                flipped.append(name)
+        klass = DEPENDENT if flipped else (ROBUST if compared else UNTESTED)
+        rows.append(Row(cid, verdicts, klass, tuple(flipped)))
+    return rows
+
+
+def markdown(rows: Sequence[Row], names: Sequence[str]) -> str:
+    """The robustness table: claim x reading verdicts and the class."""
+    lines = ["| claim | " + " | ".join(names) + " | class |",
+             "|---|" + "---|" * len(names) + "---|"]
+    for row in rows:
+        klass = row.klass + (f" (flipped by {', '.join(row.flipped_by)})" if row.flipped_by
+                             else "")
+        lines.append(f"| {row.claim_id} | " + " | ".join(row.verdicts[n] for n in names)
+                     + f" | {klass} |")
+    return "\n".join(lines)
+
+
+def counts(rows: Sequence[Row]) -> dict[str, int]:
+    """Claims per class."""
+    return {k: sum(r.klass == k for r in rows) for k in (ROBUST, DEPENDENT, UNTESTED)}
+
+
+@dataclass(frozen=True)
+class Gain:
+    """A line's gain over its case's baseline: AUC difference of the seed means, 95 % CI."""
+
+    case: str
+    method: str
+    level: str
+    estimate: float
+    low: float
+    high: float
+
+
+def gains(loaded: study.Study) -> list[Gain]:
+    """Every complete transfer line's AUC gain over its case's baseline (Welch, 95 % CI)."""
+    out = []
+    for case, method, level in loaded.runs:
+        if method == "baseline" or (case, "baseline", "0") not in loaded.runs:
+            continue
+        contrast = study.compare(study.auc(loaded.rewards(case, method, level)),
+                                 study.auc(loaded.rewards(case, "baseline", "0")))
+        low, high = contrast.ci(0.95)
+        out.append(Gain(case, method, level, float(contrast.estimate), float(low), float(high)))
+    return out
+
+
+def gain_rows(by_reading: Mapping[str, study.Study]) -> list[dict[str, object]]:
+    """data/robustness_gains.csv's rows: reading, case, method, level, estimate, low, high."""
+    return [{"reading": name, "case": g.case, "method": g.method, "level": g.level,
+             "estimate": g.estimate, "ci_low": g.low, "ci_high": g.high}
+            for name, loaded in by_reading.items() for g in gains(loaded)
+            if np.isfinite(g.estimate)]
