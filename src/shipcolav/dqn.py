@@ -241,8 +241,8 @@ def prepare_network(q_network: nn.Module, precision: str) -> nn.Module:
 
     fp32 keeps the network's channels-last layout (its convolutions read it). In bf16 the masters
     feed no convolution (``network.Bf16Weights`` does), only Adam, whose fused kernel takes about
-    half the time on dense NCHW tensors (benchmarks/bf16.py); ``train`` restores channels-last
-    before saving, so every model.pt has one layout.
+    half the time on dense NCHW tensors (benchmarks/bf16.py). model.pt is contiguous either way
+    (``results.write_checkpoint``).
     """
     if precision == "bf16":
         q_network.to(memory_format=torch.contiguous_format)
@@ -463,7 +463,6 @@ def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True) -> 
     env.close()
 
     # --- Results: result.json last, as the completion marker.
-    q_network.to(memory_format=torch.channels_last)  # one model.pt layout, whatever the precision
     results.write_curve(run_path / results.CURVE_FILE, rows)
     results.write_checkpoint(
         run_path / results.MODEL_FILE, q_network.state_dict(), cfg.to_dict(), run_hash

@@ -242,9 +242,9 @@ class Bf16Weights:
         # w1[o, c, ky, 4 * bx + j] -> [o, 3 * j + c, ky, bx], times 1/255 (to_network_input).
         w1_rows = w1.reshape(out, 3, 8, 2, 4).permute(0, 4, 1, 2, 3).reshape(out, 12, 8, 2)
         w1_rows = (w1_rows * (1.0 / 255.0)).contiguous(memory_format=torch.channels_last)
-        x = F.relu(F.conv2d(images, w1_rows, b1, stride=(4, 1)))
-        x = F.relu(F.conv2d(x, w2, b2, stride=2))
-        x = F.relu(F.conv2d(x, w3, b3))
+        x = _conv_relu(images, w1_rows, b1, (4, 1))
+        x = _conv_relu(x, w2, b2, (2, 2))
+        x = _conv_relu(x, w3, b3, (1, 1))
         # conv4 covers its whole 7 x 7 input: a product with the (c, h, w)-flattened map; for one
         # frame (the greedy action) a matrix-vector product, ~half of oneDNN's one-row matmul.
         x = x.contiguous().view(batch, -1)
@@ -258,6 +258,19 @@ class Bf16Weights:
         advantage = F.linear(features, w_adv, b_adv)
         return value + advantage - advantage.mean(dim=1, keepdim=True)
 
+
+def _conv_relu(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor,
+               stride: tuple[int, int]) -> torch.Tensor:
+    """relu(conv2d(x)) (no padding); without autograd (the target network, the greedy action)
+    as one oneDNN primitive with the ReLU fused, which gives the same bits (ReLU commutes with
+    the rounding to bf16) and saves a pass over the activations."""
+    if not torch.is_grad_enabled() and _FUSED_CONV_RELU is not None:
+        return _FUSED_CONV_RELU(x, weight, bias, [0, 0], list(stride), [1, 1], 1, "relu",
+                                [None], "")
+    return F.relu(F.conv2d(x, weight, bias, stride=stride))
+
+
+_FUSED_CONV_RELU = getattr(torch.ops.mkldnn, "_convolution_pointwise", None)
 
 _HEAD = ("fc_value.", "fc_advantage.")
 """Parameter name prefixes of the dueling head: computed in fp32 by ``Bf16Weights``."""

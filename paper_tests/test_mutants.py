@@ -1,0 +1,85 @@
+"""Every semantic break a reviewer tried on the learner and the stored results fails a test.
+
+Each mutant is one line of the package changed (the breaks of the guard issue, and two of the
+simulator); it is applied alone to a copy of ``src/`` and the tests named for it are run against
+that copy (``PYTHONPATH`` first, ``SHIPCOLAV_ROOT`` at this checkout for the data). The test
+passes only if every one of those tests now fails: a suite that let a mutant through would be a
+suite that cannot see the break.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+# name: (file under src/shipcolav, old text, new text, tests that must fail)
+MUTANTS = {
+    "no terminal mask": (
+        "dqn.py", "cfg.gamma * next_q_values * not_terminated", "cfg.gamma * next_q_values",
+        ["test_learner.py::test_td_update_matches_the_hand_worked_targets_and_loss"]),
+    "bootstrap from the online network": (
+        "dqn.py", "next_q_values = target_network(", "next_q_values = q_network(",
+        ["test_learner.py::test_td_update_matches_the_hand_worked_targets_and_loss"]),
+    "discount 0.5 in code": (
+        "dqn.py", "cfg.gamma * next_q_values", "0.5 * next_q_values",
+        ["test_learner.py::test_td_update_uses_the_configured_discount_and_reward_scale"]),
+    "squared error instead of Huber": (
+        "dqn.py", "F.huber_loss(current_q_values, td_targets, delta=cfg.huber_delta)",
+        "F.mse_loss(current_q_values, td_targets)",
+        ["test_learner.py::test_td_update_matches_the_hand_worked_targets_and_loss"]),
+    "target network never synced": (
+        "dqn.py", "target_network.load_state_dict(q_network.state_dict())", "pass",
+        ["test_learner.py::test_the_target_network_is_the_online_network_at_each_sync_and_only_"
+         "then"]),
+    "always greedy": (
+        "dqn.py", "if rng.random() < epsilon:", "if rng.random() < 0.0:",
+        ["test_learner.py::test_a_training_run_explores_at_its_epsilon"]),
+    "feature extraction not frozen": (
+        "transfer.py", "params[name].requires_grad_(False)", "pass",
+        ["test_learner.py::test_transferred_layers_after_gradient_steps"]),
+    "encounter judged afresh every step": (
+        "env.py", "if self._latched[i] is None:", "if True:",
+        ["test_colregs.py::test_an_encounter_is_judged_once_when_the_target_enters_r_and_kept",
+         "test_freeze.py::test_the_simulator_behaves_as_at_the_freeze"]),
+    "5.2.2-e measured on case 1": (
+        "claims.py",
+        'against("final_mean", line("case4", FE, "4"), "less", "case4", FE, ("1", "2", "3"))',
+        'against("final_mean", line("case1", FE, "4"), "less", "case1", FE, ("1", "2", "3"))',
+        ["test_claims.py::test_the_stored_claims_table_matches_the_stored_runs_number_for_"
+         "number"]),
+    "one more integration sub-step": (
+        "dynamics.py", "SUBSTEPS = 4", "SUBSTEPS = 5",
+        ["test_freeze.py::test_every_stored_run_is_what_the_current_code_would_make",
+         "test_freeze.py::test_the_simulator_behaves_as_at_the_freeze"]),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(MUTANTS))
+def test_the_suite_kills_the_mutant(tmp_path: Path, name: str) -> None:
+    module, old, new, tests = MUTANTS[name]
+    src = tmp_path / "src"
+    shutil.copytree(REPO / "src", src, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
+    target = src / "shipcolav" / module
+    text = target.read_text(encoding="utf-8")
+    assert text.count(old) >= 1, f"{name}: {old!r} is no longer in {module}; update the mutant"
+    target.write_text(text.replace(old, new, 1), encoding="utf-8")
+    env = {**os.environ, "PYTHONPATH": str(src), "SHIPCOLAV_ROOT": str(REPO),
+           "SDL_VIDEODRIVER": "dummy", "OMP_NUM_THREADS": "1"}
+    where = subprocess.run([sys.executable, "-c", "import shipcolav; print(shipcolav.__file__)"],
+                           env=env, capture_output=True, text=True, timeout=120, check=True)
+    assert where.stdout.strip().startswith(str(src)), f"the copy is not imported: {where.stdout}"
+    for test in tests:
+        done = subprocess.run(
+            [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider",
+             str(REPO / "paper_tests" / test)], cwd=tmp_path, env=env, capture_output=True,
+            text=True, timeout=900, check=False)
+        assert done.returncode == 1, (f"mutant {name!r} survived {test} (exit "
+                                      f"{done.returncode}):\n{done.stdout[-1500:]}")
