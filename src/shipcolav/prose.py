@@ -37,6 +37,8 @@ Arguments: a claim is ``ID`` (all its checks) or ``ID:1,2`` (those checks); a li
 ``margin``                      the equivalence margin (reward)
 ``base_first_turn SIDE``        the base seeds whose greedy policy turns to SIDE first
 ``base_greedy_returns``         lowest-highest greedy return of the base seeds
+``base_commit``                 the commit the base runs were trained at (7 digits)
+``base_dirty_seeds``            the base seeds trained from a tree with uncommitted changes
 ``n_claims_v2``                 claims of version 2
 ``robust CLASS``                version-2 claims of robustness class CLASS (robust,
                                 reading-dependent, untested) over the readings with runs
@@ -294,7 +296,29 @@ def _readings_with_runs(ctx: Context) -> str:
     return ", ".join(others) if others else "none yet"
 
 
+def _base_provenance(ctx: Context) -> list[dict[str, Any]]:
+    return [json.loads((d / "config.json").read_text(encoding="utf-8"))
+            for d in sorted((ctx.data / "runs" / "base" / "baseline" / "layers=0").glob("seed=*"),
+                            key=lambda p: int(p.name.split("=")[1]))]
+
+
+def _base_commit(ctx: Context) -> str:
+    commits = {str(c.get("git_commit"))[:7] for c in _base_provenance(ctx)}
+    if len(commits) != 1:
+        raise ProseError(f"the base runs were trained at several commits: {sorted(commits)}")
+    return commits.pop()
+
+
+def _base_dirty_seeds(ctx: Context) -> str:
+    seeds = [str(c["config"]["seed"]) for c in _base_provenance(ctx) if c.get("git_dirty")]
+    if not seeds:
+        return "none"
+    return seeds[0] if len(seeds) == 1 else ", ".join(seeds[:-1]) + " and " + seeds[-1]
+
+
 FILLERS.update({
+    "base_commit": _base_commit,
+    "base_dirty_seeds": _base_dirty_seeds,
     "n_claims_v2": lambda ctx: str(len(claims.CLAIMS_V2)),
     "robust": _robust,
     "readings_with_runs": _readings_with_runs,

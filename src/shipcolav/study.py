@@ -699,7 +699,8 @@ def base_config_file(data_root: str | os.PathLike) -> Path:
 def load_study(data_root: str | os.PathLike = paths.DATA,
                cases: Sequence[str] = TARGET_CASES,
                configurations: Sequence[tuple[str, str]] = CONFIGURATIONS,
-               grid: Grid | None = None, partial: bool = False) -> Study:
+               grid: Grid | None = None, partial: bool = False,
+               base_config_path: str | os.PathLike | None = None) -> Study:
     """Load and check every run of ``configurations`` in ``cases`` (see the module docstring).
 
     Args:
@@ -710,6 +711,8 @@ def load_study(data_root: str | os.PathLike = paths.DATA,
         partial: False: a missing or unfinished run is an error. True: a line lacking any seed
             (not started, not finished, unreadable) is left out whole and listed in
             ``Study.missing``; the lines complete over every seed are loaded.
+        base_config_path: config.json of the base network the transfers started from (None:
+            ``base_config_file(data_root)``).
 
     Raises:
         StudyDataError: listing every missing, incomplete, short or foreign run (with
@@ -720,7 +723,8 @@ def load_study(data_root: str | os.PathLike = paths.DATA,
     if grid is None:
         grid = read_grid(data_root)
     problems: list[str] = []
-    base_config_path = base_config_file(data_root)
+    base_config_path = (base_config_file(data_root) if base_config_path is None
+                        else Path(base_config_path))
     base = _read_config(base_config_path)
     if base is None or "config_hash" not in base:
         problems.append(f"{base_config_path} is missing or unreadable: no base network to check "
@@ -892,7 +896,9 @@ def load_reading(name: str, partial: bool = False,
     if definition is None:
         return load_study(reference, partial=partial)
     root = reference / "readings" / name
-    own = load_study(root, cases=definition.cases, partial=partial)
+    kept_base = reference / "base" / CONFIG_FILE if definition.base == "reference" else None
+    own = load_study(root, cases=definition.cases, partial=partial, base_config_path=kept_base,
+                     grid=None if (root / GRID_FILE).exists() else read_grid(reference))
     reused = tuple(c for c in TARGET_CASES if c not in definition.cases)
     if not reused:
         return own
