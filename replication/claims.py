@@ -37,12 +37,15 @@ from shipcolav.results import atomic_write_text
 MARKERS = ("<!-- claims: begin (written by replication/claims.py) -->", "<!-- claims: end -->")
 
 
-def csv_text(results: list[claims.ClaimResult]) -> str:
-    """data/claims.csv's text: ``claims.CSV_COLUMNS``, one row per check."""
+def csv_text(results: list[claims.ClaimResult], version: int = 1) -> str:
+    """data/claims.csv's text (``claims.CSV_COLUMNS``, one row per check) or, with version 2,
+    data/claims_v2.csv's (``claims.CSV_COLUMNS_V2``)."""
+    columns, rows = ((claims.CSV_COLUMNS, claims.rows) if version == 1
+                     else (claims.CSV_COLUMNS_V2, claims.rows_v2))
     buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=claims.CSV_COLUMNS, lineterminator="\n")
+    writer = csv.DictWriter(buffer, fieldnames=columns, lineterminator="\n")
     writer.writeheader()
-    writer.writerows(claims.rows(results))
+    writer.writerows(rows(results))
     return buffer.getvalue()
 
 
@@ -201,15 +204,6 @@ MARKERS_V2 = ("<!-- claims_v2: begin (written by replication/claims.py) -->",
               "<!-- claims_v2: end -->")
 
 
-def csv_text_v2(results: list[claims.ClaimResult]) -> str:
-    """data/claims_v2.csv's text: ``claims.CSV_COLUMNS_V2``, one row per check."""
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=claims.CSV_COLUMNS_V2, lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(claims.rows_v2(results))
-    return buffer.getvalue()
-
-
 def report_section_v2(results: list[claims.ClaimResult]) -> str:
     """REPORT.md's version-2 section: counts, structure notes and the table."""
     counts = claims.summary(results)
@@ -365,7 +359,7 @@ def main(argv: list[str] | None = None) -> None:
             sys.exit(f"claims: cannot fill the report's prose: {exc}")
     results_v2 = claims.evaluate(loaded, claims.CLAIMS_V2)
     atomic_write_text(csv_path, csv_text(results))
-    atomic_write_text(args.data / "claims_v2.csv", csv_text_v2(results_v2))
+    atomic_write_text(args.data / "claims_v2.csv", csv_text(results_v2, version=2))
     update_report(paths.REPORT, report_section(loaded, results, args.data, n_base))
     update_report(paths.REPORT, report_section_v2(results_v2), MARKERS_V2)
     if args.data.resolve() == paths.PAPER_DATA.resolve() and loaded.complete:
@@ -376,7 +370,7 @@ def main(argv: list[str] | None = None) -> None:
         for name, reading_claims in per_reading.items():
             if name != "reference":
                 atomic_write_text(paths.reading_data(name) / "claims_v2.csv",
-                                  csv_text_v2(reading_claims))
+                                  csv_text(reading_claims, version=2))
         atomic_write_text(args.data / "robustness.csv", robustness_csv(per_reading))
         update_report(paths.REPORT, robustness_section(by_reading, per_reading),
                       MARKERS_ROBUSTNESS)
