@@ -35,7 +35,8 @@ def test_every_reading_documents_every_change() -> None:
 
 
 def test_an_unknown_reading_is_refused_in_one_line_naming_the_known_ones() -> None:
-    with pytest.raises(ValueError, match="unknown reading 'nope'; known: reference, head-on"):
+    known = ", ".join(readings.names())
+    with pytest.raises(ValueError, match=f"unknown reading 'nope'; known: {known}$"):
         readings.get_reading("nope")
     with pytest.raises(ValueError, match="nope"):
         DQNConfig(reading="nope")

@@ -92,6 +92,21 @@ def _register(reading: Reading) -> None:
 
 
 _register(Reading(
+    "bf16",
+    "the reference in bf16 on the CPU's matrix units: the base network and every run",
+    (Change(
+        "precision fp32 -> bf16 (DQNConfig.precision; network.Bf16Weights), for the base network "
+        "and every run; nothing else changes",
+        "issue 12: bf16 halves the cost of a run, so the other readings may run in bf16 once this "
+        "reading shows it does not change the science, and are then compared with this reading, "
+        "never with fp32. On the base case (data/bf16_base.md, 10 seeds) the last-20 % reward is "
+        "equivalent within the +-100 margin (bf16 - fp32 = -49.6, 90 % CI [-91.8, -7.3]) and 9 "
+        "of 10 greedy policies reach the waypoint against 10 of 10."),),
+    dqn={"precision": "bf16"},
+    base="retrain",
+))
+
+_register(Reading(
     "head-on",
     "case 2's target ship 2 is judged head-on, as the paper builds case 2",
     (Change(
