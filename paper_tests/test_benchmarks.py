@@ -19,7 +19,7 @@ REPO = Path(__file__).resolve().parents[1]
 EXPECTED_ROWS = (
     *(f"sim/{case}/{figure}" for case in CASE_NAMES
       for figure in ("ms_per_decision", "sim_steps_per_s", "speedup_vs_solve_ivp")),
-    "sim/solve_ivp/sim_steps_per_s",
+    "sim/solve_ivp/sim_steps_per_s", "sim/render/ms_per_frame",
     "learner/decisions_per_s_whole_run", "learner/ms_per_training_decision",
     "learner/ms_per_bare_td_update", "learner/decision_over_bare_step",
     "learner/ms_forward_batch1", "learner/ms_env_step", "learner/ms_replay_sample",
