@@ -1,8 +1,8 @@
 """``python -m benchmarks [--quick] [--out DIR] [--only NAME ...]``: every benchmark in one go.
 
-Runs the simulator, learner, peer (Stable-Baselines3), grid, memory and variants benchmarks in
-that order, then writes ``RESULTS.md`` (the machine, library versions, one table of every figure
-with its median over the repeats, target and verdict) and ``results.csv`` to ``--out``
+Runs the simulator, learner, peer (Stable-Baselines3), grid, memory, variants and bf16
+benchmarks in that order, then writes ``RESULTS.md`` (the machine, library versions, one table of
+every figure with its median over the repeats, target and verdict) and ``results.csv`` to ``--out``
 (default: this folder), atomically. With the default ``--out`` the table in
 ``benchmarks/README.md`` is refreshed too. Every ratio is measured within this one run, never
 against a stored number. A benchmark that fails becomes an ``<name>/error`` row (exit status 1);
@@ -34,7 +34,7 @@ os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
 HERE = Path(__file__).resolve().parent
-BENCHMARKS = ("sim", "learner", "peer", "grid", "memory", "variants")
+BENCHMARKS = ("sim", "learner", "peer", "grid", "memory", "variants", "bf16")
 CSV_COLUMNS = ("name", "value", "unit", "target", "met", "note")
 README_START = "<!-- results:start -->"
 README_END = "<!-- results:end -->"

@@ -74,14 +74,17 @@ class LearnerState:
 
 
 def learner_state(seed: int = 0, fused_adam: bool = True,
-                  prepare: Callable[[Any], None] | None = None) -> LearnerState:
-    """Q-network, target network, Adam and config as ``dqn.train`` makes them for a baseline run;
-    ``prepare(q_network)`` may change the network (e.g. its memory format) before the copy."""
+                  prepare: Callable[[Any], None] | None = None,
+                  precision: str = "fp32") -> LearnerState:
+    """Q-network, target network, Adam and config as ``dqn.train`` makes them for a baseline run
+    in ``precision``; ``prepare(q_network)`` may change the network (e.g. its memory format)
+    before the copy."""
     from shipcolav import transfer
-    from shipcolav.dqn import DQNConfig, make_optimizer
+    from shipcolav.dqn import DQNConfig, make_optimizer, prepare_network
 
-    cfg = DQNConfig(case="base", seed=seed, fused_adam=fused_adam)
+    cfg = DQNConfig(case="base", seed=seed, fused_adam=fused_adam, precision=precision)
     q_network = transfer.build_network("baseline", "0", None, None, seed)
+    prepare_network(q_network, precision)
     if prepare is not None:
         prepare(q_network)
     target_network = copy.deepcopy(q_network).requires_grad_(False)

@@ -37,6 +37,15 @@ EXPECTED_ROWS = (
     "variants/default_ms_per_step", "variants/nchw_contiguous", "variants/plain_adam",
     "variants/threads_2", "variants/bf16_autocast", "variants/mkldnn_off",
     "variants/malloc_arena_max_2", "variants/jemalloc", "variants/tcmalloc",
+    *(f"bf16/{name}" for name in (
+        "supported", "amx_executions", "step_ms_fp32", "step_ms_autocast", "step_ms_bf16",
+        "step_autocast_over_fp32", "step_bf16_over_fp32", "decision_ms_fp32",
+        "decision_ms_bf16", "decision_bf16_over_fp32", "forward_batch1_ms_fp32",
+        "forward_batch1_ms_bf16", "recast_ms", "ours_decisions_per_s", "sb3_decisions_per_s",
+        "ours_over_sb3", "stored_grid_decisions", "paper_projected_hours_fp32",
+        "paper_projected_hours_bf16", "paper_measured_hours_bf16", "profile_convolutions_ms",
+        "profile_matrix_products_ms", "profile_adam_ms", "profile_grad_norm_clip_ms",
+        "profile_casts_copies_ms", "profile_relu_ms", "profile_other_ms")),
 )
 """Every row the suite reports; a peer row says "not installed" without Stable-Baselines3, and
 an allocator row "not available" without its library, but the row is there."""
