@@ -286,3 +286,14 @@ def test_retraining_bf16_seed_0_gives_the_stored_bf16_run(tmp_path):
     # model.pt is not committed (.gitignore); result.json keeps its digest
     stored_result = json.loads((stored_dir / results.RESULT_FILE).read_text(encoding="utf-8"))
     assert results.file_sha256(run / results.MODEL_FILE) == stored_result["model_sha256"]
+
+
+def test_a_reading_in_bf16_is_refused_in_one_line_too(no_bf16_cpu, tmp_path, capsys):
+    from shipcolav import readings
+
+    reading = readings.get_reading("bf16")  # registered before its runs (issue 11)
+    assert reading is not None and reading.dqn["precision"] == "bf16"
+    code = grid.main(["--profile", "smoke", "--reading", "bf16", "--out", str(tmp_path / "r")])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "bf16" in err
+    assert not (tmp_path / "r").exists()

@@ -322,10 +322,11 @@ def run_grid(
     profile = dataclasses.replace(get_profile(profile_name), reading=reading)
     definition = readings.get_reading(reading)  # a ValueError naming the known ones
     if precision is not None:
-        from shipcolav.dqn import check_precision
-
-        check_precision(precision)  # one line, before anything is written or trained
         profile = dataclasses.replace(profile, precision=precision)
+    from shipcolav.dqn import check_precision
+
+    # One line, before anything is written or trained: the runs' precision, a reading's included.
+    check_precision((definition.dqn if definition else {}).get("precision", profile.precision))
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
     if scheduler and backend != "dask":
