@@ -44,8 +44,8 @@ LEVELS: list[tuple[str, ...]] = [
     ("network",),
     ("transfer",),
     ("replay", "dqn"),
-    ("evaluate", "plotting", "study", "claims", "prose", "robustness"),
-    ("grid",),
+    ("evaluate", "plotting", "study", "claims", "prose", "robustness", "similarity"),
+    ("grid", "probing"),
     ("cli", "__main__"),
 ]
 RANK = {name: rank for rank, names in enumerate(LEVELS) for name in names}

@@ -1,0 +1,609 @@
+"""Case-pair similarity, measured (issue 15): does it predict what transfers, as §5.2 says?
+
+The paper explains every result of §5 by "case-pair similarity" (cases 1 and 2 similar to the
+base case, case 3 less, case 4 least, §5.1-5.2) and by which layers carry "general" or "specific"
+features, but never measures either. Two measures, both of the base network (base seed 0, the one
+every transfer starts from) against each case's from-scratch baselines (10 seeds):
+
+* **behavioural**: the base network's greedy policy played zero-shot in the case (outcome and
+  return, against the scripted and the random policy: ``normalised``), and how often its greedy
+  action agrees with a baseline's on the case's probe frames (``agreement``);
+* **representational**: linear CKA (Kornblith et al. 2019, ``linear_cka``) per layer, conv1 to
+  conv4 (after their ReLU) and the head (the value and advantage streams' outputs, 8 numbers per
+  frame), on the case's probe set. Its ceiling is CKA(base seed 0, base seed 1), two networks
+  trained in the same case; its floor CKA between two untrained initialisations (the baselines'
+  own, seeds 0-9, paired 0-1, 2-3, ...).
+
+``shipcolav.probing`` regenerates the networks, builds the probe sets and writes
+``data/similarity/measures.json`` (``read_measures``); this module only reads it, with numpy, so
+figure scripts may use it. ``similarity_gain`` sets the measures against the transfer gains of
+the stored runs (``shipcolav.robustness.gains``) and tests §5.2's "deeper layers transfer well
+when similarity is high and badly when it is low" (``DEEP_LEVELS``; rule in its docstring).
+
+Every statistic states its input's shape (after rliable).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from shipcolav import paths, robustness, study
+from shipcolav.architecture import TARGET_CASES
+
+MEASURE_LAYERS: tuple[str, ...] = ("conv1", "conv2", "conv3", "conv4", "head")
+"""Where CKA is measured: each conv layer's output after its ReLU, and the head's (value,
+advantage) outputs."""
+
+TRANSFERRED_LAYER: dict[str, str] = {"1": "conv1", "2": "conv2", "3": "conv3", "4": "conv4",
+                                     "4+2fc": "head"}
+"""The deepest layer a transfer level copies: the representation it hands to the layers trained
+in the target case, so the similarity that should matter for it."""
+
+DEEP_LEVELS: dict[str, tuple[str, ...]] = {"finetune": ("3", "4", "4+2fc"),
+                                           "feature_extraction": ("3", "4")}
+SHALLOW_LEVELS: dict[str, tuple[str, ...]] = {"finetune": ("1", "2"),
+                                              "feature_extraction": ("1", "2")}
+"""§5's "deeper layers" are the 3rd and 4th conv layers and the whole network (§5.1.1, §5.2.1-2:
+"the third layer is relatively close to the output, which can be considered a relatively
+high-level layer"); the 1st and 2nd carry the "general features"."""
+
+PAPER_ORDER: dict[str, float] = {"case1": 3.5, "case2": 3.5, "case3": 2.0, "case4": 1.0}
+"""§5.1-5.2's ranking of the cases by similarity to the base case, as ranks (high = similar):
+cases 1 and 2 "approximately equivalent" and high, case 3 lower, case 4 lowest."""
+
+SHARED_INIT_SEED = 0
+"""The baseline seed whose untrained initialisation is the base network's own: base seed 0 (=
+``shipcolav.grid.BASE_SEED``) and every case's baseline seed 0 start from the same weights
+(``transfer.build_network`` seeds the initialisation with the run's seed). Their similarity is
+partly that shared start, so the measures compare the base network with the other nine seeds
+only (every pair here then starts from two different initialisations, as the ceiling and the
+floor do); seed 0 is reported apart (``LayerCKA.shared_init``)."""
+
+BOOTSTRAP_REPS = 2000
+BOOTSTRAP_SEED = 0
+"""Our choice: resamples and seed of every bootstrap interval here (fixed, so the report is
+reproducible to the digit)."""
+
+MEASURES = paths.PAPER_DATA / "similarity" / "measures.json"
+
+
+# --- Linear CKA ---------------------------------------------------------------------------------
+
+
+def centered_gram(features: np.ndarray) -> np.ndarray:
+    """The Gram matrix of column-centred features, in float64.
+
+    Args:
+        features: shape ``(n_examples, n_features)``.
+
+    Returns:
+        Shape ``(n_examples, n_examples)``: ``Xc @ Xc.T`` with ``Xc`` the features less their
+        column means.
+    """
+    x = np.asarray(features, dtype=np.float64)
+    if x.ndim != 2:
+        raise ValueError(f"features must have shape (n_examples, n_features), got {x.shape}")
+    x = x - x.mean(axis=0, keepdims=True)
+    return x @ x.T
+
+
+def cka_from_grams(gram_x: np.ndarray, gram_y: np.ndarray) -> float:
+    """Linear CKA from two centred Gram matrices (``centered_gram``) of the same examples:
+    ``<K, L>_F / (||K||_F ||L||_F)``, in [0, 1]; NaN when either is zero (constant features).
+
+    Args:
+        gram_x, gram_y: shape ``(n_examples, n_examples)``.
+    """
+    gram_x, gram_y = np.asarray(gram_x, dtype=np.float64), np.asarray(gram_y, dtype=np.float64)
+    if gram_x.shape != gram_y.shape or gram_x.ndim != 2 or gram_x.shape[0] != gram_x.shape[1]:
+        raise ValueError(f"two square Gram matrices of one size are needed, got {gram_x.shape} "
+                         f"and {gram_y.shape}")
+    norm = math.sqrt(float(np.sum(gram_x * gram_x)) * float(np.sum(gram_y * gram_y)))
+    return math.nan if norm == 0.0 else float(np.sum(gram_x * gram_y)) / norm
+
+
+def linear_cka(x: np.ndarray, y: np.ndarray) -> float:
+    """Linear centred kernel alignment (Kornblith et al. 2019, Eq. for linear CKA):
+    ``||Yc^T Xc||_F^2 / (||Xc^T Xc||_F ||Yc^T Yc||_F)`` with column-centred ``Xc``, ``Yc``.
+
+    Invariant to orthogonal transforms and isotropic scaling of either representation, not to
+    other invertible linear maps; 1 for identical representations.
+
+    Args:
+        x: shape ``(n_examples, p)``.
+        y: shape ``(n_examples, q)``, the same examples in the same order.
+    """
+    x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    if x.ndim != 2 or y.ndim != 2 or x.shape[0] != y.shape[0]:
+        raise ValueError(f"x and y must be (n_examples, features) of the same examples, got "
+                         f"{x.shape} and {y.shape}")
+    return cka_from_grams(centered_gram(x), centered_gram(y))
+
+
+# --- The stored measures (data/similarity/measures.json) ----------------------------------------
+
+
+class MeasuresError(ValueError):
+    """measures.json is missing, unreadable or lacks what a measure needs (the message says)."""
+
+
+@dataclass(frozen=True)
+class CaseMeasures:
+    """What ``shipcolav.probing.measure`` stored for one target case."""
+
+    case: str
+    n_frames: int
+    sources: tuple[str, ...]
+    """Per probe frame: "greedy seed=S" (stored greedy episode of baseline seed S), "zero-shot"
+    (the base network's own greedy episode in the case) or "random E" (random episode E)."""
+    actions: Mapping[str, np.ndarray]
+    """Network id -> its greedy action on every probe frame, shape ``(n_frames,)``."""
+    networks: tuple[str, ...]
+    """The ids indexing ``cka``'s rows and columns."""
+    cka: Mapping[str, np.ndarray]
+    """Layer of ``MEASURE_LAYERS`` -> linear CKA of every pair of ``networks``, shape
+    ``(n_networks, n_networks)``."""
+    zero_shot: Mapping[str, Any]
+    """The base network's greedy episode: outcome, return, decisions."""
+    random_return: float
+    """Mean return of the uniform random policy (``random_episodes`` episodes)."""
+    scripted_return: float
+    """Return of the better scripted policy (``scripted_policy``)."""
+    scripted_policy: str
+    scripted: Mapping[str, Any]
+    """Both scripted policies: name -> outcome, return, decisions."""
+
+    def pair(self, layer: str, a: str, b: str) -> float:
+        """CKA of networks ``a`` and ``b`` at ``layer``."""
+        i, j = self.networks.index(a), self.networks.index(b)
+        return float(self.cka[layer][i, j])
+
+
+@dataclass(frozen=True)
+class Measures:
+    """``measures.json`` as read: per case, and which baseline seeds are in."""
+
+    cases: Mapping[str, CaseMeasures]
+    seeds: Mapping[str, tuple[int, ...]]
+    """Case -> the baseline seeds whose network was regenerated and verified, and measured."""
+    missing: Mapping[str, tuple[int, ...]]
+    """Case -> the baseline seeds not (yet) measured; empty tuples when complete."""
+    expected_seeds: tuple[int, ...]
+    ceiling_seed: int
+    floor_pairs: tuple[tuple[int, int], ...]
+    probe: Mapping[str, Any]
+    """How the probe sets were made (random episodes, seed, frame hashes)."""
+    regenerated: Mapping[str, Any]
+    """``regenerated.json``'s entries of the networks measured: every check."""
+
+    @property
+    def complete(self) -> bool:
+        return not any(self.missing.values())
+
+    def missing_runs(self) -> list[str]:
+        """``"{case}/baseline/layers=0/seed={s}"`` of every expected seed not measured."""
+        return [f"{case}/baseline/layers=0/seed={s}" for case, seeds in self.missing.items()
+                for s in seeds]
+
+
+def baseline_id(case: str, seed: int) -> str:
+    """The network id of a case's baseline run: ``"{case}/baseline/seed={seed}"``."""
+    return f"{case}/baseline/seed={seed}"
+
+
+def init_id(seed: int) -> str:
+    """The network id of an untrained initialisation (``transfer.build_network`` with ``seed``):
+    ``"init/seed={seed}"``, the starting point of the baselines of that seed."""
+    return f"init/seed={seed}"
+
+
+BASE_ID = "base"
+CEILING_ID = "base/seed=1"
+
+
+def read_measures(path: str | os.PathLike = MEASURES, strict: bool = False) -> Measures:
+    """Read ``measures.json``.
+
+    Args:
+        path: the file ``shipcolav.probing measure`` wrote.
+        strict: refuse (``MeasuresError`` naming them) when any expected baseline seed is missing.
+
+    Raises:
+        MeasuresError: missing or unreadable file, or (strict) missing seeds.
+    """
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise MeasuresError(f"{path} does not exist: run `python -m shipcolav.probing "
+                            "regenerate` and then `... measure`") from None
+    except (OSError, ValueError) as exc:
+        raise MeasuresError(f"{path} is not readable JSON ({exc})") from None
+    try:
+        cases = {}
+        for case, c in data["cases"].items():
+            cases[case] = CaseMeasures(
+                case=case, n_frames=int(c["n_frames"]), sources=tuple(c["sources"]),
+                actions={k: np.asarray(v, dtype=int) for k, v in c["actions"].items()},
+                networks=tuple(c["networks"]),
+                cka={layer: np.asarray(m, dtype=float) for layer, m in c["cka"].items()},
+                zero_shot=c["zero_shot"], random_return=float(c["random"]["mean"]),
+                scripted_return=float(c["scripted"][c["scripted_best"]]["return"]),
+                scripted_policy=c["scripted_best"], scripted=c["scripted"],
+            )
+        measures = Measures(
+            cases=cases,
+            seeds={k: tuple(v) for k, v in data["seeds"].items()},
+            missing={k: tuple(v) for k, v in data["missing"].items()},
+            expected_seeds=tuple(data["expected_seeds"]), ceiling_seed=int(data["ceiling_seed"]),
+            floor_pairs=tuple(tuple(p) for p in data["floor_pairs"]), probe=data["probe"],
+            regenerated=data["regenerated"],
+        )
+    except (KeyError, TypeError, ValueError) as exc:
+        raise MeasuresError(f"{path} lacks {exc} (rewrite it with `python -m shipcolav.probing "
+                            "measure`)") from None
+    absent = [c for c in TARGET_CASES if c not in measures.cases]
+    if absent:
+        raise MeasuresError(f"{path} has no measures of {', '.join(absent)}")
+    if strict and not measures.complete:
+        raise MeasuresError(f"{path}: {len(measures.missing_runs())} baseline network(s) not "
+                            "measured (not yet regenerated and verified): "
+                            + ", ".join(measures.missing_runs()))
+    return measures
+
+
+# --- Behavioural similarity ---------------------------------------------------------------------
+
+
+def normalised(score: np.ndarray | float, random_return: float,
+               scripted_return: float) -> np.ndarray:
+    """``(score - random) / (scripted - random)``: 0 at the random policy, 1 at the scripted one.
+
+    Args:
+        score: any shape; returns (or per-run statistics of returns) of one case.
+    """
+    return (np.asarray(score, dtype=float) - random_return) / (scripted_return - random_return)
+
+
+def agreement(actions_a: np.ndarray, actions_b: np.ndarray,
+              mask: np.ndarray | None = None) -> float:
+    """Fraction of probe frames on which two greedy policies choose the same action.
+
+    Args:
+        actions_a, actions_b: shape ``(n_frames,)``.
+        mask: optional boolean ``(n_frames,)``: the frames counted.
+    """
+    a, b = np.asarray(actions_a), np.asarray(actions_b)
+    if a.shape != b.shape:
+        raise ValueError(f"two action vectors of one length are needed, got {a.shape}, {b.shape}")
+    same = a == b
+    if mask is not None:
+        same = same[np.asarray(mask, dtype=bool)]
+    return float(same.mean()) if same.size else math.nan
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A mean over seeds and its 95 % interval (t over seeds; NaN below two values)."""
+
+    mean: float
+    low: float
+    high: float
+    n: int
+
+    @classmethod
+    def of(cls, values: Sequence[float]) -> Interval:
+        v = np.asarray(values, dtype=float)
+        v = v[np.isfinite(v)]
+        if v.size == 0:
+            return cls(math.nan, math.nan, math.nan, 0)
+        if v.size < 2:
+            return cls(float(v.mean()), math.nan, math.nan, int(v.size))
+        half = float(stats.t.ppf(0.975, v.size - 1) * v.std(ddof=1) / math.sqrt(v.size))
+        return cls(float(v.mean()), float(v.mean()) - half, float(v.mean()) + half, int(v.size))
+
+
+@dataclass(frozen=True)
+class Behaviour:
+    """Behavioural similarity of the base network to one case."""
+
+    case: str
+    zero_shot_outcome: str
+    zero_shot_return: float
+    zero_shot_normalised: float
+    random_return: float
+    scripted_return: float
+    scripted_policy: str
+    agreement_base: Interval
+    """Base network vs each baseline seed but ``SHARED_INIT_SEED``, over every probe frame."""
+    agreement_base_greedy: Interval
+    """The same over the frames along the baselines' stored greedy episodes only."""
+    agreement_within: Interval
+    """Baseline seed vs baseline seed (every pair): how much two from-scratch solutions agree."""
+    agreement_init: Interval
+    """Untrained initialisation vs each baseline seed of another seed: the chance level."""
+
+
+def compared_seeds(m: Measures, case: str) -> tuple[int, ...]:
+    """The measured baseline seeds of ``case`` compared with the base network: all but
+    ``SHARED_INIT_SEED``."""
+    return tuple(s for s in m.seeds[case] if s != SHARED_INIT_SEED)
+
+
+def behaviour(m: Measures, case: str) -> Behaviour:
+    """The behavioural measures of ``case`` (see ``Behaviour``)."""
+    c = m.cases[case]
+    seeds = m.seeds[case]
+    compared = compared_seeds(m, case)
+    base = c.actions[BASE_ID]
+    greedy = np.array([s.startswith("greedy") for s in c.sources])
+    baselines = {s: c.actions[baseline_id(case, s)] for s in seeds}
+    within = [agreement(baselines[s], baselines[t]) for i, s in enumerate(seeds)
+              for t in seeds[i + 1:]]
+    chance = [agreement(c.actions[init_id(s)], baselines[t]) for s in m.expected_seeds
+              for t in seeds if s != t]
+    ret = float(c.zero_shot["return"])
+    return Behaviour(
+        case=case, zero_shot_outcome=str(c.zero_shot["outcome"]), zero_shot_return=ret,
+        zero_shot_normalised=float(normalised(ret, c.random_return, c.scripted_return)),
+        random_return=c.random_return, scripted_return=c.scripted_return,
+        scripted_policy=c.scripted_policy,
+        agreement_base=Interval.of([agreement(base, baselines[s]) for s in compared]),
+        agreement_base_greedy=Interval.of([agreement(base, baselines[s], greedy)
+                                           for s in compared]),
+        agreement_within=Interval.of(within),
+        agreement_init=Interval.of(chance),
+    )
+
+
+# --- Representational similarity ----------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LayerCKA:
+    """CKA at one layer in one case: base vs baselines, with ceiling, floor and references."""
+
+    case: str
+    layer: str
+    base: Interval
+    """CKA(base network, baseline seed s), over the measured seeds but ``SHARED_INIT_SEED``."""
+    per_seed: Mapping[int, float]
+    """Every measured seed, ``SHARED_INIT_SEED`` included."""
+    shared_init: float
+    """CKA(base network, baseline seed ``SHARED_INIT_SEED``): the pair with one initialisation
+    (NaN when that seed is not measured)."""
+    ceiling: float
+    """CKA(base seed 0, base seed 1)."""
+    floor: Interval
+    """CKA(init a, init b) over ``Measures.floor_pairs``."""
+    within: Interval
+    """CKA(baseline seed s, baseline seed t), every pair: two from-scratch networks of the case."""
+    base_init: Interval
+    """CKA(base network, init s), s not ``SHARED_INIT_SEED``: the base against untrained
+    networks."""
+
+    @property
+    def relative(self) -> float:
+        """Where the base-vs-baseline CKA lies between floor (0) and ceiling (1)."""
+        return (self.base.mean - self.floor.mean) / (self.ceiling - self.floor.mean)
+
+
+def layer_cka(m: Measures, case: str, layer: str) -> LayerCKA:
+    """The representational measures of ``case`` at ``layer`` (see ``LayerCKA``)."""
+    c = m.cases[case]
+    seeds = m.seeds[case]
+    per_seed = {s: c.pair(layer, BASE_ID, baseline_id(case, s)) for s in seeds}
+    within = [c.pair(layer, baseline_id(case, s), baseline_id(case, t))
+              for i, s in enumerate(seeds) for t in seeds[i + 1:]]
+    return LayerCKA(
+        case=case, layer=layer,
+        base=Interval.of([per_seed[s] for s in compared_seeds(m, case)]), per_seed=per_seed,
+        shared_init=per_seed.get(SHARED_INIT_SEED, math.nan),
+        ceiling=c.pair(layer, BASE_ID, CEILING_ID),
+        floor=Interval.of([c.pair(layer, init_id(a), init_id(b)) for a, b in m.floor_pairs]),
+        within=Interval.of(within),
+        base_init=Interval.of([c.pair(layer, BASE_ID, init_id(s)) for s in m.expected_seeds
+                               if s != SHARED_INIT_SEED]),
+    )
+
+
+def rank_against_paper(values: Mapping[str, float]) -> float:
+    """Spearman's rho between a measured similarity per case and the paper's ranking
+    (``PAPER_ORDER``); 1: the measure orders the cases as §5 says.
+
+    Args:
+        values: case -> similarity, for the four target cases.
+    """
+    cases = list(TARGET_CASES)
+    return float(stats.spearmanr([PAPER_ORDER[c] for c in cases],
+                                 [values[c] for c in cases]).statistic)
+
+
+# --- Similarity against gain --------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class GainPoint:
+    """One transfer line: its gain over the baseline and the similarity of its transferred layer."""
+
+    case: str
+    method: str
+    level: str
+    gain: float
+    gain_low: float
+    gain_high: float
+    similarity: float
+    """Mean CKA(base, baseline seed) over ``compared_seeds``, at ``TRANSFERRED_LAYER[level]``."""
+
+
+@dataclass(frozen=True)
+class LevelRho:
+    """Spearman's rho over the cases between similarity and gain, for one (method, level)."""
+
+    method: str
+    level: str
+    rho: float
+    low: float
+    high: float
+    n_cases: int
+
+
+@dataclass(frozen=True)
+class SimilarityGain:
+    """``similarity_gain``'s result: the points, rho per level, the deep-level summary."""
+
+    points: tuple[GainPoint, ...]
+    levels: tuple[LevelRho, ...]
+    deep: Interval
+    """Mean of rho over ``DEEP_LEVELS`` of both methods, with its bootstrap interval
+    (``Interval.n``: lines averaged)."""
+    shallow: Interval
+    """The same over ``SHALLOW_LEVELS``."""
+    deep_minus_shallow: Interval
+    verdict: str
+    missing: tuple[str, ...]
+    """Lines with no gain (runs not in data/) and seeds with no network, left out."""
+
+
+SUPPORTED, CONTRADICTED, UNDECIDED = ("supported", "contradicted", "not decided by the data")
+
+
+def _rho(x: np.ndarray, y: np.ndarray) -> float:
+    if np.all(x == x[0]) or np.all(y == y[0]):
+        return math.nan
+    return float(stats.spearmanr(x, y).statistic)
+
+
+def similarity_gain(m: Measures, loaded: study.Study, reps: int = BOOTSTRAP_REPS,
+                    seed: int = BOOTSTRAP_SEED) -> SimilarityGain:
+    """Gain against similarity over the four cases, per transfer line, and the verdict on §5.2.
+
+    For each transfer line (case, method, level): gain = mean AUC of its seeds less that of the
+    case's baseline seeds (``robustness.gains``, Welch 95 % CI); similarity = mean over the case's
+    compared baseline seeds (``compared_seeds``) of CKA(base, baseline) at the level's deepest
+    transferred layer. Per
+    (method, level), Spearman's rho over the cases between the two. The §5.2 statement "deeper
+    layers transfer well when similarity is high and badly when it is low" predicts rho > 0 at the
+    deep levels (``DEEP_LEVELS``). Its test: the mean rho over the deep lines of both methods,
+    with a bootstrap interval (``reps`` resamples of the seeds: each line's transfer seeds, and
+    each case's baseline seeds, jointly for the baseline's AUC and its network's CKA, since they
+    are one run; a drawn seed without a compared network adds to the AUC only). **supported**
+    when the 95 % interval lies above 0, **contradicted** when below, else **not decided by the
+    data**. The interval covers seed noise, not the choice of the four cases: with four cases
+    one rho takes only the values -1, -0.8, ..., 1.
+
+    Lines whose runs are not complete in ``loaded`` are left out and listed.
+    """
+    gains = {(g.case, g.method, g.level): g for g in robustness.gains(loaded)}
+    missing = [f"{case}/{method}/layers={level} (runs not in data/)"
+               for case in TARGET_CASES for method, level in study.CONFIGURATIONS
+               if method != "baseline" and (case, method, level) not in gains]
+    missing += [f"{run} (network not measured)" for run in m.missing_runs()]
+    lines = [(method, level) for method, level in study.CONFIGURATIONS if method != "baseline"]
+    rng = np.random.default_rng(seed)
+
+    # Per-seed arrays over the grid's baseline seeds, so the bootstrap resamples seeds: a case's
+    # baseline AUC over all of them (as the gains), its CKA over those compared (NaN elsewhere).
+    base_auc: dict[str, np.ndarray] = {}
+    cka: dict[str, dict[str, np.ndarray]] = {}
+    for case in TARGET_CASES:
+        compared = compared_seeds(m, case)
+        if (case, "baseline", "0") not in loaded.curves or not compared:
+            continue  # no baseline runs, or no baseline network compared: the case is left out
+        base_auc[case] = study.auc(loaded.rewards(case, "baseline", "0"))
+        cka[case] = {}
+        for layer in MEASURE_LAYERS:
+            per_seed = layer_cka(m, case, layer).per_seed
+            cka[case][layer] = np.array([per_seed[s] if s in compared else math.nan
+                                         for s in loaded.grid.seeds])
+    line_auc = {(case, method, level): study.auc(loaded.rewards(case, method, level))
+                for case, method, level in gains}
+
+    points = []
+    for case, method, level in gains:
+        if case not in cka:
+            continue
+        g = gains[(case, method, level)]
+        similarity = float(np.nanmean(cka[case][TRANSFERRED_LAYER[level]]))
+        points.append(GainPoint(case, method, level, g.estimate, g.low, g.high, similarity))
+
+    def rhos(draw: bool) -> dict[tuple[str, str], float]:
+        base_pick = {c: (rng.integers(len(a), size=len(a)) if draw else np.arange(len(a)))
+                     for c, a in base_auc.items()}
+        out = {}
+        for method, level in lines:
+            xs, ys = [], []
+            for case in TARGET_CASES:
+                if (case, method, level) not in gains or case not in cka:
+                    continue
+                t = line_auc[(case, method, level)]
+                t = t[rng.integers(len(t), size=len(t))] if draw else t
+                pick = base_pick[case]
+                drawn = cka[case][TRANSFERRED_LAYER[level]][pick]
+                xs.append(drawn[np.isfinite(drawn)].mean() if np.isfinite(drawn).any()
+                          else math.nan)
+                ys.append(t.mean() - base_auc[case][pick].mean())
+            x, y = np.array(xs), np.array(ys)
+            out[(method, level)] = (_rho(x, y) if len(xs) >= 3 and np.isfinite(x).all()
+                                    else math.nan)
+        return out
+
+    def summary(values: Mapping[tuple[str, str], float], which: Mapping[str, tuple[str, ...]]
+                ) -> float:
+        v = [values[(method, level)] for method, levels in which.items() for level in levels]
+        v = [x for x in v if math.isfinite(x)]
+        return float(np.mean(v)) if v else math.nan
+
+    point = rhos(draw=False)
+    draws = [rhos(draw=True) for _ in range(reps)]
+
+    def interval(key: tuple[str, str] | None, fn: Any = None) -> tuple[float, float]:
+        values = np.array([fn(d) if fn else d[key] for d in draws], dtype=float)
+        values = values[np.isfinite(values)]
+        if values.size == 0:
+            return (math.nan, math.nan)
+        low, high = np.percentile(values, [2.5, 97.5])
+        return (float(low), float(high))
+
+    levels = []
+    for method, level in lines:
+        low, high = interval((method, level))
+        n = sum((case, method, level) in gains and case in cka for case in TARGET_CASES)
+        levels.append(LevelRho(method, level, point[(method, level)], low, high, n))
+
+    def band(fn: Any, n: int) -> Interval:
+        low, high = interval(None, fn)
+        return Interval(fn(point), low, high, n)
+
+    def deep(d: Mapping[tuple[str, str], float]) -> float:
+        return summary(d, DEEP_LEVELS)
+
+    def shallow(d: Mapping[tuple[str, str], float]) -> float:
+        return summary(d, SHALLOW_LEVELS)
+
+    n_deep = sum(len(v) for v in DEEP_LEVELS.values())
+    n_shallow = sum(len(v) for v in SHALLOW_LEVELS.values())
+    deep_band = band(deep, n_deep)
+    if not (math.isfinite(deep_band.low) and math.isfinite(deep_band.high)):
+        verdict = UNDECIDED
+    elif deep_band.low > 0:
+        verdict = SUPPORTED
+    elif deep_band.high < 0:
+        verdict = CONTRADICTED
+    else:
+        verdict = UNDECIDED
+    return SimilarityGain(
+        points=tuple(points), levels=tuple(levels), deep=deep_band,
+        shallow=band(shallow, n_shallow),
+        deep_minus_shallow=band(lambda d: deep(d) - shallow(d), n_deep + n_shallow),
+        verdict=verdict, missing=tuple(missing),
+    )
