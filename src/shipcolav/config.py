@@ -81,7 +81,8 @@ SIM_DT = _const(
     "one simulation (reward) step. Dynamics are integrated exactly (matrix exponential) so the "
     "step only sets how often Eq. 12 is summed: at 20 s a whole episode (~90 steps) sums to at "
     "most ~2.5*90 = 225 of R_dev, well below R_goal = 1000 (§4.3: shaping must not dominate); "
-    "collision and goal are also checked at each half step (10 s, 300 m of own-ship travel)",
+    "collision and goal are also checked at each of the integrator's sub-steps "
+    "(dynamics.SUBSTEPS per step)",
 )
 
 # --- Actions, Table 1 -----------------------------------------------------------------------------

@@ -61,9 +61,9 @@ class DQNConfig:
     seed: int = _f(0, "seeds the initialisation, exploration and replay sampling (§5: 10 seeds)")
     episodes: int = _f(
         400,
-        "our choice: episodes per run (the paper profile's value). Episodes last ~5 decisions "
-        "(a turn takes 340-500 s), so 400 episodes are ~2,000 decisions: the base case learns "
-        "within them (10/10 seeds) and 410 runs take ~4 h on 2 cores at ~28 ms per step",
+        "our choice: episodes per run (the paper profile's value): the base case learns within "
+        "them (data/base_learning.md); decisions per run and run times are in the runs' "
+        "result.json and REPORT.md's Compute line",
     )
     checkpoint: str | None = _f(
         None, "base network model.pt to transfer from (transfer methods only); a path, so it is "
@@ -94,20 +94,22 @@ class DQNConfig:
         "at lr 1e-4 expect O(1) targets; logged rewards stay unscaled",
     )
     buffer_size: int = _f(
-        10_000, "our choice: replay capacity in transitions, 2x a run's ~5,000 decisions "
-        "(42,349 bytes each, see shipcolav.replay)",
+        10_000, "our choice: replay capacity in transitions, meant to hold a whole run; no "
+        "reference run fills it (readings.SCHEDULE_LONGEST_RUN, checked by test_readings; "
+        "bytes per transition: shipcolav.replay)",
     )
     learning_starts: int = _f(
         300, "our choice: decisions of (mostly random) experience before the first gradient "
-        "step, ~10 episodes",
+        "step, meant as about 10 episodes; the reference runs' episodes are shorter than "
+        "assumed (the schedule reading re-derives it from readings.SCHEDULE_DECISIONS_PER_EPISODE)",
     )
     train_frequency: int = _f(
         1, "our choice: one gradient step per decision; a decision is a whole manoeuvre (§3.2.2), "
         "not an Atari frame",
     )
     target_sync: int = _f(
-        250, "our choice: hard copy of the Q-network to the target network every 250 decisions "
-        "(~10 episodes; 20 syncs in a 5,000-decision run)",
+        250, "our choice: hard copy of the Q-network to the target network every target_sync "
+        "decisions, meant as about 10 episodes (see learning_starts and the schedule reading)",
     )
     epsilon_start: float = _f(1.0, "anchor: SPEC (exploration rate of the first episode)")
     epsilon_end: float = _f(0.05, "anchor: SPEC (exploration rate after the decay)")
