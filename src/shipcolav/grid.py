@@ -136,11 +136,34 @@ def make_config(spec: RunSpec, profile: Profile, base: Path) -> Any:
     if spec.case == "base":
         return DQNConfig(case="base", seed=spec.seed, episodes=profile.base_episodes, **schedule)
     transfer_run = spec.method != "baseline"
+    if transfer_run and reading is not None and reading.base == "per-seed":
+        base = per_seed_base(base.parent.parent, spec.seed)  # base is {out}/base/model.pt
     return DQNConfig(
         case=spec.case, method=spec.method, level=spec.level, seed=spec.seed,
         episodes=profile.episodes,
         checkpoint=str(base) if transfer_run else None, **schedule,
     )
+
+
+def per_seed_base(out: Path, seed: int) -> Path:
+    """The base network a ``per-seed`` reading's target seed ``seed`` transfers from: the grid's
+    own base run of that seed."""
+    return results.run_dir(out, "base", "baseline", "0", seed) / results.MODEL_FILE
+
+
+def check_base_curves(profile: Profile, out: Path, reference: Path) -> None:
+    """A ``per-seed`` reading retrains the reference's base runs: each must give the stored
+    curve.csv byte for byte, or the transfers would start from other networks than the ones the
+    reference's base runs describe (RuntimeError naming the seeds that differ)."""
+    differ = []
+    for spec in base_runs(profile):
+        ours = results.run_dir(out, *dataclasses.astuple(spec)) / results.CURVE_FILE
+        theirs = results.run_dir(reference, *dataclasses.astuple(spec)) / results.CURVE_FILE
+        if not theirs.is_file() or ours.read_bytes() != theirs.read_bytes():
+            differ.append(spec.seed)
+    if differ:
+        raise RuntimeError(f"retrained base seeds {differ} differ from the reference's curves in "
+                           f"{reference}: the per-seed base networks are not the reference's")
 
 
 def write_greedy(directory: Path, case: str) -> None:
@@ -310,6 +333,7 @@ def run_grid(
     base: str | os.PathLike | None = None,
     precision: str | None = None,
     reading: str = "reference",
+    reference_root: str | os.PathLike | None = None,
 ) -> dict[str, Any]:
     """Run the base runs, publish the base network, then the transfer runs; return a summary.
 
@@ -347,7 +371,7 @@ def run_grid(
     out = Path(out)
     if base:
         base_path = Path(base)
-    elif definition is not None and definition.base == "retrain":
+    elif definition is not None and definition.base in ("retrain", "per-seed"):
         base_path = base_checkpoint(out)  # its own base network, trained under the reading
     else:
         base_path = default_base(out)
@@ -368,6 +392,11 @@ def run_grid(
             reports += _parallel(base_runs(profile), profile, out, base_path, "base runs",
                                  progress)
         if targets:
+            if definition is not None and definition.base == "per-seed":
+                from shipcolav import paths
+
+                check_base_curves(profile, out, Path(reference_root) if reference_root
+                                  else paths.profile_data(profile.name))
             if own_base:
                 publish_base(profile, out)
             reports += _parallel(expected_runs(profile, targets), profile, out, base_path,

@@ -164,6 +164,21 @@ _register(Reading(
 ))
 
 
+_register(Reading(
+    "base-per-seed",
+    "target seed s transfers from base seed s instead of every seed from base seed 0",
+    (Change(
+        "the transfer runs of target seed s start from the base run of seed s (retrained, "
+        "checked byte for byte against the stored base curves before any transfer); nothing "
+        "else changes",
+        "measured on the reference (README, 'The base case learns'): the ten base seeds split "
+        "5/5 between turning to starboard first and to port first, and every reference transfer "
+        "starts from seed 0, a starboard-turning one, so the transferred features may depend "
+        "on which base network was picked"),),
+    base="per-seed",
+))
+
+
 def get_reading(name: str) -> Reading | None:
     """The reading called ``name`` (None for the reference); a ValueError in one line naming
     the known ones otherwise."""
