@@ -83,7 +83,10 @@ for name in fig1 fig2 fig3 fig4 fig5 fig6 fig7 fig8 table1 base_learning claims 
   "$PY" "replication/$name.py"
 done
 if [ "$profile" = paper ]; then  # the readings (data/readings/) are the paper profile's
-  for name in forest reading_figures; do
+  # similarity and summary read data/similarity/measures.json, made from the paper's networks
+  # (python -m shipcolav.probing regenerate, then measure: 41 retrained runs, hours on 2 cores;
+  # not rerun here: measures.json is committed).
+  for name in forest reading_figures similarity summary; do
     echo "-- replication/$name.py"
     "$PY" "replication/$name.py"
   done
