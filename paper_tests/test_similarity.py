@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import torch
 
+from _fake_study import write_study
 from shipcolav import paths, similarity, study
 from shipcolav.architecture import TARGET_CASES
 
@@ -113,6 +114,56 @@ def test_agreement_and_normalisation():
                                 np.array([True, True, False, False])) == 0.5
     assert float(similarity.normalised(50.0, 0.0, 100.0)) == 0.5
     assert float(similarity.normalised(-100.0, -100.0, 900.0)) == 0.0
+
+
+def test_the_shared_initialisation_seed_is_the_base_seed():
+    from shipcolav import grid
+
+    assert similarity.SHARED_INIT_SEED == grid.BASE_SEED
+
+
+# --- Similarity against gain, on planted data -----------------------------------------------------
+
+
+def _planted_measures(cka_by_case: dict[str, float], seeds=(0, 1, 2)) -> similarity.Measures:
+    """Measures whose CKA(base, baseline s) is ``cka_by_case[case]`` at every layer and seed."""
+    cases = {}
+    for case in TARGET_CASES:
+        ids = [similarity.BASE_ID, similarity.CEILING_ID,
+               *(similarity.baseline_id(case, s) for s in seeds),
+               *(similarity.init_id(s) for s in seeds)]
+        matrix = np.full((len(ids), len(ids)), 0.5)
+        np.fill_diagonal(matrix, 1.0)
+        for s in seeds:
+            i, j = 0, ids.index(similarity.baseline_id(case, s))
+            matrix[i, j] = matrix[j, i] = cka_by_case[case]
+        cases[case] = similarity.CaseMeasures(
+            case=case, n_frames=3, sources=("random 0",) * 3,
+            actions={k: np.zeros(3, dtype=int) for k in ids}, networks=tuple(ids),
+            cka={layer: matrix for layer in similarity.MEASURE_LAYERS},
+            zero_shot={"outcome": "goal", "return": 1.0}, random_return=0.0,
+            scripted_return=1.0, scripted_policy="x", scripted={})
+    return similarity.Measures(
+        cases=cases, seeds=dict.fromkeys(TARGET_CASES, tuple(seeds)),
+        missing=dict.fromkeys(TARGET_CASES, ()), expected_seeds=tuple(seeds), ceiling_seed=1,
+        floor_pairs=((0, 1),), probe={}, regenerated={})
+
+
+@pytest.mark.parametrize("sign, verdict", [(1.0, similarity.SUPPORTED),
+                                           (-1.0, similarity.CONTRADICTED)])
+def test_similarity_gain_finds_a_planted_relation(tmp_path, sign, verdict):
+    order = {"case1": 1.0, "case2": 2.0, "case3": 3.0, "case4": 4.0}
+    # Transfer gains grow (or fall) with the case's rank; the baseline gains nothing.
+    def mean(case, method, level, episodes):
+        gain = 0.0 if method == "baseline" else sign * 200.0 * order[case]
+        return np.full(episodes.shape, gain)
+
+    loaded = study.load_study(write_study(tmp_path, mean, seeds=(0, 1, 2), episodes=4))
+    m = _planted_measures({c: 0.2 * v for c, v in order.items()})
+    sg = similarity.similarity_gain(m, loaded, reps=200)
+    assert {r.rho for r in sg.levels} == {sign}
+    assert sg.verdict == verdict
+    assert len(sg.points) == 36 and not [x for x in sg.missing if "runs" in x]
 
 
 # --- The stored measures --------------------------------------------------------------------------
