@@ -224,7 +224,7 @@ def test_the_stored_probe_set_and_untrained_cka_recompute():
             similarity.init_id(1): probing.load_network(None, 1)}
     grams = {}
     for name, net in nets.items():
-        grams[name], actions = probing.network_grams(net, frames)
+        grams[name], actions, _ = probing.network_grams(net, frames)
         assert actions == list(m.cases[case].actions[name])
     for layer in similarity.MEASURE_LAYERS:
         for a, b in ((similarity.BASE_ID, similarity.init_id(0)),
@@ -250,7 +250,9 @@ def test_the_similarity_section_is_what_the_data_give():
     m = similarity.read_measures(MEASURES)
     loaded = study.load_study(paths.PAPER_DATA, partial=True)
     names = [n for n in robustness.readings_with_runs() if n != "reference"]
-    text, sgs = script.section(m, loaded, robustness.load_readings(names))
+    subsets = {name: similarity.read_measures(MEASURES, subset=name)
+               for name in similarity.PROBE_SUBSETS}
+    text, sgs = script.section(m, loaded, robustness.load_readings(names), subsets)
     assert _block(script.MARKERS) == text, (
         "REPORT.md's Similarity section differs from the data: rerun replication/similarity.py")
     assert sgs["reference"].verdict in (similarity.SUPPORTED, similarity.CONTRADICTED,

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.ticker import MaxNLocator
 
 from shipcolav import paths, plotting, robustness, similarity, study
 from shipcolav.architecture import TARGET_CASES
@@ -49,12 +50,18 @@ def _update_report():
 
 
 def fmt(x: float, digits: int = 2) -> str:
-    return "n/a" if not math.isfinite(x) else f"{x:.{digits}f}"
+    if not math.isfinite(x):
+        return "n/a"
+    text = f"{x:.{digits}f}"
+    return text[1:] if text.startswith("-") and float(text) == 0 else text  # no "-0.00"
 
 
 def fmt_ci(i: similarity.Interval, digits: int = 2) -> str:
+    """"mean [low, high]" for an interval, "mean (min-max)" for a range."""
     if not math.isfinite(i.low):
         return fmt(i.mean, digits)
+    if i.kind == "range":
+        return f"{fmt(i.mean, digits)} ({fmt(i.low, digits)}-{fmt(i.high, digits)})"
     return f"{fmt(i.mean, digits)} [{fmt(i.low, digits)}, {fmt(i.high, digits)}]"
 
 
@@ -123,6 +130,7 @@ def figure_gain(sg: similarity.SimilarityGain, name: str, title: str) -> list[Pa
                          f"[{fmt(r.low)}, {fmt(r.high)}]", fontsize=7)
             ax.set_xlabel(f"CKA at {similarity.TRANSFERRED_LAYER[level]}", fontsize=7)
             ax.tick_params(labelsize=6)
+            ax.xaxis.set_major_locator(MaxNLocator(3))
         axes[method_row, 0].set_ylabel("AUC gain over baseline", fontsize=7)
     handles, labels = [], []
     for ax in axes.flat:
@@ -167,8 +175,10 @@ def provenance(m: similarity.Measures) -> str:
         "baseline vs baseline) starts from two different initialisations.",
     ]
     if not m.complete:
-        lines.append("- **Not measured (not yet regenerated and verified)**: "
-                     + ", ".join(f"`{r}`" for r in m.missing_runs()) + ".")
+        lines.append("- **Not measured (not yet regenerated and verified)**, baseline seeds: "
+                     + "; ".join(f"{case} " + ", ".join(str(s) for s in m.missing[case])
+                                 for case in TARGET_CASES if m.missing[case])
+                     + " (runs `{case}/baseline/layers=0/seed={s}`).")
     lines.append(
         f"- **Probe set** of each case: {m.probe['size']} distinct frames, in this order: the "
         "decisions of every stored greedy episode of the case (all 100 runs, baselines first), "
@@ -207,7 +217,8 @@ def cka_table(m: similarity.Measures) -> tuple[str, dict[tuple[str, str], simila
             for case in TARGET_CASES for layer in similarity.MEASURE_LAYERS}
     shared = similarity.SHARED_INIT_SEED
     out = ["| case | layer | base vs baselines [95 % CI] | ceiling: base s0 vs s1 | floor: "
-           "init vs init | baseline vs baseline | base vs init | (base - floor) / (ceiling - "
+           "init vs init [95 % CI] | baseline vs baseline (range) | base vs init [95 % CI] | "
+           "(base - floor) / (ceiling - "
            f"floor) | base vs baseline s{shared} (same init) |",
            "|---|---|---|---|---|---|---|---|---|"]
     for (case, layer), r in rows.items():
@@ -267,9 +278,40 @@ def verdict_lines(sg: similarity.SimilarityGain) -> str:
             "the measures existed, `shipcolav.similarity.similarity_gain`).")
 
 
-def section(m: similarity.Measures, loaded: study.Study,
-            by_reading: dict[str, study.Study]) -> tuple[str, dict[str, similarity.SimilarityGain]]:
-    """The Similarity section of REPORT.md and the similarity-gain results per reading."""
+def sensitivity(subsets: dict[str, similarity.Measures], loaded: study.Study) -> str:
+    """The verdict again with CKA measured on one part of the probe sets only."""
+    out = []
+    for name, measures in subsets.items():
+        sg = similarity.similarity_gain(measures, loaded)
+        out.append(f"{name} frames only: deep lines' mean rho {fmt_ci(sg.deep)}, verdict "
+                   f"**{sg.verdict}**")
+    return ("- **Sensitivity to the probe frames** (the cases' probe sets mix trained-policy and "
+            "random frames in different proportions, listed above): with CKA on "
+            + "; on ".join(out) + ".")
+
+
+def headroom(m: similarity.Measures, loaded: study.Study,
+             ckas: dict[tuple[str, str], similarity.LayerCKA]) -> str:
+    """Post hoc: the baselines' own level per case against the measured similarity."""
+    if any((c, "baseline", "0") not in loaded.curves for c in TARGET_CASES):
+        return ""
+    level = {c: similarity.baseline_level(m, loaded, c) for c in TARGET_CASES}
+    levels = [level[c] for c in TARGET_CASES]
+    rho = {lay: similarity.spearman([ckas[(c, lay)].base.mean for c in TARGET_CASES], levels)
+           for lay in similarity.MEASURE_LAYERS}
+    rhos = ", ".join(f"{lay} {fmt(r)}" for lay, r in rho.items())
+    return ("- **Post hoc, not part of the rule**: a gain is measured against the case's own "
+            "baseline, and the baselines' mean normalised AUC is "
+            + ", ".join(f"{case_name(c)} {level[c]:.2f}" for c in TARGET_CASES)
+            + f"; Spearman's rho of that level with the CKA, over the cases: {rhos}. Where the "
+            "baseline itself learns best there is the least to gain.")
+
+
+def section(m: similarity.Measures, loaded: study.Study, by_reading: dict[str, study.Study],
+            subsets: dict[str, similarity.Measures] | None = None
+            ) -> tuple[str, dict[str, similarity.SimilarityGain]]:
+    """The Similarity section of REPORT.md and the similarity-gain results per reading;
+    ``subsets``: the measures with CKA on parts of the probe sets (``PROBE_SUBSETS``)."""
     btable, behaviours = behaviour_table(m)
     ctable, ckas = cka_table(m)
     sgs = {"reference": similarity.similarity_gain(m, loaded)}
@@ -298,9 +340,9 @@ def section(m: similarity.Measures, loaded: study.Study,
         "/ (scripted - random). Agreement: the fraction of the case's probe frames on which the "
         "base network's greedy action is a baseline's, mean over the compared baseline seeds "
         "[95 % CI]; \"greedy frames\" counts only the frames along stored greedy episodes; the "
-        "last two columns are the references: two baselines of the case (every pair), and an "
-        "untrained initialisation against a baseline of another seed (chance; 1/7 = 0.14 for "
-        "uniform actions).",
+        "last two columns are the references, mean (smallest-largest) over every pair: two "
+        "baselines of the case, and an untrained initialisation against a baseline of another "
+        "seed (chance; 1/7 = 0.14 for uniform actions).",
         "",
         btable,
         "",
@@ -335,9 +377,13 @@ def section(m: similarity.Measures, loaded: study.Study,
         gain_table(sg),
         "",
         verdict_lines(sg),
-        "",
-        "![Similarity against gain](figures/similarity_gain.png)",
     ]
+    if subsets:
+        parts.append(sensitivity(subsets, loaded))
+    note = headroom(m, loaded, ckas)
+    if note:
+        parts.append(note)
+    parts += ["", "![Similarity against gain](figures/similarity_gain.png)"]
     lacking = [x for x in sg.missing if "runs not in data" in x]
     if lacking:
         parts += ["", "Left out (runs not in data/): " + "; ".join(lacking) + "."]
@@ -371,7 +417,9 @@ def main(argv: list[str] | None = None) -> None:
         by_reading = robustness.load_readings(names)
     except (study.StudyDataError, ValueError) as exc:
         sys.exit(f"similarity: cannot load the runs:\n{exc}")
-    text, sgs = section(m, loaded, by_reading)
+    subsets = {name: similarity.read_measures(subset=name, strict=not args.partial)
+               for name in similarity.PROBE_SUBSETS}
+    text, sgs = section(m, loaded, by_reading, subsets)
     written = figure_cka(m)
     written += figure_gain(sgs["reference"], "similarity_gain",
                            "Gain over the baseline against the base-vs-baseline CKA of the "

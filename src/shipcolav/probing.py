@@ -223,6 +223,11 @@ case (case 4 punishes the right turn)."""
 
 FLOOR_PAIRS: tuple[tuple[int, int], ...] = ((0, 1), (2, 3), (4, 5), (6, 7), (8, 9))
 
+PROBE_SUBSETS = {"greedy": "greedy", "random": "random"}
+"""CKA is also stored on two parts of each probe set (subset -> the source prefix of its
+frames): the frames along stored greedy episodes and the random episodes' frames, since the
+cases' probe sets mix the two in different proportions."""
+
 
 def _frames_sha256(frames: np.ndarray) -> str:
     return hashlib.sha256(np.ascontiguousarray(frames).tobytes()).hexdigest()
@@ -336,14 +341,20 @@ def activations(q_network: Any, frames: np.ndarray) -> dict[str, np.ndarray]:
     return out
 
 
-def network_grams(q_network: Any, frames: np.ndarray) -> tuple[dict[str, np.ndarray], list[int]]:
-    """Centred Gram matrices per measured layer (``similarity.centered_gram``) and the greedy
-    actions of ``q_network`` on ``frames``."""
+def network_grams(q_network: Any, frames: np.ndarray,
+                  masks: dict[str, np.ndarray] | None = None
+                  ) -> tuple[dict[str, np.ndarray], list[int], dict[str, dict[str, np.ndarray]]]:
+    """Centred Gram matrices per measured layer (``similarity.centered_gram``) on ``frames``,
+    the greedy actions of ``q_network`` on them, and the Gram matrices on each subset of
+    ``masks`` (name -> boolean ``(n_frames,)``; centred on the subset)."""
     from shipcolav import similarity
 
     acts = activations(q_network, frames)
     grams = {layer: similarity.centered_gram(acts[layer]) for layer in similarity.MEASURE_LAYERS}
-    return grams, [int(a) for a in acts["q"].argmax(axis=1)]
+    subsets = {name: {layer: similarity.centered_gram(acts[layer][mask])
+                      for layer in similarity.MEASURE_LAYERS}
+               for name, mask in (masks or {}).items()}
+    return grams, [int(a) for a in acts["q"].argmax(axis=1)], subsets
 
 
 def case_networks(case: str, root: Path = SIMILARITY) -> tuple[dict[str, Any], list[int]]:
@@ -376,13 +387,24 @@ def measure_case(case: str, data: Path = paths.PAPER_DATA,
     from shipcolav.evaluate import evaluate
 
     frames, sources = probe_frames(case, data)
+    masks = {subset: np.array([s.split(" ")[0] == prefix for s in sources])
+             for subset, prefix in PROBE_SUBSETS.items()}
     nets, missing = case_networks(case, root)
-    grams, actions = {}, {}
+    grams: dict[str, Any] = {}
+    actions: dict[str, Any] = {}
+    subset_grams: dict[str, Any] = {}
     for name, (path, seed) in nets.items():
-        grams[name], actions[name] = network_grams(load_network(path, seed), frames)
+        grams[name], actions[name], subset_grams[name] = network_grams(
+            load_network(path, seed), frames, masks)
     ids = list(nets)
-    cka = {layer: [[round(similarity.cka_from_grams(grams[a][layer], grams[b][layer]), 10)
-                    for b in ids] for a in ids] for layer in similarity.MEASURE_LAYERS}
+
+    def matrices(g: dict[str, dict[str, np.ndarray]]) -> dict[str, list[list[float]]]:
+        return {layer: [[round(similarity.cka_from_grams(g[a][layer], g[b][layer]), 10)
+                         for b in ids] for a in ids] for layer in similarity.MEASURE_LAYERS}
+
+    cka = matrices(grams)
+    cka_subsets = {subset: matrices({n: subset_grams[n][subset] for n in ids})
+                   for subset in masks}
     zero = evaluate(paths.BASE_CHECKPOINT, case, episodes=1)["rollouts"][0]
     randoms = scripted.random_policy_returns(case, RANDOM_EPISODES, seed=0)
     policies = {}
@@ -393,7 +415,7 @@ def measure_case(case: str, data: Path = paths.PAPER_DATA,
     best = max(policies, key=lambda k: policies[k]["return"])
     return {
         "n_frames": len(sources), "sources": sources, "frames_sha256": _frames_sha256(frames),
-        "networks": ids, "actions": actions, "cka": cka,
+        "networks": ids, "actions": actions, "cka": cka, "cka_subsets": cka_subsets,
         "zero_shot": {k: zero[k] for k in ("outcome", "return", "decisions")},
         "random": {"mean": float(np.mean(randoms)), "std": float(np.std(randoms)),
                    "episodes": RANDOM_EPISODES, "seed": 0},

@@ -210,12 +210,19 @@ BASE_ID = "base"
 CEILING_ID = "base/seed=1"
 
 
-def read_measures(path: str | os.PathLike = MEASURES, strict: bool = False) -> Measures:
+PROBE_SUBSETS: tuple[str, ...] = ("greedy", "random")
+"""The parts of the probe sets CKA is also stored on (``shipcolav.probing.PROBE_SUBSETS``)."""
+
+
+def read_measures(path: str | os.PathLike = MEASURES, strict: bool = False,
+                  subset: str | None = None) -> Measures:
     """Read ``measures.json``.
 
     Args:
         path: the file ``shipcolav.probing measure`` wrote.
         strict: refuse (``MeasuresError`` naming them) when any expected baseline seed is missing.
+        subset: None: CKA on the whole probe set; one of ``PROBE_SUBSETS``: CKA on that part of
+            it only (every other measure is the same).
 
     Raises:
         MeasuresError: missing or unreadable file, or (strict) missing seeds.
@@ -235,7 +242,8 @@ def read_measures(path: str | os.PathLike = MEASURES, strict: bool = False) -> M
                 case=case, n_frames=int(c["n_frames"]), sources=tuple(c["sources"]),
                 actions={k: np.asarray(v, dtype=int) for k, v in c["actions"].items()},
                 networks=tuple(c["networks"]),
-                cka={layer: np.asarray(m, dtype=float) for layer, m in c["cka"].items()},
+                cka={layer: np.asarray(m, dtype=float) for layer, m in
+                     (c["cka"] if subset is None else c["cka_subsets"][subset]).items()},
                 zero_shot=c["zero_shot"], random_return=float(c["random"]["mean"]),
                 scripted_return=float(c["scripted"][c["scripted_best"]]["return"]),
                 scripted_policy=c["scripted_best"], scripted=c["scripted"],
@@ -293,12 +301,24 @@ def agreement(actions_a: np.ndarray, actions_b: np.ndarray,
 
 @dataclass(frozen=True)
 class Interval:
-    """A mean over seeds and its 95 % interval (t over seeds; NaN below two values)."""
+    """A mean and its interval: ``kind`` "t", the 95 % t interval over independent values (seeds,
+    disjoint pairs; NaN below two values); "range", the smallest and largest value, for values
+    over every pair of seeds (not independent: a t interval would be too narrow); "bootstrap",
+    a percentile interval."""
 
     mean: float
     low: float
     high: float
     n: int
+    kind: str = "t"
+
+    @classmethod
+    def range_of(cls, values: Sequence[float]) -> Interval:
+        v = np.asarray(values, dtype=float)
+        v = v[np.isfinite(v)]
+        if v.size == 0:
+            return cls(math.nan, math.nan, math.nan, 0, "range")
+        return cls(float(v.mean()), float(v.min()), float(v.max()), int(v.size), "range")
 
     @classmethod
     def of(cls, values: Sequence[float]) -> Interval:
@@ -328,9 +348,11 @@ class Behaviour:
     agreement_base_greedy: Interval
     """The same over the frames along the baselines' stored greedy episodes only."""
     agreement_within: Interval
-    """Baseline seed vs baseline seed (every pair): how much two from-scratch solutions agree."""
+    """Baseline seed vs baseline seed (every pair; a range): how much two from-scratch solutions
+    agree."""
     agreement_init: Interval
-    """Untrained initialisation vs each baseline seed of another seed: the chance level."""
+    """Untrained initialisation vs each baseline seed of another seed (a range): the chance
+    level."""
 
 
 def compared_seeds(m: Measures, case: str) -> tuple[int, ...]:
@@ -360,8 +382,8 @@ def behaviour(m: Measures, case: str) -> Behaviour:
         agreement_base=Interval.of([agreement(base, baselines[s]) for s in compared]),
         agreement_base_greedy=Interval.of([agreement(base, baselines[s], greedy)
                                            for s in compared]),
-        agreement_within=Interval.of(within),
-        agreement_init=Interval.of(chance),
+        agreement_within=Interval.range_of(within),
+        agreement_init=Interval.range_of(chance),
     )
 
 
@@ -386,7 +408,8 @@ class LayerCKA:
     floor: Interval
     """CKA(init a, init b) over ``Measures.floor_pairs``."""
     within: Interval
-    """CKA(baseline seed s, baseline seed t), every pair: two from-scratch networks of the case."""
+    """CKA(baseline seed s, baseline seed t), every pair (a range): two from-scratch networks of
+    the case."""
     base_init: Interval
     """CKA(base network, init s), s not ``SHARED_INIT_SEED``: the base against untrained
     networks."""
@@ -410,7 +433,7 @@ def layer_cka(m: Measures, case: str, layer: str) -> LayerCKA:
         shared_init=per_seed.get(SHARED_INIT_SEED, math.nan),
         ceiling=c.pair(layer, BASE_ID, CEILING_ID),
         floor=Interval.of([c.pair(layer, init_id(a), init_id(b)) for a, b in m.floor_pairs]),
-        within=Interval.of(within),
+        within=Interval.range_of(within),
         base_init=Interval.of([c.pair(layer, BASE_ID, init_id(s)) for s in m.expected_seeds
                                if s != SHARED_INIT_SEED]),
     )
@@ -426,6 +449,19 @@ def rank_against_paper(values: Mapping[str, float]) -> float:
     cases = list(TARGET_CASES)
     return float(stats.spearmanr([PAPER_ORDER[c] for c in cases],
                                  [values[c] for c in cases]).statistic)
+
+
+def spearman(x: Sequence[float], y: Sequence[float]) -> float:
+    """Spearman's rho of two sequences of one length (NaN when either is constant)."""
+    return _rho(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+
+
+def baseline_level(m: Measures, loaded: study.Study, case: str) -> float:
+    """The case's baselines' mean normalised AUC (``normalised``): how far learning from scratch
+    gets in the case within the runs, the room a transfer can gain in."""
+    c = m.cases[case]
+    return float(normalised(study.auc(loaded.rewards(case, "baseline", "0")), c.random_return,
+                            c.scripted_return).mean())
 
 
 # --- Similarity against gain --------------------------------------------------------------------
@@ -582,7 +618,7 @@ def similarity_gain(m: Measures, loaded: study.Study, reps: int = BOOTSTRAP_REPS
 
     def band(fn: Any, n: int) -> Interval:
         low, high = interval(None, fn)
-        return Interval(fn(point), low, high, n)
+        return Interval(fn(point), low, high, n, "bootstrap")
 
     def deep(d: Mapping[tuple[str, str], float]) -> float:
         return summary(d, DEEP_LEVELS)
