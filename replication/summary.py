@@ -24,7 +24,6 @@ from __future__ import annotations
 import importlib.util
 import math
 import sys
-import warnings
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -77,8 +76,14 @@ def task_matrix(s: dict[tuple[str, str, str], np.ndarray], method: str, level: s
     return np.stack([s[(c, method, level)] for c in cases], axis=1)
 
 
-# rliable 1.2.0 hands arch its numpy RandomState as ``random_state``, which arch 7.2 deprecates.
-warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
+def _seed_rliable() -> None:
+    """Make the next rliable bootstrap reproducible. rliable 1.2.0's stratified bootstraps draw
+    their resamples from numpy's global generator (``np.random.choice`` in ``update_indices``),
+    whatever ``random_state`` says (measured: two calls with ``RandomState(0)`` gave different
+    intervals), so that generator is seeded before each call."""
+    np.random.seed(SEED)  # the generator rliable reads
+
+
 
 
 def estimates(s: dict[tuple[str, str, str], np.ndarray], improvement: bool = True
@@ -87,7 +92,6 @@ def estimates(s: dict[tuple[str, str, str], np.ndarray], improvement: bool = Tru
     """IQM and probability of improvement over the baseline, each (point, low, high), keyed by
     (task, method, level)."""
     iqm, poi = {}, {}
-    rng = np.random.RandomState(SEED)
     for task in TASKS:
         lines = {}
         for method, level in study.CONFIGURATIONS:
@@ -96,9 +100,10 @@ def estimates(s: dict[tuple[str, str, str], np.ndarray], improvement: bool = Tru
                 lines[(method, level)] = x
         if not lines:
             continue
+        _seed_rliable()
         point, ci = rly.get_interval_estimates(
             {f"{mt}|{lv}": x for (mt, lv), x in lines.items()},
-            lambda x: np.array([metrics.aggregate_iqm(x)]), reps=REPS, random_state=rng)
+            lambda x: np.array([metrics.aggregate_iqm(x)]), reps=REPS)
         for (mt, lv) in lines:
             key = f"{mt}|{lv}"
             iqm[(task, mt, lv)] = (float(point[key][0]), float(ci[key][0, 0]),
@@ -108,9 +113,10 @@ def estimates(s: dict[tuple[str, str, str], np.ndarray], improvement: bool = Tru
             continue
         pairs = {f"{mt}|{lv}": (x, baseline) for (mt, lv), x in lines.items()
                  if mt != "baseline"}
+        _seed_rliable()
         point, ci = rly.get_interval_estimates(
             pairs, lambda x, y: np.array([metrics.probability_of_improvement(x, y)]),
-            reps=REPS, random_state=rng)
+            reps=REPS)
         for key in pairs:
             mt, lv = key.split("|")
             poi[(task, mt, lv)] = (float(point[key][0]), float(ci[key][0, 0]),
@@ -186,11 +192,13 @@ def section(loaded: study.Study, m: similarity.Measures) -> tuple[str, dict, dic
     text = "\n".join([
         "## Summary statistics of the field (rliable)",
         "",
-        "The study summarised as reinforcement-learning results are now reported (Agarwal et al. "
-        "2021, with the `rliable` library pinned in environment.lock): per case and line, the "
+        "The study in the summary statistics deep reinforcement learning now reports (Agarwal "
+        "et al. 2021, computed with the `rliable` library pinned in environment.lock): per case "
+        "and line, the "
         "interquartile mean (IQM) over the 10 seeds of a normalised score, (score - random) / "
         "(scripted - random) per case, with 95 % stratified bootstrap confidence intervals "
-        f"({REPS} resamples, seed {SEED}), and the probability that a run of the line beats a "
+        f"({REPS} resamples, numpy's global generator seeded {SEED} before each), and the "
+        "probability that a run of the line beats a "
         "run of the case's baseline (0.5: no difference). Score: the run's AUC (mean reward over "
         "all episodes), and below its final mean (last 20 % of episodes). Normalisation (per "
         f"case, `data/similarity/measures.json`): {norm}. \"All cases\": the four cases as "
