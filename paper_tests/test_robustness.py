@@ -47,6 +47,20 @@ def test_classes_by_hand(monkeypatch) -> None:
     assert {r.klass for r in only_reference} == {"untested"}
 
 
+def test_a_claim_on_cases_a_reading_reuses_is_not_tested_by_it() -> None:
+    """head-on retrains case 2 only: a case-1 claim keeps the reference's verdict there by
+    construction (the same runs), so it stays untested; a case-2 claim is compared."""
+    from shipcolav import claims
+
+    by_id = {c.id: c for c in claims.CLAIMS_V2}
+    case1, case2 = by_id["5.1.1-c"], by_id["5.1.2-c"]
+    ref = [_Result(case1, "reproduced"), _Result(case2, "reproduced")]
+    head_on = [_Result(case1, "reproduced"), _Result(case2, "reproduced")]
+    rows = {r.claim_id: r.klass for r in robustness.classify(
+        {"reference": ref, "head-on": head_on})}
+    assert rows == {"5.1.1-c": "untested", "5.1.2-c": "robust"}
+
+
 def _claims_script():
     spec = importlib.util.spec_from_file_location("replication_claims",
                                                   REPO / "replication" / "claims.py")

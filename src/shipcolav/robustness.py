@@ -3,8 +3,9 @@
 A claim is **robust** when every reading that has measured it gives it the verdict its comparison
 reading gives (``Reading.compare_with``: the reference, or the ``bf16`` reading for readings run in
 bf16), and **reading-dependent** when some reading flips it (the readings are named). A claim that
-only the reference has measured so far (the other readings' runs not yet in data/) is
-**untested** for robustness: no class is claimed for it.
+only the reference has measured so far is **untested** for robustness: no class is claimed for
+it. A reading measures a claim only if the claim reads a case the reading retrains: a claim
+about cases a reading reuses from the reference reads the same runs, which tests nothing.
 
 Pure functions over loaded studies (``study.load_reading``); ``replication/claims.py`` writes the
 table into REPORT.md and data/robustness.csv, ``replication/forest.py`` draws the gains.
@@ -62,10 +63,13 @@ def classify(results: Mapping[str, Sequence[claims.ClaimResult]]) -> list[Row]:
     for cr in results[readings.REFERENCE]:
         cid = cr.claim.id
         verdicts = {name: by_reading[name][cid] for name in results}
+        cases = claim_cases(cr.claim)
         flipped, compared = [], 0
         for name, verdict in verdicts.items():
             if name == readings.REFERENCE or verdict == study.PENDING:
                 continue
+            if not cases & set(readings.READINGS[name].cases):
+                continue  # it reads only cases the reading reuses: the same runs, not a test
             base = readings.READINGS[name].compare_with
             against = verdicts.get(base, study.PENDING)
             if against == study.PENDING:
@@ -76,6 +80,12 @@ def classify(results: Mapping[str, Sequence[claims.ClaimResult]]) -> list[Row]:
         klass = DEPENDENT if flipped else (ROBUST if compared else UNTESTED)
         rows.append(Row(cid, verdicts, klass, tuple(flipped)))
     return rows
+
+
+def claim_cases(claim: object) -> set[str]:
+    """The target cases a claim's checks read (every case when it names no lines)."""
+    cases = {ln.case for check in getattr(claim, "checks", ()) for ln in check.lines}
+    return cases or set(study.TARGET_CASES)
 
 
 def markdown(rows: Sequence[Row], names: Sequence[str]) -> str:
