@@ -2,7 +2,8 @@
 marker per reading with runs (``shipcolav.robustness``).
 
 A reading's lines that are still training are left out (its marker is absent for them), never
-drawn over the seeds that exist. Writes figures/forest.png and .pdf.
+drawn over the seeds that exist; so are the cases a reading reuses from the reference (the same
+runs). Writes figures/forest.png and .pdf.
 
     python replication/forest.py
 """
@@ -13,7 +14,7 @@ import sys
 
 import matplotlib.pyplot as plt
 
-from shipcolav import plotting, robustness, study
+from shipcolav import plotting, readings, robustness, study
 
 MARKERS = "osD^vP*X"
 
@@ -36,8 +37,9 @@ def main(argv: list[str] | None = None) -> None:
         for k, name in enumerate(names):
             for i, (method, level) in enumerate(lines):
                 g = gains[name].get((case, method, level))
-                if g is None:
-                    continue
+                if g is None or (name != "reference"
+                                 and case not in readings.READINGS[name].cases):
+                    continue  # a case the reading reuses: the reference's own runs
                 y = i + (k - (len(names) - 1) / 2) * step
                 ax.errorbar(g.estimate, y, xerr=[[g.estimate - g.low], [g.high - g.estimate]],
                             fmt=MARKERS[k % len(MARKERS)], color=f"C{k}", ms=3.5, lw=0.9,
