@@ -32,6 +32,7 @@ def main(argv: list[str] | None = None) -> None:
     fig, axes = plt.subplots(1, len(study.TARGET_CASES), sharey=True,
                              figsize=(plotting.WIDTH_DOUBLE, 3.6))
     step = 0.7 / max(1, len(names))
+    labelled: set[str] = set()
     for ax, case in zip(axes, study.TARGET_CASES, strict=True):
         ax.axvline(0.0, color="0.5", lw=0.8)
         for k, name in enumerate(names):
@@ -43,13 +44,18 @@ def main(argv: list[str] | None = None) -> None:
                 y = i + (k - (len(names) - 1) / 2) * step
                 ax.errorbar(g.estimate, y, xerr=[[g.estimate - g.low], [g.high - g.estimate]],
                             fmt=MARKERS[k % len(MARKERS)], color=f"C{k}", ms=3.5, lw=0.9,
-                            label=name if i == 0 else None)
+                            label=None if name in labelled else name)
+                labelled.add(name)
         ax.set_title(case.replace("case", "Case "))
         ax.set_xlabel("AUC gain", fontsize=8)
     axes[0].set_yticks(range(len(lines)),
                        [study.label(m, lv) for m, lv in lines], fontsize=7)
     axes[0].invert_yaxis()
-    handles, labels = axes[0].get_legend_handles_labels()
+    handles, labels = [], []
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.append(handle)
+            labels.append(label)
     fig.legend(handles, labels, loc="lower center", ncol=len(names), fontsize=7, frameon=False)
     fig.text(0.5, 0.93, "Gain of each transfer line over its case's baseline: mean reward over "
              "all episodes, difference of seed means, 95 % CI (Welch)", ha="center", fontsize=7)
