@@ -300,6 +300,22 @@ def choose_action(q_network: nn.Module, obs: np.ndarray, epsilon: float,
         return int(q_network(obs_tensor).argmax(dim=1))
 
 
+def td_loss(q_forward: Any, target_forward: Any, batch: Batch, cfg: DQNConfig) -> torch.Tensor:
+    """The Huber loss of DQN on ``batch``, both precisions: Q(s, a) from ``q_forward`` against
+    r_a * reward_scale + gamma * max_a' Q_target(s', a') from ``target_forward``, with no
+    bootstrap through a terminal transition (Mnih et al. 2015)."""
+    # Only the TD target sees scaled rewards (reward_scale's help says why).
+    scaled_rewards = torch.from_numpy(batch.rewards) * cfg.reward_scale
+    not_terminated = 1.0 - torch.from_numpy(batch.terminated).to(torch.float32)
+    with torch.no_grad():
+        next_q_values = target_forward(torch.from_numpy(batch.next_obs)).amax(dim=1)
+        td_targets = scaled_rewards + cfg.gamma * next_q_values * not_terminated
+    q_values = q_forward(torch.from_numpy(batch.obs))
+    actions = torch.from_numpy(batch.actions).unsqueeze(1)
+    current_q_values = q_values.gather(1, actions).squeeze(1)
+    return F.huber_loss(current_q_values, td_targets, delta=cfg.huber_delta)
+
+
 def td_update(
     q_network: nn.Module,
     target_network: nn.Module,
@@ -321,16 +337,7 @@ def td_update(
     """
     if cfg.precision == "bf16":
         return _td_update_bf16(q_network, target_network, optimizer, trainable, batch, cfg)
-    # Only the TD target sees scaled rewards (reward_scale's help says why).
-    scaled_rewards = torch.from_numpy(batch.rewards) * cfg.reward_scale
-    not_terminated = 1.0 - torch.from_numpy(batch.terminated).to(torch.float32)
-    with torch.no_grad():
-        next_q_values = target_network(torch.from_numpy(batch.next_obs)).amax(dim=1)
-        td_targets = scaled_rewards + cfg.gamma * next_q_values * not_terminated
-    q_values = q_network(torch.from_numpy(batch.obs))
-    actions = torch.from_numpy(batch.actions).unsqueeze(1)
-    current_q_values = q_values.gather(1, actions).squeeze(1)
-    loss = F.huber_loss(current_q_values, td_targets, delta=cfg.huber_delta)
+    loss = td_loss(q_network, target_network, batch, cfg)
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
     nn.utils.clip_grad_norm_(trainable, cfg.max_grad_norm)
@@ -350,15 +357,7 @@ def _td_update_bf16(
     the weights (the conv trunk on the AMX units, the head in fp32), then the bf16 gradients cast
     into the fp32 masters' ``.grad``, clipped and applied by Adam in fp32 as in ``td_update``."""
     online, target = network.bf16_weights(q_network), network.bf16_weights(target_network)
-    scaled_rewards = torch.from_numpy(batch.rewards) * cfg.reward_scale
-    not_terminated = 1.0 - torch.from_numpy(batch.terminated).to(torch.float32)
-    with torch.no_grad():
-        next_q_values = target.forward(torch.from_numpy(batch.next_obs)).amax(dim=1)
-        td_targets = scaled_rewards + cfg.gamma * next_q_values * not_terminated
-    q_values = online.forward(torch.from_numpy(batch.obs))
-    actions = torch.from_numpy(batch.actions).unsqueeze(1)
-    current_q_values = q_values.gather(1, actions).squeeze(1)
-    loss = F.huber_loss(current_q_values, td_targets, delta=cfg.huber_delta)
+    loss = td_loss(online.forward, target.forward, batch, cfg)
     gradients = torch.autograd.grad(loss, online.leaves_of(trainable))
     for p in trainable:
         if p.grad is None:
