@@ -25,7 +25,7 @@ MUTANTS = {
         "dqn.py", "cfg.gamma * next_q_values * not_terminated", "cfg.gamma * next_q_values",
         ["test_learner.py::test_td_update_matches_the_hand_worked_targets_and_loss"]),
     "bootstrap from the online network": (
-        "dqn.py", "next_q_values = target_network(", "next_q_values = q_network(",
+        "dqn.py", "next_q_values = target_forward(", "next_q_values = q_forward(",
         ["test_learner.py::test_td_update_matches_the_hand_worked_targets_and_loss"]),
     "discount 0.5 in code": (
         "dqn.py", "cfg.gamma * next_q_values", "0.5 * next_q_values",
