@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from shipcolav import results, study
+from shipcolav import architecture, results, study
 
 HYPERPARAMETERS = {"learning_rate": 1e-4, "batch_size": 32, "gamma": 0.99}
 BASE_HASH = "base00000000"
@@ -76,8 +76,9 @@ def write_base(root: Path, config_hash: str = BASE_HASH, commit: str | None = "a
 
 
 def write_study(root: Path, mean: Mean | None = None, seeds: Sequence[int] = (0, 1, 2),
-                episodes: int = 10, noise: float = 10.0, cases: Sequence[str] = study.TARGET_CASES,
-                configurations: Sequence[tuple[str, str]] = study.CONFIGURATIONS,
+                episodes: int = 10, noise: float = 10.0,
+                cases: Sequence[str] = architecture.TARGET_CASES,
+                configurations: Sequence[tuple[str, str]] = architecture.CONFIGURATIONS,
                 profile: str | None = None) -> Path:
     """A complete fake study: data/base, every run and, with ``profile``, data/grid.json naming
     that profile (in ``shipcolav.grid.run_grid``'s format).

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from _fake_study import write_greedy, write_study
-from shipcolav import claims, paths, study
+from shipcolav import architecture, claims, paper_claims, paths, study, study_statistics
 
 REPO = Path(__file__).resolve().parents[1]
 SUBSECTIONS = ("5.1.1", "5.1.2", "5.2.1", "5.2.2")
@@ -31,33 +31,34 @@ SUBSECTIONS = ("5.1.1", "5.1.2", "5.2.1", "5.2.2")
 
 
 def test_every_claim_names_its_section_sentence_and_checks():
-    ids = [c.id for c in claims.CLAIMS]
+    ids = [c.id for c in paper_claims.CLAIMS]
     assert len(ids) == len(set(ids)), "claim ids must be unique"
-    for claim in claims.CLAIMS:
-        assert claim.section in claims.SECTIONS, claim.id
+    for claim in paper_claims.CLAIMS:
+        assert claim.section in paper_claims.SECTIONS, claim.id
         assert claim.id.startswith(claim.section + "-"), claim.id
         assert len(claim.sentence) > 20, claim.id
         assert claim.checks, claim.id
         for check in claim.checks:
-            assert check.statistic in study.STATISTICS
-            assert check.relation in study.DIFFERENCE_RELATIONS + study.TREND_RELATIONS
+            assert check.statistic in study_statistics.STATISTICS
+            assert check.relation in (study_statistics.DIFFERENCE_RELATIONS
+                                      + study_statistics.TREND_RELATIONS)
             for line in check.lines:
-                assert line.case in study.TARGET_CASES, (claim.id, line)
-                assert (line.method, line.level) in study.CONFIGURATIONS, (claim.id, line)
+                assert line.case in architecture.TARGET_CASES, (claim.id, line)
+                assert (line.method, line.level) in architecture.CONFIGURATIONS, (claim.id, line)
 
 
 def test_every_results_subsection_has_claims_and_every_case_is_tested():
-    sections = {c.section for c in claims.CLAIMS}
+    sections = {c.section for c in paper_claims.CLAIMS}
     assert set(SUBSECTIONS) <= sections
-    lines = claims.required_lines()
-    assert {ln.case for ln in lines} == set(study.TARGET_CASES)
+    lines = claims.required_lines(paper_claims.CLAIMS)
+    assert {ln.case for ln in lines} == set(architecture.TARGET_CASES)
     for method in ("finetune", "feature_extraction"):
-        for case in study.TARGET_CASES:
+        for case in architecture.TARGET_CASES:
             assert any(ln.case == case and ln.method == method for ln in lines), (case, method)
 
 
 def test_paired_sentences_of_the_paper_become_the_named_relations():
-    by_id = {c.id: c for c in claims.CLAIMS}
+    by_id = {c.id: c for c in paper_claims.CLAIMS}
     assert [k.relation for k in by_id["5.1.1-b.case1"].checks] == ["increasing"]
     assert [k.relation for k in by_id["5.2.1-g"].checks] == ["decreasing"]
     assert {k.relation for k in by_id["5.2.1-e"].checks} == {"equivalent"}
@@ -85,7 +86,8 @@ def planted(sign: float):
 
 
 def verdicts(root: Path) -> dict[str, str]:
-    return {r.claim.id: r.verdict for r in claims.evaluate(study.load_study(root))}
+    results = claims.evaluate(study.load_study(root), paper_claims.CLAIMS)
+    return {r.claim.id: r.verdict for r in results}
 
 
 def test_planted_effects_are_reproduced_and_their_opposites_are_not(tmp_path):
@@ -95,25 +97,26 @@ def test_planted_effects_are_reproduced_and_their_opposites_are_not(tmp_path):
                      "5.1.1-e.case1"):
         assert as_paper[claim_id] == "reproduced", claim_id
         assert opposite[claim_id] == "not reproduced", claim_id
-    assert set(as_paper.values()) <= set(study.VERDICTS)
+    assert set(as_paper.values()) <= set(study_statistics.VERDICTS)
 
 
 def test_noise_alone_is_inconclusive_or_equivalent(tmp_path):
     # Every line the same mean: no difference claim can be reproduced or refuted; equivalence
     # (within the margin, noise 10 over 3 seeds) is reproduced.
-    results = claims.evaluate(study.load_study(write_study(tmp_path, seeds=(0, 1, 2),
-                                                           episodes=5)))
+    loaded = study.load_study(write_study(tmp_path, seeds=(0, 1, 2), episodes=5))
+    results = claims.evaluate(loaded, paper_claims.CLAIMS)
     for r in results:
         for check in r.checks:
             if check.check.relation in ("equivalent", "not_greater"):
                 assert check.verdict == "reproduced", r.claim.id
             elif check.verdict != "inconclusive":
                 # A chance result at alpha = 0.05 is possible but must then be significant.
-                assert check.p_value < study.ALPHA, r.claim.id
+                assert check.p_value < study_statistics.ALPHA, r.claim.id
 
 
 def test_one_seed_decides_nothing(tmp_path):
-    results = claims.evaluate(study.load_study(write_study(tmp_path, seeds=(0,), episodes=3)))
+    loaded = study.load_study(write_study(tmp_path, seeds=(0,), episodes=3))
+    results = claims.evaluate(loaded, paper_claims.CLAIMS)
     assert {r.verdict for r in results} == {"inconclusive"}
 
 
@@ -149,16 +152,16 @@ def test_the_report_script_writes_the_table_and_keeps_the_rest_of_the_report(tmp
     assert "- **Compute**: the " in text and "case1: 20 runs, median 1 s" in text
     with open(data / "claims.csv", newline="", encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == sum(len(c.checks) for c in claims.CLAIMS)
-    assert {r["claim_id"] for r in rows} == {c.id for c in claims.CLAIMS}
-    assert {r["check_verdict"] for r in rows} <= set(study.VERDICTS)
+    assert len(rows) == sum(len(c.checks) for c in paper_claims.CLAIMS)
+    assert {r["claim_id"] for r in rows} == {c.id for c in paper_claims.CLAIMS}
+    assert {r["check_verdict"] for r in rows} <= set(study_statistics.VERDICTS)
     assert all(r["section"] and r["sentence"] for r in rows)
     # where each line ends: the baseline's case-3 cell counts its one greedy goal of 2 seeds;
     # the other cells, whose runs have no greedy.json, say so rather than count 0 goals
     table = text.split("### Where each line ends", 1)[1].split(script.MARKERS[1])[0]
     baseline_row = next(ln for ln in table.splitlines() if ln.startswith("| baseline |"))
     assert baseline_row.count("no greedy rollout") == 3 and baseline_row.count("goal 1/2") == 1
-    assert table.count("\n| ") == 1 + len(study.CONFIGURATIONS)  # header + one row each
+    assert table.count("\n| ") == 1 + len(architecture.CONFIGURATIONS)  # header + one row each
     # the header lists every claim under its verdict, in the table's order
     result_line = next(ln for ln in text.splitlines() if ln.startswith("- **Result**"))
     for verdict in ("reproduced", "not reproduced", "inconclusive"):
@@ -206,7 +209,7 @@ def partial_grid(root: Path) -> Path:
 def test_claims_needing_a_missing_line_are_pending_the_others_are_measured(tmp_path):
     data = partial_grid(tmp_path)
     loaded = study.load_study(data, partial=True)
-    results = {r.claim.id: r for r in claims.evaluate(loaded)}
+    results = {r.claim.id: r for r in claims.evaluate(loaded, paper_claims.CLAIMS)}
     verdict = {cid: r.verdict for cid, r in results.items()}
     # Case-1-only claims get their real verdicts, as without any missing run.
     for claim_id in ("5.1.1-a.case1", "5.1.1-b.case1", "5.1.1-c", "5.1.1-d.case1",
@@ -236,7 +239,7 @@ def test_claims_needing_a_missing_line_are_pending_the_others_are_measured(tmp_p
     assert " vs " in claims.measured(a2.checks[0])  # measured: about 100 vs about 0
     assert a2.checks[0].values[0] == pytest.approx(100.0, abs=15.0)
     counts = claims.summary(list(results.values()))
-    assert sum(counts.values()) == len(claims.CLAIMS) and counts["pending"] > 0
+    assert sum(counts.values()) == len(paper_claims.CLAIMS) and counts["pending"] > 0
     # A complete grid has nothing pending: the same claims, measured.
     complete = verdicts(write_study(tmp_path / "full", planted(+1.0), seeds=(0, 1, 2),
                                     episodes=5))
@@ -260,7 +263,7 @@ def test_the_report_script_writes_a_partial_grid_and_says_so(tmp_path, monkeypat
     assert "runs not yet in data/: the grid has not finished" in text
     with open(data / "claims.csv", newline="", encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == sum(len(c.checks) for c in claims.CLAIMS)
+    assert len(rows) == sum(len(c.checks) for c in paper_claims.CLAIMS)
     by_check = {(r["claim_id"], r["check"]): r for r in rows}
     row = by_check[("5.1.1-a.case2", "3")]
     assert row["check_verdict"] == "pending" and row["claim_verdict"] == "pending"
@@ -294,13 +297,13 @@ def test_the_stored_claims_table_matches_the_stored_runs_number_for_number():
     wrong case or line, or a changed statistic, fails here. The committed paper grid must be
     there: a data/ without runs or without the table fails rather than passing empty."""
     rerun = "rerun python replication/claims.py (it reads data/runs, writes data/claims.csv)"
-    assert any((paths.RUNS / case).exists() for case in study.TARGET_CASES), (
+    assert any((paths.RUNS / case).exists() for case in architecture.TARGET_CASES), (
         f"{paths.RUNS} holds no target-case run: the paper grid is committed")
     assert paths.CLAIMS.exists(), f"{paths.CLAIMS} is missing: {rerun}"
     loaded = study.load_study(paths.DATA, partial=True)
     assert loaded.n_runs > 0
     recomputed = {(str(r["claim_id"]), str(r["check"])): r
-                  for r in claims.rows(claims.evaluate(loaded))}
+                  for r in claims.rows(claims.evaluate(loaded, paper_claims.CLAIMS))}
     with open(paths.CLAIMS, newline="", encoding="utf-8") as f:
         reader = csv.DictReader(f)
         assert reader.fieldnames == list(claims.CSV_COLUMNS)
@@ -323,7 +326,7 @@ def test_report_md_holds_the_claims_section_the_stored_runs_give():
     character."""
     script = load_script("claims")
     loaded = study.load_study(paths.DATA, partial=True)
-    results = claims.evaluate(loaded)
+    results = claims.evaluate(loaded, paper_claims.CLAIMS)
     expected = script.report_section(loaded, results, paths.DATA)
     text = paths.REPORT.read_text(encoding="utf-8")
     begin, end = script.MARKERS
@@ -345,7 +348,7 @@ def test_every_number_of_the_hand_written_prose_is_what_the_stored_runs_give(nam
     file must hold the template rendered now."""
     script = load_script("claims")
     loaded = study.load_study(paths.DATA, partial=True)
-    results = claims.evaluate(loaded)
+    results = claims.evaluate(loaded, paper_claims.CLAIMS)
     target = script.prose_targets(paths.DATA)[name]
     expected = script.render_prose(name, loaded, results, paths.DATA)
     begin, end = script.prose_markers(name)
@@ -360,7 +363,7 @@ def test_a_placeholder_that_names_nothing_is_an_error_naming_it():
     from shipcolav import prose
 
     loaded = study.load_study(paths.DATA, partial=True)
-    ctx = prose.Context(loaded, claims.evaluate(loaded), paths.DATA)
+    ctx = prose.Context(loaded, claims.evaluate(loaded, paper_claims.CLAIMS), paths.DATA)
     assert prose.render("AUC {{est 5.1.1-c:1}}", ctx) == "AUC -159"
     for bad, named in (("{{nonsense}}", "unknown placeholder"), ("{{est 9.9-z:1}}", "9.9-z"),
                        ("{{est 5.1.1-c:7}}", "no check"), ("{{final case9/baseline/0}}", "case9"),
@@ -373,17 +376,18 @@ def test_a_placeholder_that_names_nothing_is_an_error_naming_it():
 
 
 def test_version_2_keeps_version_1_and_names_real_claims():
-    v1 = {c.id: c for c in claims.CLAIMS}
-    v2 = {c.id: c for c in claims.CLAIMS_V2}
+    v1 = {c.id: c for c in paper_claims.CLAIMS}
+    v2 = {c.id: c for c in paper_claims.CLAIMS_V2}
     assert set(v1) < set(v2), "version 2 extends version 1"
     revised = {cid for cid in v1 if dataclasses.replace(v2[cid], contradicts=(), overlaps=())
                != v1[cid]}
     assert revised == {"5.1.2-g", "5.2.2-a.case3", "5.2.2-a.case4"}
-    for a, b, _ in (*claims.CONTRADICTIONS, *claims.OVERLAPS):
+    for a, b, _ in (*paper_claims.CONTRADICTIONS, *paper_claims.OVERLAPS):
         assert a in v2 and b in v2, (a, b)
     assert v2["5.1.2-i"].contradicts == ("5.1.2-d",) and v2["5.1.2-d"].contradicts == ("5.1.2-i",)
     # 43 claims; 4 overlapping pairs make 39 independent results
-    assert len(claims.independent_groups(claims.CLAIMS_V2)) == len(v2) - len(claims.OVERLAPS)
+    groups = claims.independent_groups(paper_claims.CLAIMS_V2)
+    assert len(groups) == len(v2) - len(paper_claims.OVERLAPS)
     # the central finding reads the gain over the baseline in cases 2, 3 and 4, deeper levels only
     central = v2["5.2-a.finetune"]
     assert {ln.case for k in central.checks for ln in k.lines} == {"case2", "case3", "case4"}
@@ -393,7 +397,7 @@ def test_version_2_keeps_version_1_and_names_real_claims():
 def test_the_stored_version_2_table_matches_the_stored_runs_number_for_number():
     loaded = study.load_study(paths.DATA, partial=True)
     recomputed = {(r["claim_id"], r["check"]): r
-                  for r in claims.rows_v2(claims.evaluate(loaded, claims.CLAIMS_V2))}
+                  for r in claims.rows_v2(claims.evaluate(loaded, paper_claims.CLAIMS_V2))}
     path = paths.DATA / "claims_v2.csv"
     assert path.exists(), f"{path} is missing: rerun python replication/claims.py"
     with open(path, newline="", encoding="utf-8") as f:
@@ -408,4 +412,4 @@ def test_the_stored_version_2_table_matches_the_stored_runs_number_for_number():
     begin, end = script.MARKERS_V2
     text = paths.REPORT.read_text(encoding="utf-8")
     section = text.split(begin, 1)[1].split(end, 1)[0].strip("\n")
-    assert section == script.report_section_v2(claims.evaluate(loaded, claims.CLAIMS_V2))
+    assert section == script.report_section_v2(claims.evaluate(loaded, paper_claims.CLAIMS_V2))

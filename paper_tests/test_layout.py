@@ -35,7 +35,8 @@ TOP_LEVEL = [
 # package: the training loop writes through it and the figure scripts read through it, so it sits
 # at the bottom with config rather than where STYLE.md's data-flow list names it.
 LEVELS: list[tuple[str, ...]] = [
-    ("__init__", "config", "paths", "results", "architecture", "readings"),
+    ("__init__", "config", "paths", "results", "architecture", "readings", "labels",
+     "study_statistics"),  # labels and study_statistics: pure, on names and arrays
     ("dynamics",),
     ("colregs", "reward"),
     ("scenarios",),
@@ -44,7 +45,8 @@ LEVELS: list[tuple[str, ...]] = [
     ("network",),
     ("transfer",),
     ("replay", "dqn"),
-    ("evaluate", "plotting", "study", "claims", "prose", "robustness", "similarity"),
+    ("evaluate", "plotting", "study", "claims", "paper_claims", "prose", "robustness",
+     "similarity"),
     ("grid", "probing"),
     ("cli", "__main__"),
 ]

@@ -49,9 +49,9 @@ MUTANTS = {
         ["test_colregs.py::test_an_encounter_is_judged_once_when_the_target_enters_r_and_kept",
          "test_freeze.py::test_the_simulator_behaves_as_at_the_freeze"]),
     "5.2.2-e measured on case 1": (
-        "claims.py",
-        'against("final_mean", line("case4", FE, "4"), "less", "case4", FE, ("1", "2", "3"))',
-        'against("final_mean", line("case1", FE, "4"), "less", "case1", FE, ("1", "2", "3"))',
+        "paper_claims.py",
+        'against_its_panel("final_mean", "case4", "feature_extraction", "4", "less",',
+        'against_its_panel("final_mean", "case1", "feature_extraction", "4", "less",',
         ["test_claims.py::test_the_stored_claims_table_matches_the_stored_runs_number_for_"
          "number"]),
     "one more integration sub-step": (

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from _grid_runs import subprocess_env
-from shipcolav import identity, paths, readings, scripted, study
+from shipcolav import architecture, identity, paths, readings, scripted, study
 from shipcolav.dqn import DQNConfig, config_hash
 from shipcolav.env import ShipEnv
 
@@ -178,7 +178,7 @@ def test_a_reading_s_study_reuses_the_reference_s_unchanged_cases(tmp_path) -> N
                       cases=("case2",), profile="quick")
     assert own.exists()
     loaded = study.load_reading("head-on", reference_root=reference)
-    assert {case for case, _, _ in loaded.runs} == set(study.TARGET_CASES)
+    assert {case for case, _, _ in loaded.runs} == set(architecture.TARGET_CASES)
     assert all(r.path.is_relative_to(own) == (case == "case2")
                for (case, _, _), group in loaded.runs.items() for r in group)
 

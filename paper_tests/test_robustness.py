@@ -7,7 +7,7 @@ import importlib.util
 from dataclasses import dataclass
 from pathlib import Path
 
-from shipcolav import paths, readings, robustness
+from shipcolav import paper_claims, paths, readings, robustness
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -50,9 +50,8 @@ def test_classes_by_hand(monkeypatch) -> None:
 def test_a_claim_on_cases_a_reading_reuses_is_not_tested_by_it() -> None:
     """head-on retrains case 2 only: a case-1 claim keeps the reference's verdict there by
     construction (the same runs), so it stays untested; a case-2 claim is compared."""
-    from shipcolav import claims
 
-    by_id = {c.id: c for c in claims.CLAIMS_V2}
+    by_id = {c.id: c for c in paper_claims.CLAIMS_V2}
     case1, case2 = by_id["5.1.1-c"], by_id["5.1.2-c"]
     ref = [_Result(case1, "reproduced"), _Result(case2, "reproduced")]
     head_on = [_Result(case1, "reproduced"), _Result(case2, "reproduced")]

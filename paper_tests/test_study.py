@@ -1,133 +1,17 @@
-"""The study's statistics on matrices small enough to check by hand, the verdict rule, the
-loader's refusals (missing seed, short run, foreign configuration) on tiny fake run folders, and
-a partial grid (``partial=True``: incomplete lines left out whole, foreign runs still refused)."""
+"""Loading the study: the configurations mirror the training code, the loader's refusals (missing
+seed, short run, foreign configuration) on tiny fake run folders, and a partial grid
+(``partial=True``: incomplete lines left out whole, foreign runs still refused). The statistics
+and the verdict rule are paper_tests/test_statistics.py."""
 
 from __future__ import annotations
 
 import json
-import math
 
-import numpy as np
 import pytest
-from scipy import stats
 
 from _fake_study import flat, write_base, write_grid, write_run, write_study
-from shipcolav import study
+from shipcolav import architecture, labels, study, study_statistics
 from shipcolav.study import StudyDataError
-
-CURVES = np.array([[1.0, 2.0, 3.0, 4.0, 5.0],
-                   [10.0, 20.0, 30.0, 40.0, 50.0]])  # 2 seeds x 5 episodes
-
-
-# --- Per-seed statistics --------------------------------------------------------------------------
-
-
-def test_final_mean_averages_the_last_fifth_of_each_seed():
-    assert study.final_mean(CURVES).tolist() == [5.0, 50.0]  # ceil(0.2 * 5) = 1 episode
-    assert study.final_mean(CURVES, fraction=0.4).tolist() == [4.5, 45.0]  # last 2
-    assert study.final_mean(CURVES, fraction=0.3).tolist() == [4.5, 45.0]  # ceil(1.5) = 2
-    assert study.final_mean(np.arange(10.0).reshape(1, 10)).tolist() == [8.5]  # episodes 8, 9
-
-
-def test_initial_mean_auc_and_final_std():
-    assert study.initial_mean(CURVES).tolist() == [1.0, 10.0]
-    assert study.auc(CURVES).tolist() == [3.0, 30.0]  # (1+2+3+4+5)/5
-    assert study.final_std(CURVES, fraction=0.4).tolist() == [0.5, 5.0]  # std of (4, 5)
-
-
-def test_statistics_want_seeds_by_episodes():
-    with pytest.raises(ValueError, match="n_seeds, n_episodes"):
-        study.auc(np.arange(5.0))
-    with pytest.raises(ValueError, match="fraction"):
-        study.final_mean(CURVES, fraction=0.0)
-
-
-def test_smoothing_is_a_trailing_mean_without_padding():
-    assert study.smooth(np.array([1.0, 2.0, 3.0, 4.0]), 2).tolist() == [1.0, 1.5, 2.5, 3.5]
-    assert study.smooth(np.array([[3.0, 6.0, 9.0]]), 10).tolist() == [[3.0, 4.5, 6.0]]
-    assert study.smooth(CURVES, 1).tolist() == CURVES.tolist()
-
-
-# --- Comparisons ----------------------------------------------------------------------------------
-
-
-def test_compare_is_welch_worked_by_hand():
-    a, b = np.array([1.0, 2.0, 3.0]), np.array([4.0, 5.0, 7.0])
-    result = study.compare(a, b)
-    # means 2 and 16/3; variances 1 and 7/3; se^2 = 1/3 + 7/9 = 10/9
-    assert result.estimate == pytest.approx(2.0 - 16.0 / 3.0)
-    assert result.se == pytest.approx(math.sqrt(10.0 / 9.0))
-    # df = (10/9)^2 / ((1/3)^2 / 2 + (7/9)^2 / 2) = 100/29
-    assert result.df == pytest.approx(100.0 / 29.0)
-    reference = stats.ttest_ind(a, b, equal_var=False)
-    assert result.p_two_sided() == pytest.approx(reference.pvalue)
-    low, high = reference.confidence_interval(0.95)
-    assert result.ci(0.95) == pytest.approx((low, high))
-
-
-def test_a_gap_between_gaps_is_a_four_group_contrast():
-    groups = [np.array([10.0, 12.0]), np.array([0.0, 2.0]), np.array([5.0, 5.0]),
-              np.array([1.0, 3.0])]
-    result = study.welch_contrast(groups, [1.0, -1.0, -1.0, 1.0])
-    assert result.estimate == pytest.approx((11 - 1) - (5 - 2))  # 7
-    # variances 2, 2, 0, 2 over n = 2: se^2 = 1 + 1 + 0 + 1 = 3; df = 9 / (3 * 1^2 / 1) = 3
-    assert result.se == pytest.approx(math.sqrt(3.0))
-    assert result.df == pytest.approx(3.0)
-
-
-def test_one_seed_gives_no_variance_and_an_inconclusive_verdict():
-    result = study.compare(np.array([5.0]), np.array([1.0, 2.0]))
-    assert math.isnan(result.p_two_sided()) and math.isnan(result.ci()[0])
-    for relation in study.DIFFERENCE_RELATIONS:
-        assert study.verdict(result, relation) == "inconclusive"
-
-
-@pytest.mark.parametrize(("a", "b", "relation", "expected"), [
-    ([10, 11, 12], [0, 1, 2], "greater", "reproduced"),  # +10, se 0.82, p ~ 1e-4
-    ([10, 11, 12], [0, 1, 2], "less", "not reproduced"),
-    ([0, 1, 2], [0, 1, 3], "greater", "inconclusive"),  # p ~ 0.8
-    ([0, 1, 2], [10, 11, 12], "less", "reproduced"),
-    ([0, 10, 20], [5, 10, 15], "equivalent", "reproduced"),  # 90 % CI ~ [-21, 21] in +-100
-    ([0, 300, 600], [0, 10, 20], "equivalent", "inconclusive"),  # CI spans the margin
-    ([1000, 1001, 1002], [0, 1, 2], "equivalent", "not reproduced"),  # far beyond +100
-    ([0, 10, 20], [5, 10, 15], "not_greater", "reproduced"),
-    ([500, 501, 502], [0, 1, 2], "not_greater", "not reproduced"),
-    ([60, 130, 200], [0, 10, 20], "not_greater", "inconclusive"),  # +120: above the margin,
-])  # but not significantly
-def test_verdict_rule(a, b, relation, expected):
-    result = study.compare(np.array(a, dtype=float), np.array(b, dtype=float))
-    assert study.verdict(result, relation) == expected
-
-
-def test_trend_is_spearman_of_level_against_the_seeds():
-    samples = [np.array([1.0, 2.0]), np.array([3.0, 4.0]), np.array([5.0, 6.0])]
-    result = study.trend(samples)
-    reference = stats.spearmanr([0, 0, 1, 1, 2, 2], [1, 2, 3, 4, 5, 6])
-    assert result.rho == pytest.approx(reference.statistic) and result.rho > 0.9
-    # Exact for 6 samples: of the 720 orderings, the 2 x 2 x 2 that keep each level's pair
-    # together in order of level reach this rho, and as many reach -rho: p = 16 / 720.
-    assert result.p_value == pytest.approx(16 / 720)
-    assert study.verdict(result, "increasing") == "reproduced"
-    assert study.verdict(result, "decreasing") == "not reproduced"
-    flat_trend = study.trend([np.array([1.0, 2.0])] * 3)
-    assert study.verdict(flat_trend, "increasing") == "inconclusive"
-
-
-def test_large_trends_use_spearmans_approximation_and_one_seed_decides_nothing():
-    rng = np.random.default_rng(0)
-    samples = [level + rng.standard_normal(5) for level in range(4)]  # 20 samples
-    reference = stats.spearmanr(np.repeat(np.arange(4), 5), np.concatenate(samples))
-    assert study.trend(samples).p_value == pytest.approx(reference.pvalue)
-    one_seed = study.trend([np.array([float(v)]) for v in range(5)])  # perfectly monotone
-    assert math.isnan(one_seed.p_value)
-    assert study.verdict(one_seed, "increasing") == "inconclusive"
-
-
-def test_combining_checks():
-    assert study.combine(["reproduced", "reproduced"]) == "reproduced"
-    assert study.combine(["reproduced", "inconclusive"]) == "inconclusive"
-    assert study.combine(["reproduced", "not reproduced", "inconclusive"]) == "not reproduced"
-
 
 # --- The grid's configurations mirror the training code -------------------------------------------
 
@@ -135,14 +19,14 @@ def test_combining_checks():
 def test_configurations_mirror_the_network_the_transfer_and_the_grid():
     from shipcolav import grid, network, plotting, transfer
 
-    assert study.LAYERS == network.LAYERS
-    assert study.TRANSFER_LEVELS == network.TRANSFER_LEVELS
-    assert study.METHODS == transfer.METHODS
-    assert study.CONFIGURATIONS == grid.CONFIGURATIONS
-    assert study.TARGET_CASES == grid.TARGET_CASES
+    assert architecture.LAYERS == network.LAYERS
+    assert architecture.TRANSFER_LEVELS == network.TRANSFER_LEVELS
+    assert architecture.METHODS == transfer.METHODS
+    assert architecture.CONFIGURATIONS == grid.CONFIGURATIONS
+    assert architecture.TARGET_CASES == grid.TARGET_CASES
     assert study.GREEDY_FILE == grid.GREEDY_FILE
-    assert study.LEVEL_LABELS == plotting.LEVEL_LABELS
-    for method, level in study.CONFIGURATIONS:
+    assert labels.LEVEL_LABELS == plotting.LEVEL_LABELS
+    for method, level in architecture.CONFIGURATIONS:
         checkpoint = None if method == "baseline" else "base.pt"
         assert transfer.check_method_level(method, level, checkpoint) == level
 
@@ -156,10 +40,10 @@ def test_layer_roles_are_what_build_network_copies_and_freezes(tmp_path):
     base = transfer.build_network("baseline", None, None, None, seed=1)
     path = tmp_path / "model.pt"
     results.write_checkpoint(path, base.state_dict(), {"case": "base"}, "h")
-    for method, level in study.CONFIGURATIONS:
+    for method, level in architecture.CONFIGURATIONS:
         net = transfer.build_network(method, level, None if method == "baseline" else path,
                                      None, seed=2)
-        for layer, role in study.layer_roles(method, level).items():
+        for layer, role in labels.layer_roles(method, level).items():
             pairs = list(zip(network.layer_module(net, layer).parameters(),
                              network.layer_module(base, layer).parameters(), strict=True))
             copied = all(torch.equal(p, q) for p, q in pairs)
@@ -179,7 +63,7 @@ def test_a_complete_study_loads_as_seeds_by_episodes(tmp_path):
     small_study(tmp_path, profile="quick")
     loaded = study.load_study(tmp_path, cases=("case1",))
     assert loaded.grid.profile == "quick" and loaded.grid.seeds == (0, 1)
-    assert len(loaded.curves) == len(study.CONFIGURATIONS)
+    assert len(loaded.curves) == len(architecture.CONFIGURATIONS)
     assert loaded.rewards("case1", "finetune", "3").shape == (2, 4)
     assert loaded.base["config_hash"] == "base00000000"
     assert study.freeze_commit(loaded.base, tmp_path) == "abc123"
@@ -287,7 +171,7 @@ def test_a_partial_grid_leaves_out_incomplete_lines_whole(tmp_path):
     }
     # Never a subset of seeds: the finished seed of each incomplete line is not loaded.
     assert set(loaded.curves) == set(loaded.runs) == {
-        ("case1", m, lv) for m, lv in study.CONFIGURATIONS} - set(loaded.missing)
+        ("case1", m, lv) for m, lv in architecture.CONFIGURATIONS} - set(loaded.missing)
     assert all(c.shape == (2, 4) for c in loaded.curves.values())
     with pytest.raises(StudyDataError, match=r"finetune/layers=2 is not complete: .*seed=1"):
         loaded.rewards("case1", "finetune", "2")
@@ -342,9 +226,9 @@ def test_base_runs_are_counted_when_finished(tmp_path):
 
 
 def test_a_pending_comparison_makes_its_claim_pending():
-    assert study.combine(["reproduced", "pending"]) == "pending"
-    assert study.combine(["not reproduced", "pending", "inconclusive"]) == "pending"
-    assert "pending" in study.VERDICTS
+    assert study_statistics.combine(["reproduced", "pending"]) == "pending"
+    assert study_statistics.combine(["not reproduced", "pending", "inconclusive"]) == "pending"
+    assert "pending" in study_statistics.VERDICTS
 
 
 def test_greedy_rollouts_are_read_or_named_missing(tmp_path):

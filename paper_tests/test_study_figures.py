@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from _fake_study import write_greedy, write_study
-from shipcolav import paths, study
+from shipcolav import architecture, paths
 from shipcolav.results import run_dir
 
 REPLICATION = Path(__file__).resolve().parents[1] / "replication"
@@ -141,7 +141,7 @@ def write_played_greedy(directory: Path, case: str, actions: list[int]) -> dict:
 
 def test_fig4_draws_every_case_along_the_simulated_track(figures, saved):
     episodes = {}
-    for case in ("base", *study.TARGET_CASES):
+    for case in ("base", *architecture.TARGET_CASES):
         directory = run_dir(paths.DATA, case, "baseline", "0", 0)  # base: the base network's run
         episodes[case] = write_played_greedy(directory, case, [6, 3, 3, 0, 3])
     script("fig4").main([])
@@ -155,7 +155,7 @@ def test_fig4_draws_every_case_along_the_simulated_track(figures, saved):
 
 
 def test_fig4_refuses_a_rollout_it_cannot_replay(figures):
-    for case in ("base", *study.TARGET_CASES):
+    for case in ("base", *architecture.TARGET_CASES):
         write_played_greedy(run_dir(paths.DATA, case, "baseline", "0", 0), case, [6, 3])
     tampered = run_dir(paths.DATA, "case3", "baseline", "0", 0) / "greedy.json"
     data = json.loads(tampered.read_text(encoding="utf-8"))

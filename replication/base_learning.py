@@ -15,7 +15,7 @@ import sys
 import matplotlib.pyplot as plt
 import numpy as np
 
-from shipcolav import paths, plotting, results, study
+from shipcolav import paths, plotting, results, study_statistics
 from shipcolav.scenarios import CASES
 from shipcolav.scripted import FirstTurnThenLookahead, random_policy_returns, rollout
 
@@ -45,7 +45,8 @@ def main() -> None:
         runs.append(run)
         rows.append({"seed": run.config["seed"], "episodes": len(run.curve["reward"]),
                      "decisions": int(run.curve["decisions"].sum()),
-                     "final_mean_reward": float(study.final_mean(run.curve["reward"][None])[0]),
+                     "final_mean_reward":
+                         float(study_statistics.final_mean(run.curve["reward"][None])[0]),
                      "greedy_outcome": greedy["outcome"], "greedy_return": greedy["return"],
                      "greedy_decisions": greedy["decisions"],
                      "first_turn": first_turn(greedy["own_path"])})
@@ -57,7 +58,7 @@ def main() -> None:
     scripted = rollout("base", FirstTurnThenLookahead(6))["return"]
 
     fig, ax = plt.subplots(figsize=(7.5, 4.2))
-    smoothed = study.smooth(curves)
+    smoothed = study_statistics.smooth(curves)
     episodes = np.arange(curves.shape[1])
     for row in smoothed:
         ax.plot(episodes, row, color="0.75", lw=0.7)
@@ -68,8 +69,8 @@ def main() -> None:
     ax.axhline(scripted, color="C2", ls=":", label=f"scripted: turn right early ({scripted:.0f})")
     ax.set_xlabel("episode")
     ax.set_ylabel("cumulated reward per episode")
-    ax.set_title(f"Base case: baseline learning curves (moving average, {study.SMOOTHING_WINDOW} "
-                 "episodes; grey: single seeds)")
+    ax.set_title("Base case: baseline learning curves (moving average, "
+                 f"{study_statistics.SMOOTHING_WINDOW} episodes; grey: single seeds)")
     ax.legend(loc="lower right", fontsize=8)
     plotting.save(fig, "base_learning")
 

@@ -23,14 +23,14 @@ import matplotlib.pyplot as plt
 import numpy as np
 from scipy import stats
 
-from shipcolav import paths, plotting, results, study
+from shipcolav import paths, plotting, results, study, study_statistics
 
 LINE = Path("runs") / "base" / "baseline" / "layers=0"
 FP32_ROOT = paths.PAPER_DATA
 BF16_ROOT = paths.PAPER_DATA / "bf16_base"
 REPORT = "bf16_base.md"
-STATISTICS = {"final_mean": ("mean reward, last 20 % of episodes", study.final_mean),
-              "auc": ("mean reward over all episodes (AUC)", study.auc)}
+STATISTICS = {"final_mean": ("mean reward, last 20 % of episodes", study_statistics.final_mean),
+              "auc": ("mean reward over all episodes (AUC)", study_statistics.auc)}
 VERDICT_WORDS = {"reproduced": "equivalent", "not reproduced": "not equivalent",
                  "inconclusive": "inconclusive"}
 COLOURS = {"fp32": "#000000", "bf16": "#D55E00"}
@@ -85,13 +85,13 @@ def summary(fp32_root: Path = FP32_ROOT, bf16_root: Path = BF16_ROOT) -> dict[st
     comparisons = {}
     for key, (_, statistic) in STATISTICS.items():
         per_seed = {name: statistic(c) for name, c in curves.items()}
-        contrast = study.compare(per_seed["bf16"], per_seed["fp32"])  # bf16 - fp32
+        contrast = study_statistics.compare(per_seed["bf16"], per_seed["fp32"])  # bf16 - fp32
         comparisons[key] = {
             "per_seed": per_seed, "contrast": contrast,
-            "ci90": contrast.ci(study.ci_level("equivalent")),
-            "p_tost": study.p_value(contrast, "equivalent"),
+            "ci90": contrast.ci(study_statistics.ci_level("equivalent")),
+            "p_tost": study_statistics.p_value(contrast, "equivalent"),
             "p_welch": contrast.p_two_sided(),
-            "verdict": VERDICT_WORDS[study.verdict(contrast, "equivalent")],
+            "verdict": VERDICT_WORDS[study_statistics.verdict(contrast, "equivalent")],
         }
     decisions = {name: int(sum(runs[s][0].result["decisions"] for s in seeds))
                  for name, runs in (("fp32", fp32), ("bf16", bf16))}
@@ -103,7 +103,7 @@ def summary(fp32_root: Path = FP32_ROOT, bf16_root: Path = BF16_ROOT) -> dict[st
 def _goals_verdict(s: dict[str, Any]) -> str:
     if s["goals"]["bf16"] == s["goals"]["fp32"]:
         return "same"
-    return "differ" if s["goals_p"] < study.ALPHA else "no detectable difference"
+    return "differ" if s["goals_p"] < study_statistics.ALPHA else "no detectable difference"
 
 
 def markdown(s: dict[str, Any]) -> str:
@@ -111,8 +111,9 @@ def markdown(s: dict[str, Any]) -> str:
     n = len(s["seeds"])
     lines = [
         f"Base case, {n} seeds ({s['seeds'][0]}-{s['seeds'][-1]}), bf16 against the stored fp32 "
-        f"runs; equivalence margin +-{study.EQUIVALENCE_MARGIN:.0f} reward units (TOST at "
-        f"{study.ALPHA}, i.e. the 90 % CI of bf16 - fp32 inside the margin). Written by "
+        "runs; equivalence margin "
+        f"+-{study_statistics.EQUIVALENCE_MARGIN:.0f} reward units (TOST at "
+        f"{study_statistics.ALPHA}, i.e. the 90 % CI of bf16 - fp32 inside the margin). Written by "
         "replication/bf16_base.py.",
         "",
         "| statistic | fp32 | bf16 | bf16 - fp32 | 90 % CI | TOST p | verdict | p of a "
@@ -146,7 +147,7 @@ def draw(s: dict[str, Any]) -> None:
     fig, ax = plt.subplots(figsize=(plotting.WIDTH_DOUBLE, 3.6))
     episodes = np.arange(s["curves"]["fp32"].shape[1])
     for name, curves in s["curves"].items():
-        smoothed = study.smooth(curves)
+        smoothed = study_statistics.smooth(curves)
         mean, std = smoothed.mean(0), smoothed.std(0)
         ax.plot(episodes, mean, color=COLOURS[name], label=f"{name}, mean of {len(curves)} seeds")
         ax.fill_between(episodes, mean - std, mean + std, color=COLOURS[name], alpha=0.18,
@@ -155,9 +156,10 @@ def draw(s: dict[str, Any]) -> None:
     low, high = verdict["ci90"]
     ax.set_xlabel("episode")
     ax.set_ylabel("cumulated reward per episode")
-    ax.set_title(f"Base case, bf16 and fp32 (moving average, {study.SMOOTHING_WINDOW} episodes)\n"
+    ax.set_title("Base case, bf16 and fp32 (moving average, "
+                 f"{study_statistics.SMOOTHING_WINDOW} episodes)\n"
                  f"last 20 %: bf16 - fp32 = {verdict['contrast'].estimate:+.0f}, 90 % CI "
-                 f"[{low:+.0f}, {high:+.0f}] within ±{study.EQUIVALENCE_MARGIN:.0f}: "
+                 f"[{low:+.0f}, {high:+.0f}] within ±{study_statistics.EQUIVALENCE_MARGIN:.0f}: "
                  f"{verdict['verdict']}")
     ax.legend(loc="lower right")
     plotting.save(fig, "bf16_base")

@@ -31,7 +31,18 @@ from pathlib import Path
 
 import numpy as np
 
-from shipcolav import claims, paths, prose, readings, robustness, study
+from shipcolav import (
+    architecture,
+    claims,
+    labels,
+    paper_claims,
+    paths,
+    prose,
+    readings,
+    robustness,
+    study,
+    study_statistics,
+)
 from shipcolav.results import atomic_write_text
 
 MARKERS = ("<!-- claims: begin (written by replication/claims.py) -->", "<!-- claims: end -->")
@@ -66,7 +77,7 @@ def grid_progress(loaded: study.Study, n_base: int) -> str:
 def claims_by_verdict(results: list[claims.ClaimResult]) -> dict[str, list[str]]:
     """Claim ids per verdict (pending left out), in the table's order."""
     return {verdict: [r.claim.id for r in results if r.verdict == verdict]
-            for verdict in study.VERDICTS if verdict != study.PENDING}
+            for verdict in study_statistics.VERDICTS if verdict != study_statistics.PENDING}
 
 
 def compute_summary(loaded: study.Study) -> str:
@@ -115,7 +126,7 @@ def header(loaded: study.Study, results: list[claims.ClaimResult], data: Path,
         f"- **Grid**: {grid_progress(loaded, n_base)} are in data/"
         + ("." if loaded.complete else
            f"; {len(loaded.missing)} of {len(loaded.lines)} lines are not complete, and the "
-           f"{counts[study.PENDING]} pending claims await the rest of the grid (rerun "
+           f"{counts[study_statistics.PENDING]} pending claims await the rest of the grid (rerun "
            "`python replication/claims.py` once its runs are in data/)."),
         f"- **Freeze**: base network config hash `{loaded.base.get('config_hash')}`, trained at "
         f"commit `{study.freeze_commit(loaded.base, data)}`; target-case runs of complete lines "
@@ -127,7 +138,7 @@ def header(loaded: study.Study, results: list[claims.ClaimResult], data: Path,
         "tuned after looking at transfer results.",
         f"- **Result**: {len(results)} claims: {counts['reproduced']} reproduced, "
         f"{counts['not reproduced']} not reproduced, {counts['inconclusive']} inconclusive, "
-        f"{counts[study.PENDING]} pending"
+        f"{counts[study_statistics.PENDING]} pending"
         + "".join(f"; {verdict}: {', '.join(ids)}"
                   for verdict, ids in claims_by_verdict(results).items() if ids) + ".",
         "- **Statistics**: one number per seed: `auc` (mean reward over all episodes), "
@@ -137,9 +148,11 @@ def header(loaded: study.Study, results: list[claims.ClaimResult], data: Path,
         "trends over levels as Spearman's ρ of level against the per-seed statistic.",
         "- **Rule**: `>` / `<` reproduced when the difference has the claimed sign with p < 0.05, "
         "not reproduced when it has the opposite sign with p < 0.05; `≈` reproduced when the "
-        f"90 % CI lies within ±{study.EQUIVALENCE_MARGIN:g} reward (two one-sided tests), not "
+        f"90 % CI lies within ±{study_statistics.EQUIVALENCE_MARGIN:g} reward "
+        "(two one-sided tests), not "
         "reproduced when it lies entirely beyond; `≤` (does not work better) reproduced when "
-        f"the one-sided 95 % upper bound is below +{study.EQUIVALENCE_MARGIN:g}, not reproduced "
+        f"the one-sided 95 % upper bound is below +{study_statistics.EQUIVALENCE_MARGIN:g}, "
+        "not reproduced "
         "when the lower bound is above it; everything else (fewer than 2 seeds included) "
         "inconclusive. A claim of several checks is reproduced when all are, not reproduced "
         "when any is. **Pending**: runs not yet in data/: the grid has not finished. A check "
@@ -189,7 +202,7 @@ def outcome_table(loaded: study.Study) -> str:
             greedy = (f"goal {outcomes.count('goal')}/{len(outcomes)}" if outcomes
                       else "no greedy rollout")
             cells.append(f"{final.mean():.0f}{spread}; {greedy}")
-        lines.append(f"| {study.label(method, level)} | " + " | ".join(cells) + " |")
+        lines.append(f"| {labels.label(method, level)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -220,8 +233,9 @@ def report_section_v2(results: list[claims.ClaimResult]) -> str:
         "",
         f"- **Result**: {len(results)} claims: {counts['reproduced']} reproduced, "
         f"{counts['not reproduced']} not reproduced, {counts['inconclusive']} inconclusive, "
-        f"{counts[study.PENDING]} pending.",
-        claims.structure_notes(results),
+        f"{counts[study_statistics.PENDING]} pending.",
+        claims.structure_notes(results, paper_claims.CONTRADICTIONS,
+                              paper_claims.OVERLAPS),
         "",
         claims.markdown_table(results),
     ])
@@ -241,7 +255,7 @@ def robustness_section(by_reading: dict[str, study.Study],
     def reused(name: str) -> str:
         if name == "reference":
             return ""
-        kept = [c for c in study.TARGET_CASES if c not in readings.READINGS[name].cases]
+        kept = [c for c in architecture.TARGET_CASES if c not in readings.READINGS[name].cases]
         return f" ({', '.join(kept)} reused from the reference)" if kept else ""
 
     progress = "; ".join(f"`{name}`: {loaded.n_runs} of {loaded.n_runs_expected} target-case "
@@ -285,7 +299,7 @@ def reading_results(root: Path) -> tuple[dict[str, study.Study],
                                          dict[str, list[claims.ClaimResult]]]:
     """Every reading with runs under ``root``, loaded, and its version-2 claims."""
     by_reading = robustness.load_readings(robustness.readings_with_runs(root), root)
-    return by_reading, {name: claims.evaluate(loaded, claims.CLAIMS_V2)
+    return by_reading, {name: claims.evaluate(loaded, paper_claims.CLAIMS_V2)
                         for name, loaded in by_reading.items()}
 
 
@@ -347,7 +361,7 @@ def main(argv: list[str] | None = None) -> None:
         loaded = study.load_study(args.data, partial=not args.strict)
     except study.StudyDataError as exc:
         sys.exit(f"claims: cannot check the claims from {args.data}:\n{exc}")
-    results = claims.evaluate(loaded)
+    results = claims.evaluate(loaded, paper_claims.CLAIMS)
     csv_path = args.data / paths.CLAIMS.name
     n_base = study.base_runs_present(args.data, loaded.grid)
     texts = {}
@@ -357,7 +371,7 @@ def main(argv: list[str] | None = None) -> None:
                      for name in prose_targets(args.data)}
         except prose.ProseError as exc:
             sys.exit(f"claims: cannot fill the report's prose: {exc}")
-    results_v2 = claims.evaluate(loaded, claims.CLAIMS_V2)
+    results_v2 = claims.evaluate(loaded, paper_claims.CLAIMS_V2)
     atomic_write_text(csv_path, csv_text(results))
     atomic_write_text(args.data / "claims_v2.csv", csv_text(results_v2, version=2))
     update_report(paths.REPORT, report_section(loaded, results, args.data, n_base))

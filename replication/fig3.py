@@ -17,7 +17,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 from matplotlib.patches import Patch, Rectangle
 
-from shipcolav import paths, plotting, study
+from shipcolav import architecture, labels, paths, plotting
 
 ROLE_STYLE = {  # role -> (legend text, fill, hatch)
     "random": ("random initialisation, trained", "#F2F2F2", ""),
@@ -33,30 +33,30 @@ LAYER_TEXT = {
 
 
 def main() -> None:
-    rows = study.CONFIGURATIONS
+    rows = architecture.CONFIGURATIONS
     fig, ax = plt.subplots(figsize=(plotting.WIDTH_DOUBLE, 4.6))
     for r, (method, level) in enumerate(rows):
-        for c, role in enumerate(study.layer_roles(method, level).values()):
+        for c, role in enumerate(labels.layer_roles(method, level).values()):
             _, fill, hatch = ROLE_STYLE[role]
             ax.add_patch(Rectangle((c + 0.04, r + 0.06), 0.92, 0.88, facecolor=fill,
                                    edgecolor="0.35", lw=0.6, hatch=hatch))
-    ax.set_xlim(0, len(study.LAYERS))
+    ax.set_xlim(0, len(architecture.LAYERS))
     ax.set_ylim(len(rows), 0)
-    ax.set_xticks([c + 0.5 for c in range(len(study.LAYERS))],
-                  [LAYER_TEXT[layer] for layer in study.LAYERS])
+    ax.set_xticks([c + 0.5 for c in range(len(architecture.LAYERS))],
+                  [LAYER_TEXT[layer] for layer in architecture.LAYERS])
     ax.xaxis.tick_top()
     ax.set_yticks([r + 0.5 for r in range(len(rows))],
-                  [study.LEVEL_LABELS[level] for _, level in rows])
+                  [labels.LEVEL_LABELS[level] for _, level in rows])
     ax.tick_params(length=0)
     for spine in ax.spines.values():
         spine.set_visible(False)
     # Method brackets to the left of the level names (the baseline's row names itself).
-    for method in study.METHODS[1:]:
+    for method in architecture.METHODS[1:]:
         members = [r for r, (m, _) in enumerate(rows) if m == method]
         top, bottom = min(members), max(members) + 1
         x = -0.95
         ax.plot([x, x], [top + 0.12, bottom - 0.12], color="0.2", lw=1, clip_on=False)
-        ax.text(x - 0.08, (top + bottom) / 2, study.METHOD_LABELS[method], rotation=90,
+        ax.text(x - 0.08, (top + bottom) / 2, labels.METHOD_LABELS[method], rotation=90,
                 ha="right", va="center", fontsize=8.5, clip_on=False)
     ax.axvline(4, color="0.2", lw=1, ls=(0, (2, 2)))
     ax.text(2, len(rows) + 0.35, "feature extractor (4 conv)", ha="center", va="top", fontsize=8)

@@ -27,7 +27,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from shipcolav import paths, plotting, study
+from shipcolav import architecture, labels, paths, plotting, study, study_statistics
 
 PANEL_METHODS = ("finetune", "feature_extraction")
 
@@ -62,19 +62,20 @@ def learning_curves(cases: Sequence[str], name: str, argv: list[str] | None = No
         print(f"{name}: partial grid, {loaded.n_runs} of {loaded.n_runs_expected} runs; lines "
               f"left out (incomplete): {left_out}")
     grid = loaded.grid
-    window = min(study.SMOOTHING_WINDOW, grid.episodes)
+    window = min(study_statistics.SMOOTHING_WINDOW, grid.episodes)
     fig, axes = plt.subplots(len(cases), len(PANEL_METHODS), sharex=True, squeeze=False,
                              figsize=(plotting.WIDTH_DOUBLE, 2.5 * len(cases) + 0.6))
     episodes = np.arange(1, grid.episodes + 1)
     letters = iter("abcdefgh")
     for row, case in zip(axes, cases, strict=True):
         for ax, method in zip(row, PANEL_METHODS, strict=True):
-            lines = [("baseline", "0")] + [(method, lv) for lv in study.METHOD_LEVELS[method]]
+            lines = [("baseline", "0")] + [(method, lv)
+                                           for lv in architecture.METHOD_LEVELS[method]]
             absent = sum(len(loaded.missing.get((case, m, lv), ())) for m, lv in lines)
             for line_method, level in lines:
                 if (case, line_method, level) in loaded.missing:
                     continue
-                smoothed = study.smooth(loaded.rewards(case, line_method, level), window)
+                smoothed = study_statistics.smooth(loaded.rewards(case, line_method, level), window)
                 mean = smoothed.mean(axis=0)
                 spread = smoothed.std(axis=0, ddof=1) if len(smoothed) > 1 else 0 * mean
                 colour = plotting.level_colour(level)
@@ -83,7 +84,7 @@ def learning_curves(cases: Sequence[str], name: str, argv: list[str] | None = No
                 ax.fill_between(episodes, mean - spread, mean + spread, color=colour,
                                 alpha=0.15, lw=0)
             ax.set_title(f"({next(letters)}) {case.replace('case', 'Case ')}, "
-                         f"{study.METHOD_LABELS[method]}")
+                         f"{labels.METHOD_LABELS[method]}")
             if absent:
                 ax.text(0.02, 0.97, f"runs missing: {absent}", transform=ax.transAxes,
                         ha="left", va="top", fontsize=7, color="tab:red", fontweight="bold")

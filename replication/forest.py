@@ -14,7 +14,7 @@ import sys
 
 import matplotlib.pyplot as plt
 
-from shipcolav import plotting, readings, robustness, study
+from shipcolav import architecture, labels, plotting, readings, robustness, study
 
 MARKERS = "osD^vP*X"
 
@@ -28,12 +28,12 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(f"forest: cannot load the readings:\n{exc}")
     gains = {name: {(g.case, g.method, g.level): g for g in robustness.gains(loaded)}
              for name, loaded in by_reading.items()}
-    lines = [c for c in study.CONFIGURATIONS if c[0] != "baseline"]
-    fig, axes = plt.subplots(1, len(study.TARGET_CASES), sharey=True,
+    lines = [c for c in architecture.CONFIGURATIONS if c[0] != "baseline"]
+    fig, axes = plt.subplots(1, len(architecture.TARGET_CASES), sharey=True,
                              figsize=(plotting.WIDTH_DOUBLE, 3.6))
     step = 0.7 / max(1, len(names))
     labelled: set[str] = set()
-    for ax, case in zip(axes, study.TARGET_CASES, strict=True):
+    for ax, case in zip(axes, architecture.TARGET_CASES, strict=True):
         ax.axvline(0.0, color="0.5", lw=0.8)
         for k, name in enumerate(names):
             for i, (method, level) in enumerate(lines):
@@ -49,14 +49,15 @@ def main(argv: list[str] | None = None) -> None:
         ax.set_title(case.replace("case", "Case "))
         ax.set_xlabel("AUC gain", fontsize=8)
     axes[0].set_yticks(range(len(lines)),
-                       [study.label(m, lv) for m, lv in lines], fontsize=7)
+                       [labels.label(m, lv) for m, lv in lines], fontsize=7)
     axes[0].invert_yaxis()
-    handles, labels = [], []
+    handles, legend_labels = [], []
     for ax in axes:
         for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
             handles.append(handle)
-            labels.append(label)
-    fig.legend(handles, labels, loc="lower center", ncol=len(names), fontsize=7, frameon=False)
+            legend_labels.append(label)
+    fig.legend(handles, legend_labels, loc="lower center", ncol=len(names), fontsize=7,
+               frameon=False)
     fig.text(0.5, 0.93, "Gain of each transfer line over its case's baseline: mean reward over "
              "all episodes, difference of seed means, 95 % CI (Welch)", ha="center", fontsize=7)
     fig.tight_layout(rect=(0, 0.06, 1, 0.92))

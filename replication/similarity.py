@@ -30,7 +30,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
-from shipcolav import paths, plotting, robustness, similarity, study
+from shipcolav import architecture, labels, paths, plotting, robustness, similarity, study
 from shipcolav.architecture import TARGET_CASES
 
 MARKERS = ("<!-- similarity: begin (written by replication/similarity.py) -->",
@@ -98,17 +98,15 @@ def figure_cka(m: similarity.Measures) -> list[Path]:
         ax.set_title(case_name(case).capitalize())
         ax.set_ylim(0, 1.02)
     axes[0].set_ylabel("linear CKA on the case's probe frames")
-    handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=7, frameon=False)
+    handles, legend_labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, legend_labels, loc="lower center", ncol=3, fontsize=7, frameon=False)
     fig.tight_layout(rect=(0, 0.12, 1, 1))
     return plotting.save(fig, "similarity_cka")
 
 
 def figure_gain(sg: similarity.SimilarityGain, name: str, title: str) -> list[Path]:
-    lines = [(method, level) for method, levels in
-             (("finetune", study.FINETUNE_LEVELS), ("feature_extraction",
-                                                    study.FEATURE_EXTRACTION_LEVELS))
-             for level in levels]
+    lines = [(method, level) for method in ("finetune", "feature_extraction")
+             for level in architecture.METHOD_LEVELS[method]]
     fig, axes = plt.subplots(2, 5, figsize=(plotting.WIDTH_DOUBLE, 3.9), sharey="row")
     rho = {(r.method, r.level): r for r in sg.levels}
     for ax in axes.flat:
@@ -126,22 +124,22 @@ def figure_gain(sg: similarity.SimilarityGain, name: str, title: str) -> list[Pa
                             fmt="o", ms=4, color=CASE_COLOURS[p.case], lw=0.9,
                             label=case_name(p.case))
             r = rho[(m_, level)]
-            ax.set_title(f"{study.label(m_, level)}\nrho = {fmt(r.rho)} "
+            ax.set_title(f"{labels.label(m_, level)}\nrho = {fmt(r.rho)} "
                          f"[{fmt(r.low)}, {fmt(r.high)}]", fontsize=7)
             ax.set_xlabel(f"CKA at {similarity.TRANSFERRED_LAYER[level]}", fontsize=7)
             ax.tick_params(labelsize=6)
             ax.xaxis.set_major_locator(MaxNLocator(3))
         axes[method_row, 0].set_ylabel("AUC gain over baseline", fontsize=7)
-    handles, labels = [], []
+    handles, legend_labels = [], []
     for ax in axes.flat:
         for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
-            if lab not in labels:
+            if lab not in legend_labels:
                 handles.append(h)
-                labels.append(lab)
-    order = sorted(range(len(labels)), key=lambda i: labels[i])
+                legend_labels.append(lab)
+    order = sorted(range(len(legend_labels)), key=lambda i: legend_labels[i])
     axes[1, 4].set_visible(True)
     axes[1, 4].axis("off")
-    axes[1, 4].legend([handles[i] for i in order], [labels[i] for i in order], loc="center",
+    axes[1, 4].legend([handles[i] for i in order], [legend_labels[i] for i in order], loc="center",
                       fontsize=7, frameon=False)
     fig.suptitle(title, fontsize=8)
     fig.tight_layout()
@@ -263,14 +261,14 @@ def gain_table(sg: similarity.SimilarityGain) -> str:
             cells.append("pending" if p is None else
                          f"{fmt(p.similarity, 3)}, {p.gain:.0f} [{p.gain_low:.0f}, "
                          f"{p.gain_high:.0f}]")
-        out.append(f"| {study.label(r.method, r.level)} | "
+        out.append(f"| {labels.label(r.method, r.level)} | "
                    f"{similarity.TRANSFERRED_LAYER[r.level]} | " + " | ".join(cells)
                    + f" | {fmt(r.rho)} [{fmt(r.low)}, {fmt(r.high)}] |")
     return "\n".join(out)
 
 
 def verdict_lines(sg: similarity.SimilarityGain) -> str:
-    deep = ", ".join(f"{study.label(m, lv)}" for m, lvs in similarity.DEEP_LEVELS.items()
+    deep = ", ".join(f"{labels.label(m, lv)}" for m, lvs in similarity.DEEP_LEVELS.items()
                      for lv in lvs)
     return (f"- **Deep lines** ({deep}): mean rho {fmt_ci(sg.deep)}; **shallow lines** (1 and 2 "
             f"conv, both methods): mean rho {fmt_ci(sg.shallow)}; deep minus shallow "

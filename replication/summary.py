@@ -31,7 +31,7 @@ import numpy as np
 from rliable import library as rly
 from rliable import metrics
 
-from shipcolav import paths, plotting, similarity, study
+from shipcolav import architecture, labels, paths, plotting, similarity, study, study_statistics
 from shipcolav.architecture import TARGET_CASES
 
 MARKERS = ("<!-- summary: begin (written by replication/summary.py) -->",
@@ -57,7 +57,7 @@ def scores(loaded: study.Study, m: similarity.Measures, statistic: str
            ) -> dict[tuple[str, str, str], np.ndarray]:
     """(case, method, level) -> normalised per-seed scores, shape ``(n_seeds,)``, for every
     complete line."""
-    fn = study.STATISTICS[statistic]
+    fn = study_statistics.STATISTICS[statistic]
     out = {}
     for case, method, level in loaded.curves:
         c = m.cases[case]
@@ -94,7 +94,7 @@ def estimates(s: dict[tuple[str, str, str], np.ndarray], improvement: bool = Tru
     iqm, poi = {}, {}
     for task in TASKS:
         lines = {}
-        for method, level in study.CONFIGURATIONS:
+        for method, level in architecture.CONFIGURATIONS:
             x = task_matrix(s, method, level, task)
             if x is not None:
                 lines[(method, level)] = x
@@ -135,16 +135,16 @@ def table(values: dict[tuple[str, str, str], tuple[float, float, float]], baseli
     out = ["| line | " + " | ".join(t if t == ALL else t.replace("case", "case ") for t in TASKS)
            + " |",
            "|---|" + "---|" * len(TASKS)]
-    for method, level in study.CONFIGURATIONS:
+    for method, level in architecture.CONFIGURATIONS:
         if method == "baseline" and not baseline:
             continue
-        out.append(f"| {study.label(method, level)} | "
+        out.append(f"| {labels.label(method, level)} | "
                    + " | ".join(fmt(values.get((t, method, level))) for t in TASKS) + " |")
     return "\n".join(out)
 
 
 def figure(iqm: dict, poi: dict) -> list[Path]:
-    lines = list(study.CONFIGURATIONS)
+    lines = list(architecture.CONFIGURATIONS)
     fig, axes = plt.subplots(2, len(TASKS), sharey=True, sharex="row",
                              figsize=(plotting.WIDTH_DOUBLE, 5.0))
     for col, task in enumerate(TASKS):
@@ -170,7 +170,7 @@ def figure(iqm: dict, poi: dict) -> list[Path]:
                 ax.set_title(task.replace("case", "Case ") if task != ALL else "All cases",
                              fontsize=8)
     for row in range(2):
-        axes[row, 0].set_yticks(range(len(lines)), [study.label(m, lv) for m, lv in lines],
+        axes[row, 0].set_yticks(range(len(lines)), [labels.label(m, lv) for m, lv in lines],
                                 fontsize=6)
     axes[0, 0].invert_yaxis()
     fig.text(0.5, 0.005, "rliable: interquartile mean over the 10 seeds (all cases: 40 runs, "

@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from shipcolav import paths, results
+from shipcolav import architecture, paths, results
 from shipcolav.architecture import TARGET_CASES
 
 SIMILARITY = paths.PAPER_DATA / "similarity"
@@ -284,7 +284,7 @@ def probe_frames(case: str, data: Path = paths.PAPER_DATA, base_model: Path | No
         RuntimeError: fewer than ``size`` distinct frames after ``MAX_PROBE_EPISODES`` random
             episodes.
     """
-    from shipcolav import rollout, study
+    from shipcolav import rollout
     from shipcolav.env import ShipEnv
 
     env = ShipEnv(case)
@@ -300,7 +300,7 @@ def probe_frames(case: str, data: Path = paths.PAPER_DATA, base_model: Path | No
                 frames.append(frame)
                 sources.append(source)
 
-    for method, level in study.CONFIGURATIONS:
+    for method, level in architecture.CONFIGURATIONS:
         for seed in BASELINE_SEEDS:
             directory = results.run_dir(data, case, method, level, seed)
             actions = rollout.recover_actions(rollout.read_rollout(directory / GREEDY_FILE), env)

@@ -59,7 +59,7 @@ from typing import Any
 
 import numpy as np
 
-from shipcolav import claims, study
+from shipcolav import claims, labels, paper_claims, study, study_statistics
 
 PLACEHOLDER = re.compile(r"\{\{\s*([a-z_0-9]+)((?:\s+[^\s{}]+)*)\s*\}\}")
 BLOCK_EPISODES = 50
@@ -90,7 +90,7 @@ class Context:
             self._readings = robustness.readings_with_runs(self.data)
             by_reading = robustness.load_readings(self._readings, self.data)
             self._robustness = robustness.classify(
-                {n: claims.evaluate(lo, claims.CLAIMS_V2) for n, lo in by_reading.items()})
+                {n: claims.evaluate(lo, paper_claims.CLAIMS_V2) for n, lo in by_reading.items()})
         return self._robustness
 
     @property
@@ -142,7 +142,7 @@ def _range(low: float, high: float) -> str:
 
 def _count(ctx: Context, verdict: str) -> str:
     verdict = verdict.replace("_", " ")
-    if verdict not in study.VERDICTS:
+    if verdict not in study_statistics.VERDICTS:
         raise ProseError(f"no verdict {verdict!r}")
     return str(claims.summary(ctx.results)[verdict])
 
@@ -191,7 +191,7 @@ def _collision_table(ctx: Context, *specs: str) -> str:
     lines = ["| line | " + " | ".join(header) + " |", "|---|" + "---|" * n_blocks]
     for spec, row in shares.items():
         case, method, level = _line(ctx, spec)
-        name = f"case {case.removeprefix('case')}, {study.label(method, level)}"
+        name = f"case {case.removeprefix('case')}, {labels.label(method, level)}"
         lines.append(f"| {name} | " + " | ".join(f"{v:.0f} %" for v in row) + " |")
     return "\n".join(lines)
 
@@ -277,7 +277,7 @@ FILLERS: dict[str, Callable[..., str]] = {
     "median_decisions_range": _median_decisions_range,
     "last_grid": _last_grid,
     "freeze_commit": lambda ctx: study.freeze_commit(ctx.loaded.base, ctx.data).split()[0][:7],
-    "margin": lambda ctx: f"{study.EQUIVALENCE_MARGIN:g}",
+    "margin": lambda ctx: f"{study_statistics.EQUIVALENCE_MARGIN:g}",
     "base_first_turn": _base_first_turn,
     "base_greedy_returns": _base_greedy_returns,
 }
@@ -319,7 +319,7 @@ def _base_dirty_seeds(ctx: Context) -> str:
 FILLERS.update({
     "base_commit": _base_commit,
     "base_dirty_seeds": _base_dirty_seeds,
-    "n_claims_v2": lambda ctx: str(len(claims.CLAIMS_V2)),
+    "n_claims_v2": lambda ctx: str(len(paper_claims.CLAIMS_V2)),
     "robust": _robust,
     "readings_with_runs": _readings_with_runs,
 })

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from shipcolav import claims, paths, readings, study
+from shipcolav import architecture, claims, paths, readings, study, study_statistics
 
 ROBUST, DEPENDENT, UNTESTED = "robust", "reading-dependent", "untested"
 
@@ -66,13 +66,13 @@ def classify(results: Mapping[str, Sequence[claims.ClaimResult]]) -> list[Row]:
         cases = claim_cases(cr.claim)
         flipped, compared = [], 0
         for name, verdict in verdicts.items():
-            if name == readings.REFERENCE or verdict == study.PENDING:
+            if name == readings.REFERENCE or verdict == study_statistics.PENDING:
                 continue
             if not cases & set(readings.READINGS[name].cases):
                 continue  # it reads only cases the reading reuses: the same runs, not a test
             base = readings.READINGS[name].compare_with
-            against = verdicts.get(base, study.PENDING)
-            if against == study.PENDING:
+            against = verdicts.get(base, study_statistics.PENDING)
+            if against == study_statistics.PENDING:
                 continue
             compared += 1
             if verdict != against:
@@ -85,7 +85,7 @@ def classify(results: Mapping[str, Sequence[claims.ClaimResult]]) -> list[Row]:
 def claim_cases(claim: object) -> set[str]:
     """The target cases a claim's checks read (every case when it names no lines)."""
     cases = {ln.case for check in getattr(claim, "checks", ()) for ln in check.lines}
-    return cases or set(study.TARGET_CASES)
+    return cases or set(architecture.TARGET_CASES)
 
 
 def markdown(rows: Sequence[Row], names: Sequence[str]) -> str:
@@ -123,8 +123,9 @@ def gains(loaded: study.Study) -> list[Gain]:
     for case, method, level in loaded.runs:
         if method == "baseline" or (case, "baseline", "0") not in loaded.runs:
             continue
-        contrast = study.compare(study.auc(loaded.rewards(case, method, level)),
-                                 study.auc(loaded.rewards(case, "baseline", "0")))
+        contrast = study_statistics.compare(
+            study_statistics.auc(loaded.rewards(case, method, level)),
+            study_statistics.auc(loaded.rewards(case, "baseline", "0")))
         low, high = contrast.ci(0.95)
         out.append(Gain(case, method, level, float(contrast.estimate), float(low), float(high)))
     return out

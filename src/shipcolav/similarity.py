@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from shipcolav import paths, robustness, study
+from shipcolav import architecture, paths, robustness, study, study_statistics
 from shipcolav.architecture import TARGET_CASES
 
 MEASURE_LAYERS: tuple[str, ...] = ("conv1", "conv2", "conv3", "conv4", "head")
@@ -460,8 +460,8 @@ def baseline_level(m: Measures, loaded: study.Study, case: str) -> float:
     """The case's baselines' mean normalised AUC (``normalised``): how far learning from scratch
     gets in the case within the runs, the room a transfer can gain in."""
     c = m.cases[case]
-    return float(normalised(study.auc(loaded.rewards(case, "baseline", "0")), c.random_return,
-                            c.scripted_return).mean())
+    return float(normalised(study_statistics.auc(loaded.rewards(case, "baseline", "0")),
+                            c.random_return, c.scripted_return).mean())
 
 
 # --- Similarity against gain --------------------------------------------------------------------
@@ -541,10 +541,11 @@ def similarity_gain(m: Measures, loaded: study.Study, reps: int = BOOTSTRAP_REPS
     """
     gains = {(g.case, g.method, g.level): g for g in robustness.gains(loaded)}
     missing = [f"{case}/{method}/layers={level} (runs not in data/)"
-               for case in TARGET_CASES for method, level in study.CONFIGURATIONS
+               for case in TARGET_CASES for method, level in architecture.CONFIGURATIONS
                if method != "baseline" and (case, method, level) not in gains]
     missing += [f"{run} (network not measured)" for run in m.missing_runs()]
-    lines = [(method, level) for method, level in study.CONFIGURATIONS if method != "baseline"]
+    lines = [(method, level) for method, level in architecture.CONFIGURATIONS
+             if method != "baseline"]
     rng = np.random.default_rng(seed)
 
     # Per-seed arrays over the grid's baseline seeds, so the bootstrap resamples seeds: a case's
@@ -555,13 +556,13 @@ def similarity_gain(m: Measures, loaded: study.Study, reps: int = BOOTSTRAP_REPS
         compared = compared_seeds(m, case)
         if (case, "baseline", "0") not in loaded.curves or not compared:
             continue  # no baseline runs, or no baseline network compared: the case is left out
-        base_auc[case] = study.auc(loaded.rewards(case, "baseline", "0"))
+        base_auc[case] = study_statistics.auc(loaded.rewards(case, "baseline", "0"))
         cka[case] = {}
         for layer in MEASURE_LAYERS:
             per_seed = layer_cka(m, case, layer).per_seed
             cka[case][layer] = np.array([per_seed[s] if s in compared else math.nan
                                          for s in loaded.grid.seeds])
-    line_auc = {(case, method, level): study.auc(loaded.rewards(case, method, level))
+    line_auc = {(case, method, level): study_statistics.auc(loaded.rewards(case, method, level))
                 for case, method, level in gains}
 
     points = []
