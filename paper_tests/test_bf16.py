@@ -258,7 +258,7 @@ def test_bf16_is_equivalent_to_fp32_in_the_base_case_recomputed_from_the_stored_
     assert s["seeds"] == list(range(10))
     stored = (paths.PAPER_DATA / script.REPORT).read_text(encoding="utf-8")
     assert stored == script.markdown(s), "rerun replication/bf16_base.py"
-    margin = script.study.EQUIVALENCE_MARGIN
+    margin = script.study_statistics.EQUIVALENCE_MARGIN
     for statistic in ("final_mean", "auc"):  # the claim: equivalent within the margin (TOST)
         comparison = s["comparisons"][statistic]
         low, high = comparison["ci90"]

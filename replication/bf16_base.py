@@ -6,10 +6,10 @@ bf16 ones (``data/bf16_base/runs/...``, the same layout, made by ``python -m shi
 --profile paper --cases base --precision bf16 --out data/bf16_base``) and writes
 ``figures/bf16_base.{png,pdf}`` (both precisions' learning curves, mean over the seeds and the
 spread) and ``data/bf16_base.md``: greedy goals per precision and, per statistic, bf16 - fp32
-over the seeds with its 90 % CI and TOST p against ``study.EQUIVALENCE_MARGIN``, under the
-claims' verdict rule (``study.verdict``: "reproduced" = equivalent). Trains nothing; a missing
-or unfinished run, or a bf16 run that differs from its fp32 twin in anything but the precision,
-stops it, naming the run.
+over the seeds with its 90 % CI and TOST p against ``study_statistics.EQUIVALENCE_MARGIN``, under
+the claims' verdict rule (``study_statistics.verdict``: "reproduced" = equivalent). Trains
+nothing; a missing or unfinished run, or a bf16 run that differs from its fp32 twin in anything
+but the precision, stops it, naming the run.
 """
 
 from __future__ import annotations

@@ -2,8 +2,8 @@
 findings, to be checked, not tuned for").
 
 Loads the grid's runs through ``shipcolav.study.load_study``, evaluates
-``shipcolav.claims.CLAIMS`` and writes ``{data}/claims.csv`` (one row per check, atomically) and
-the claims section of REPORT.md: a header (profile, seeds, episodes, how many of the grid's runs
+``shipcolav.paper_claims.CLAIMS`` and writes ``{data}/claims.csv`` (one row per check, atomically)
+and the claims section of REPORT.md: a header (profile, seeds, episodes, how many of the grid's runs
 are in data/, the freeze commit, the rule) and the table. Only the part of REPORT.md between the
 two ``MARKERS`` is replaced.
 

@@ -3,9 +3,10 @@ extraction, every transfer level against the baseline (§5.1).
 
 One panel per (case, method): the baseline and each level of that method, the mean over the seeds
 of the grid as a line, ± one standard deviation across seeds shaded, each seed's curve smoothed
-by a trailing moving average (``shipcolav.study.SMOOTHING_WINDOW`` episodes; stated in the
-caption). Reads data/runs through ``shipcolav.study.load_study``, which refuses a missing seed, a
-short run or a run of another configuration: the script then prints what is wrong and exits 1.
+by a trailing moving average (``shipcolav.study_statistics.SMOOTHING_WINDOW`` episodes; stated in
+the caption). Reads data/runs through ``shipcolav.study.load_study``, which refuses a missing
+seed, a short run or a run of another configuration: the script then prints what is wrong and
+exits 1.
 Writes figures/fig7.png and figures/fig7.pdf. ``learning_curves`` also draws Fig. 8.
 
 ``--partial``, for a grid still training (to look at case 1 while case 4 trains): draws only the

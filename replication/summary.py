@@ -4,9 +4,9 @@ Per case and line, the interquartile mean (IQM) of a normalised score with strat
 95 % confidence intervals, and the probability of improvement over the case's baseline, computed
 with the rliable library (pinned in environment.lock), from the stored runs:
 
-* score of a run: its AUC (mean reward over all 400 episodes, ``shipcolav.study.auc``, the
-  statistic of the claims' "converges faster" and of the gains) and, second, its final mean
-  (the last 20 % of episodes, ``study.final_mean``);
+* score of a run: its AUC (mean reward over all 400 episodes, ``shipcolav.study_statistics.auc``,
+  the statistic of the claims' "converges faster" and of the gains) and, second, its final mean
+  (the last 20 % of episodes, ``study_statistics.final_mean``);
 * normalised per case: (score - random) / (scripted - random), with the uniform random policy's
   mean return (200 episodes) and the return of the better of the two scripted look-ahead
   policies, as ``data/similarity/measures.json`` stores them (``shipcolav.probing``): 0 is the

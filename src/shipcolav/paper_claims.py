@@ -20,6 +20,10 @@ build:
   b``, one check per level;
 - ``against_each_level(statistic, a, relation, case, method, levels)``: ``a relation method
   level``, one check per level;
+- ``each_level_against_each(statistic, case, method, levels, relation, others)``: every level
+  against every level of ``others``, one check per pair;
+- ``methods_compared(statistic, case, method_a, relation, method_b, levels)``: two methods at the
+  same level, one check per level;
 - ``against_its_panel(statistic, case, method, level, relation, others)``: one line against the
   other levels ``others`` of its method and its case's baseline (every other line of its panel);
 - ``trend_over_levels(statistic, case, method, levels, relation)``: a Spearman trend over levels.
@@ -90,6 +94,21 @@ def against_each_level(statistic: str, a: Term, relation: str, case: str, method
                        levels: Sequence[str]) -> tuple[Check, ...]:
     """``a relation method level`` for every level."""
     return tuple(difference(statistic, a, relation, line_of(case, method, lv)) for lv in levels)
+
+
+def each_level_against_each(statistic: str, case: str, method: str, levels: Sequence[str],
+                            relation: str, others: Sequence[str]) -> tuple[Check, ...]:
+    """``method level relation method other`` for every level of ``levels`` and every level of
+    ``others``, in that order (one case, one method)."""
+    return tuple(difference(statistic, line_of(case, method, lv), relation,
+                            line_of(case, method, other)) for lv in levels for other in others)
+
+
+def methods_compared(statistic: str, case: str, method_a: str, relation: str, method_b: str,
+                     levels: Sequence[str]) -> tuple[Check, ...]:
+    """``method_a level relation method_b level`` for every level (one case)."""
+    return tuple(difference(statistic, line_of(case, method_a, lv), relation,
+                            line_of(case, method_b, lv)) for lv in levels)
 
 
 def against_its_panel(statistic: str, case: str, method: str, level: str, relation: str,
@@ -186,9 +205,7 @@ def _version_1() -> list[Claim]:
         "5.1.2-b", "5.1.2",
         "For one and two convolution layers' transfer, the feature extraction method works better "
         "than the finetuning method.",
-        tuple(difference("auc", line_of("case2", "feature_extraction", lv), "greater",
-                         line_of("case2", "finetune", lv))
-              for lv in ("1", "2")),
+        methods_compared("auc", "case2", "feature_extraction", "greater", "finetune", ("1", "2")),
         "case 2, at the same level",
     ))
     add(Claim(
@@ -253,9 +270,8 @@ def _version_1() -> list[Claim]:
         "5.1.2-j", "5.1.2",
         "The ship dynamic features cannot eventually be transferred through separate convolution "
         "layers even if the ship dynamic difference is not high.",
-        tuple(difference("final_mean", line_of("case1", "feature_extraction", lv), "less",
-                         line_of("case1", "finetune", lv))
-              for lv in ("1", "2", "3")),
+        methods_compared("final_mean", "case1", "feature_extraction", "less", "finetune",
+                         ("1", "2", "3")),
         "case 1: frozen 1-3 conv end below the same layers finetuned",
     ))
 
@@ -279,17 +295,15 @@ def _version_1() -> list[Claim]:
     add(Claim(
         "5.2.1-c", "5.2.1",
         "The reward starts to drop with four convolution layers and the whole model transfer.",
-        tuple(difference("auc", line_of("case3", "finetune", lv), "less",
-                         line_of("case3", "finetune", "3"))
-              for lv in ("4", "4+2fc")),
+        each_level_against_each("auc", "case3", "finetune", ("4", "4+2fc"), "less",
+                                ("3",)),
         "case 3: 4 conv and 4 conv + 2 fc below 3 conv",
     ))
     add(Claim(
         "5.2.1-d", "5.2.1",
         "The higher layer-level finetuning does not work as well as the lower level.",
-        tuple(difference("auc", line_of("case3", "finetune", hi), "less",
-                         line_of("case3", "finetune", lo))
-              for hi in ("4", "4+2fc") for lo in ("1", "2")),
+        each_level_against_each("auc", "case3", "finetune", ("4", "4+2fc"), "less",
+                                ("1", "2")),
         "case 3: 4 conv and 4 conv + 2 fc each below 1 conv and 2 conv",
     ))
     add(Claim(
@@ -316,9 +330,8 @@ def _version_1() -> list[Claim]:
     add(Claim(
         "5.2.1-h", "5.2.1",
         "The fourth layer transfer and whole model transfer work less optimally in case 4.",
-        tuple(difference("auc", line_of("case4", "finetune", hi), "less",
-                         line_of("case4", "finetune", lo))
-              for hi in ("4", "4+2fc") for lo in ("1", "2")),
+        each_level_against_each("auc", "case4", "finetune", ("4", "4+2fc"), "less",
+                                ("1", "2")),
         "case 4: 4 conv and 4 conv + 2 fc each below 1 conv and 2 conv",
     ))
     add(Claim(
