@@ -4,8 +4,8 @@ Each ``Claim`` quotes the sentence of §5 it tests, names the paper section, and
 ``Check``s: a relation (``shipcolav.study_statistics.verdict``'s table) between per-seed
 statistics of configurations. A claim's verdict combines its checks
 (``study_statistics.combine``): reproduced if every check is, not reproduced if any check is, else
-inconclusive. The claims themselves, versions 1 and
-2, are data in ``shipcolav.paper_claims``; ``evaluate`` computes every verdict from a loaded
+inconclusive. The claims themselves, versions 1 and 2, and how the paper's sentences became
+tests, are data in ``shipcolav.paper_claims``; ``evaluate`` computes every verdict from a loaded
 ``study.Study``; ``rows`` and ``markdown_table`` give the table that ``replication/claims.py``
 writes to data/claims.csv and REPORT.md.
 
@@ -15,31 +15,6 @@ happen to exist: its verdict is "pending" (runs not yet in data/: the grid has n
 its measurement says how many of the runs it needs are in data/. A claim with any pending check
 is pending, whatever its other checks say (``study_statistics.combine``); the other checks keep
 their measured verdicts, for the reader. A claim whose lines are all complete gets its real verdict.
-
-How sentences became tests (our reading, fixed before any transfer run existed):
-
-- Which statistic: the area under the curve (``auc``, mean reward over all episodes) for
-  statements about a whole training line ("converges faster", "training efficiency", "works
-  better", "performs best", "the reward decreases"); ``final_mean`` (last 20 % of episodes) where
-  the text points at the end of training ("finally", "eventually", "the accumulated reward");
-  ``initial_mean`` (first 20 %) for "at the beginning"; ``final_std`` for "a large continuous
-  variation".
-- "A beats B for all levels" is one test per level, all of which must hold. "Best" / "worst"
-  means above / below every other line named. Trends over levels ("higher layer-level transfer
-  converges faster", "the reward decreases as the number of transferred convolutions
-  increases") are Spearman correlations between level order and the per-seed statistic.
-- "Similar", "equivalent" is equivalence within ``study_statistics.EQUIVALENCE_MARGIN``; "does
-  not work better" is non-superiority (``not_greater``) within the same margin.
-- Comparisons across cases use each line's gain over its own case's baseline (rewards of
-  different cases differ in scale: another number of decisions, another target ship).
-
-Findings not turned into tests: the paper's explanations ("It infers that the dynamic features
-cannot be re-learned", "It may indicate the third layer processes rule-related features"); the
-look of Fig. 4's paths ("base case and case 2 look very similar, while case 1 looks different",
-see replication/fig4.py); and §5.1's "the feature extraction method leads to very different
-results" and §5.2's "an obvious difference" between cases 3 and 4, which state no direction --
-their specific differences are the claims of §5.1.2, §5.2.1 and §5.2.2. A sentence read two
-ways (5.2.2-a) says so in its ``reading``.
 """
 
 from __future__ import annotations

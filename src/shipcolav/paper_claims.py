@@ -5,9 +5,37 @@ measured and tabulated) quotes the sentence of the paper it tests and holds its 
 relation of ``shipcolav.study_statistics``'s verdict rule between per-seed statistics of lines (one
 configuration of one case, a line of Figs. 7-8). ``CLAIMS`` is version 1, in the paper's order;
 ``CLAIMS_V2`` re-reads it as a reviewer would, with the paper's contradictory (``CONTRADICTIONS``)
-and overlapping (``OVERLAPS``) claims marked. How sentences became tests is in
-``shipcolav.claims``'s docstring; the checks are built with the helpers below, named for what they
-build:
+and overlapping (``OVERLAPS``) claims marked.
+
+Longer than the package's other modules, and kept whole: it is data, one entry per claim, and
+version 2 revises version 1's entries, so both stay side by side.
+
+How sentences became tests (our reading, fixed before any transfer run existed):
+
+- Which statistic: the area under the curve (``auc``, mean reward over all episodes) for
+  statements about a whole training line ("converges faster", "training efficiency", "works
+  better", "performs best", "the reward decreases"); ``final_mean`` (last 20 % of episodes) where
+  the text points at the end of training ("finally", "eventually", "the accumulated reward");
+  ``initial_mean`` (first 20 %) for "at the beginning"; ``final_std`` for "a large continuous
+  variation".
+- "A beats B for all levels" is one test per level, all of which must hold. "Best" / "worst"
+  means above / below every other line named. Trends over levels ("higher layer-level transfer
+  converges faster", "the reward decreases as the number of transferred convolutions
+  increases") are Spearman correlations between level order and the per-seed statistic.
+- "Similar", "equivalent" is equivalence within ``study_statistics.EQUIVALENCE_MARGIN``; "does
+  not work better" is non-superiority (``not_greater``) within the same margin.
+- Comparisons across cases use each line's gain over its own case's baseline (rewards of
+  different cases differ in scale: another number of decisions, another target ship).
+
+Findings not turned into tests: the paper's explanations ("It infers that the dynamic features
+cannot be re-learned", "It may indicate the third layer processes rule-related features"); the
+look of Fig. 4's paths ("base case and case 2 look very similar, while case 1 looks different",
+see replication/fig4.py); and §5.1's "the feature extraction method leads to very different
+results" and §5.2's "an obvious difference" between cases 3 and 4, which state no direction --
+their specific differences are the claims of §5.1.2, §5.2.1 and §5.2.2. A sentence read two
+ways (5.2.2-a) says so in its ``reading``.
+
+The checks are built with the helpers below, named for what they build:
 
 - ``line_of(case, method, level)``: one line, as a term of a comparison;
 - ``baseline_of(case)``: the baseline of a case;

@@ -33,6 +33,10 @@ one.
 **Readings** (``load_reading``): a reading's own runs for the cases it retrains, the reference's
 for the others. **Greedy paths** (``read_greedy``): the one greedy episode the grid stores beside
 each run (Fig. 4).
+
+A little over the package's module size while ``GRID_FILE`` and the greedy.json reader
+(``GREEDY_FILE``, ``Greedy``, ``read_greedy``) live here, until ``results`` holds one reader and
+writer per stored file (#13, item 2).
 """
 
 from __future__ import annotations

@@ -1,8 +1,9 @@
 """The statistics the study's claims rest on and the verdict rule (§5), on arrays only.
 
 No file is read or written here and no torch is imported: the inputs are arrays, and every
-function's docstring states their shapes (after rliable's ``metrics.py``). The stored runs are
-loaded and checked by ``shipcolav.study``; the claims that use these statistics are
+function's docstring states their shapes (after rliable's ``metrics.py``); those docstrings and
+the verdict table below make it a little longer than the package's other modules. The stored
+runs are loaded and checked by ``shipcolav.study``; the claims that use these statistics are
 ``shipcolav.paper_claims``; hand-worked examples are ``paper_tests/test_statistics.py``.
 
 **Statistics**. A learning curve set is an array ``(n_seeds, n_episodes)`` of per-episode
