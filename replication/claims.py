@@ -159,7 +159,7 @@ def header(loaded: study.Study, results: list[claims.ClaimResult], data: Path,
         "reading a line (case, method, level) that lacks any of the grid's seeds is not "
         "measured, never over the seeds that exist; its row says how many of the runs it needs "
         "are in data/, and a claim with a pending check is pending. Definitions: "
-        "`shipcolav/study.py`, readings: `shipcolav/claims.py`.",
+        "`shipcolav/study_statistics.py`, readings: `shipcolav/paper_claims.py`.",
     ]
     if profile != "paper":
         lines.append(f"- **Not the paper profile**: with {len(grid.seeds)} seed(s) and "
@@ -224,7 +224,7 @@ def report_section_v2(results: list[claims.ClaimResult]) -> str:
         "## Claims, version 2",
         "",
         "Version 1 (above) is kept as it was. Version 2 re-reads §5 and §6 as a reviewer would, "
-        "fixed before any reading's runs existed (`shipcolav.claims.CLAIMS_V2`): it adds the "
+        "fixed before any reading's runs existed (`shipcolav.paper_claims.CLAIMS_V2`): it adds the "
         "paper's central finding (5.2-a: the gain of transfer over the baseline falls as "
         "similarity falls, case 2 > case 3 > case 4, at the deeper levels; 5.2-b: most at the "
         "deepest) and §5.2.1's case 2 vs case 3 comparison (5.2.1-j), and re-reads 5.2.2-a "
