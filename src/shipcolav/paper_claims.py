@@ -155,6 +155,7 @@ def trend_over_levels(statistic: str, case: str, method: str, levels: Sequence[s
 
 
 def _version_1() -> list[Claim]:
+    """Version 1 (``CLAIMS``): every claim of §5 this package tests, in the paper's order."""
     claims: list[Claim] = []
     add = claims.append
 
