@@ -12,25 +12,44 @@ from pathlib import Path
 
 import numpy as np
 
-from shipcolav import paths, results
+from shipcolav import paths, results, scripted, study
 
 REPO = Path(__file__).resolve().parents[1]
-RUNS = paths.PAPER_DATA / "runs" / "base" / "baseline" / "layers=0"
+SEEDS = study.read_grid(paths.PAPER_DATA).seeds  # the seeds data/grid.json names
+RUNS = [results.run_dir(paths.PAPER_DATA, "base", "baseline", "0", seed) for seed in SEEDS]
 
 
 def test_at_least_nine_of_ten_base_seeds_reach_the_waypoint_greedily() -> None:
-    outcomes = [json.loads((d / "greedy.json").read_text())["outcome"]
-                for d in sorted(RUNS.glob("seed=*"))]
+    outcomes = [json.loads((d / "greedy.json").read_text())["outcome"] for d in RUNS]
     assert len(outcomes) == 10
     assert sum(o == "goal" for o in outcomes) >= 9, outcomes
 
 
 def test_the_base_learning_curve_rises_from_random_to_near_scripted() -> None:
     """Random policy: about 53; scripted turn-right policy: 1250 (replication/base_learning.py)."""
-    curves = np.stack([results.load_run(d).curve["reward"] for d in sorted(RUNS.glob("seed=*"))])
+    curves = np.stack([results.load_run(d).curve["reward"] for d in RUNS])
     first, last = curves[:, :40].mean(), curves[:, -80:].mean()
     assert first < 300
     assert last > 1000
+
+
+def test_the_stored_random_returns_are_the_random_policy_s() -> None:
+    """data/base/random_returns.json (the random policy's level base_learning.py draws, written
+    by the grid after the base runs) is what ``scripted.random_policy_returns`` gives now: its
+    first episodes are replayed (one random stream, so a prefix is the same episodes)."""
+    stored = json.loads((paths.PAPER_DATA / "base" / scripted.RANDOM_RETURNS_FILE).read_text())
+    assert (stored["case"], stored["seed"], len(stored["returns"])) == (
+        "base", 0, stored["episodes"])
+    replayed = scripted.random_policy_returns("base", episodes=5, seed=stored["seed"])
+    assert replayed == stored["returns"][:5]
+    assert round(float(np.mean(stored["returns"]))) == 53  # README: "Uniform random policy: 53"
+
+
+def test_write_random_returns_stores_what_read_random_returns_gives(tmp_path) -> None:
+    path = scripted.write_random_returns(tmp_path / "base", episodes=3, seed=4)
+    assert path == tmp_path / "base" / scripted.RANDOM_RETURNS_FILE
+    assert scripted.read_random_returns(tmp_path / "base") == scripted.random_policy_returns(
+        "base", episodes=3, seed=4)
 
 
 def test_readme_shows_the_stored_base_learning_table() -> None:

@@ -1,5 +1,6 @@
-"""The figure scripts of the study (Figs. 2, 3, 4, 7, 8): they draw from stored results, and a
-script whose data is missing names what is missing and exits non-zero, never skipping a seed.
+"""The figure scripts of the study (Figs. 2, 3, 4, 7, 8, the base case's learning): they draw
+from stored results, and a script whose data is missing names what is missing and exits non-zero,
+never skipping a seed.
 
 The scripts run in this process with ``paths.DATA`` and ``paths.FIGURES`` pointed at tmp_path,
 on fake runs written by ``_fake_study`` (never into the repository's data/).
@@ -10,13 +11,14 @@ from __future__ import annotations
 import importlib.util
 import itertools
 import json
+import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from _fake_study import write_greedy, write_study
-from shipcolav import paths, study
+from _fake_study import write_greedy, write_grid, write_run, write_study
+from shipcolav import paths, results, scripted, study
 from shipcolav.results import run_dir
 
 REPLICATION = Path(__file__).resolve().parents[1] / "replication"
@@ -27,7 +29,6 @@ def figures(tmp_path, monkeypatch) -> Path:
     out = tmp_path / "figures"
     monkeypatch.setattr(paths, "FIGURES", out)
     monkeypatch.setattr(paths, "DATA", tmp_path / "data")
-    monkeypatch.syspath_prepend(str(REPLICATION))  # fig8 imports fig7, as when run as a script
     return out
 
 
@@ -35,7 +36,6 @@ def script(name: str):
     spec = importlib.util.spec_from_file_location(name, REPLICATION / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    sys.modules.setdefault(name, module)
     return module
 
 
@@ -168,8 +168,8 @@ def test_fig4_refuses_a_rollout_it_cannot_replay(figures):
 
 
 def test_fig3_and_fig2_need_no_results(figures):
-    script("fig3").main()
-    script("fig2").main()
+    script("fig3").main([])
+    script("fig2").main([])
     assert drew(figures, "fig3") and drew(figures, "fig2")
 
 
@@ -181,3 +181,70 @@ def test_fig2_traces_one_real_action_whose_steps_sum_to_r_a():
     assert sum(s["reward"] for s in trace) == pytest.approx(
         sum(trace[-1][f"cum_{k}"] for k in ("goal", "col", "colregs", "dist", "dev")))
     assert trace[-1]["cum_colregs"] > 0  # giving way to starboard inside R is rewarded
+
+
+def test_every_figure_script_shares_the_data_and_figures_options(tmp_path):
+    """``--data`` and ``--figures`` come from ``plotting.arguments`` in every script that reads
+    stored results; each runs from the repository root, importing no other script."""
+    for name in ("fig4", "fig7", "fig8", "base_learning"):
+        shown = subprocess.run([sys.executable, str(REPLICATION / f"{name}.py"), "--help"],
+                               capture_output=True, text=True, cwd=tmp_path, check=True).stdout
+        assert "--data" in shown and "--figures" in shown, name
+    for name in ("fig1", "fig2", "fig3", "fig5", "fig6"):  # drawn from the configuration only
+        shown = subprocess.run([sys.executable, str(REPLICATION / f"{name}.py"), "--help"],
+                               capture_output=True, text=True, cwd=tmp_path, check=True).stdout
+        assert "--figures" in shown and "--data" not in shown, name
+
+
+def test_fig8_writes_into_the_figures_folder_it_is_given(tmp_path, figures):
+    write_study(paths.DATA, seeds=(0, 1), episodes=6, cases=("case3", "case4"), profile="quick")
+    elsewhere = tmp_path / "elsewhere"
+    script("fig8").main(["--figures", str(elsewhere)])
+    assert drew(elsewhere, "fig8") and not (figures / "fig8.png").exists()
+
+
+# -- The base case's learning curves (replication/base_learning.py) -------------------------------
+
+
+def write_base_runs(data: Path, seeds: tuple[int, ...], grid_seeds: int) -> None:
+    """Base runs of ``seeds``, their greedy episodes, grid.json naming ``grid_seeds`` seeds and
+    stored random returns."""
+    for seed in seeds:
+        directory = write_run(data, "base", "baseline", "0", seed,
+                              [10.0 * seed + e for e in range(12)])
+        results.write_json(directory / "greedy.json", {
+            "outcome": "goal", "return": 900.0, "decisions": 5, "sim_steps": 60,
+            "own_path": [[-11112.0, 0.0], [-10000.0, 500.0]], "target_paths": []})
+    write_grid(data, "quick", grid_seeds, 12)
+    (data / "base").mkdir(parents=True, exist_ok=True)
+    results.write_json(data / "base" / scripted.RANDOM_RETURNS_FILE,
+                       {"case": "base", "episodes": 2, "seed": 0, "returns": [40.0, 60.0]})
+
+
+def test_base_learning_draws_every_seed_of_the_grid_with_the_stored_random_level(figures, saved):
+    write_base_runs(paths.DATA, (0, 1, 2), grid_seeds=3)
+    script("base_learning").main([])
+    assert drew(figures, "base_learning")
+    labels = [line.get_label() for line in saved[-1].axes[0].get_lines()]
+    assert "baseline, mean of 3 seeds" in labels
+    assert "uniform random policy (50)" in labels  # the stored returns' mean, not a replay
+    assert (paths.DATA / "base_learning.md").read_text().count("| goal |") == 3
+
+
+def test_base_learning_names_a_seed_of_the_grid_that_is_missing(figures):
+    write_base_runs(paths.DATA, (0, 2), grid_seeds=3)
+    with pytest.raises(SystemExit, match=r"seed 1: .*base/baseline/layers=0/seed=1"):
+        script("base_learning").main([])
+    assert not (figures / "base_learning.png").exists()
+
+
+def test_base_learning_needs_the_grid_manifest_and_the_random_returns(figures):
+    write_base_runs(paths.DATA, (0,), grid_seeds=1)
+    (paths.DATA / "base" / scripted.RANDOM_RETURNS_FILE).unlink()
+    with pytest.raises(SystemExit, match=r"random_returns.json is missing"):
+        script("base_learning").main([])
+    (paths.DATA / study.GRID_FILE).unlink()
+    write_base_runs(paths.DATA, (0,), grid_seeds=1)
+    (paths.DATA / study.GRID_FILE).unlink()
+    with pytest.raises(SystemExit, match=r"no grid.json under"):
+        script("base_learning").main([])

@@ -1,7 +1,14 @@
 """The base case learns (learner issue): the baseline's learning curves in the base case over
-every seed, against a uniform random policy and the scripted "turn right early" policy, and the
-greedy outcome of each seed's final network. Writes figures/base_learning.{png,pdf} and
-data/base_learning.{csv,md}. Reads the stored base runs; trains nothing."""
+every seed of the grid, against a uniform random policy and the scripted "turn right early"
+policy, and the greedy outcome of each seed's final network.
+
+Reads the base runs of every seed ``grid.json`` names (``{data}/runs/base/baseline/layers=0/``)
+and the random policy's stored returns (``{data}/base/random_returns.json``, written by the grid);
+a missing or unfinished seed, or a missing file, is named and the script exits 1. Trains
+nothing. Writes figures/base_learning.{png,pdf} and {data}/base_learning.{csv,md}.
+
+    python replication/base_learning.py [--data DIR] [--figures DIR]
+"""
 
 from __future__ import annotations
 
@@ -11,15 +18,14 @@ import json
 import math
 import statistics
 import sys
+from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
 
-from shipcolav import paths, plotting, results, study
+from shipcolav import plotting, results, study
 from shipcolav.scenarios import CASES
-from shipcolav.scripted import FirstTurnThenLookahead, random_policy_returns, rollout
-
-RUNS = paths.RUNS / "base" / "baseline" / "layers=0"
+from shipcolav.scripted import FirstTurnThenLookahead, read_random_returns, rollout
 
 
 def first_turn(own_path: list[list[float]]) -> str:
@@ -31,17 +37,41 @@ def first_turn(own_path: list[list[float]]) -> str:
     return "starboard" if lateral > 1.0 else "port" if lateral < -1.0 else "straight"
 
 
-def main() -> None:
-    seeds = sorted(RUNS.glob("seed=*"), key=lambda p: int(p.name.split("=")[1]))
-    if not seeds:
-        sys.exit(f"base_learning: no base runs under {RUNS}; run the grid first")
-    runs, rows = [], []
-    for directory in seeds:
+def base_runs(data: Path) -> list[tuple[results.Run, dict]]:
+    """(run, greedy.json) of the base run of every seed of the grid manifest under ``data``;
+    exits 1 naming each seed whose run or greedy episode is missing."""
+    if not (data / study.GRID_FILE).is_file():
+        sys.exit(f"base_learning: no {study.GRID_FILE} under {data}: the grid writes it, and the "
+                 "base seeds are the ones it names (python -m shipcolav grid)")
+    try:
+        seeds = study.read_grid(data).seeds
+    except study.StudyDataError as exc:
+        sys.exit(f"base_learning: {exc}")
+    loaded, problems = [], []
+    for seed in seeds:
+        directory = results.run_dir(data, "base", "baseline", "0", seed)
         try:
             run = results.load_run(directory)
-            greedy = json.loads((directory / "greedy.json").read_text())
+            greedy = json.loads((directory / "greedy.json").read_text(encoding="utf-8"))
         except (results.IncompleteRunError, OSError, ValueError) as exc:
-            sys.exit(f"base_learning: {directory}: {exc}")
+            problems.append(f"seed {seed}: {directory}: {exc}")
+            continue
+        loaded.append((run, greedy))
+    if problems:
+        sys.exit(f"base_learning: the grid has {len(seeds)} base seeds; missing or unfinished:\n  "
+                 + "\n  ".join(problems))
+    return loaded
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = plotting.arguments(__doc__).parse_args(argv)
+    data = args.data
+    try:
+        random_returns = read_random_returns(data / "base")
+    except ValueError as exc:
+        sys.exit(f"base_learning: {exc}")
+    runs, rows = [], []
+    for run, greedy in base_runs(data):
         runs.append(run)
         rows.append({"seed": run.config["seed"], "episodes": len(run.curve["reward"]),
                      "decisions": int(run.curve["decisions"].sum()),
@@ -53,7 +83,7 @@ def main() -> None:
     if len(lengths) != 1:
         sys.exit(f"base_learning: runs of different lengths {sorted(lengths)}")
     curves = np.stack([r.curve["reward"] for r in runs])
-    random_mean = statistics.fmean(random_policy_returns("base"))
+    random_mean = statistics.fmean(random_returns)
     scripted = rollout("base", FirstTurnThenLookahead(6))["return"]
 
     fig, ax = plt.subplots(figsize=(7.5, 4.2))
@@ -71,13 +101,13 @@ def main() -> None:
     ax.set_title(f"Base case: baseline learning curves (moving average, {study.SMOOTHING_WINDOW} "
                  "episodes; grey: single seeds)")
     ax.legend(loc="lower right", fontsize=8)
-    plotting.save(fig, "base_learning")
+    plotting.save(fig, "base_learning", args.figures)
 
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
     writer.writeheader()
     writer.writerows(rows)
-    results.atomic_write_text(paths.DATA / "base_learning.csv", buffer.getvalue())
+    results.atomic_write_text(data / "base_learning.csv", buffer.getvalue())
     goals = sum(r["greedy_outcome"] == "goal" for r in rows)
     md = ["| seed | episodes | decisions | mean reward, last 20 % | greedy outcome | greedy return "
           "| first turn |", "|---|---|---|---|---|---|---|"]
@@ -85,8 +115,8 @@ def main() -> None:
            f"{r['greedy_outcome']} | {r['greedy_return']:.0f} | {r['first_turn']} |" for r in rows]
     md.append(f"\nGreedy policy reaches the waypoint for {goals} of {len(rows)} seeds. Uniform "
               f"random policy: {random_mean:.0f}; scripted turn-right policy: {scripted:.0f}.")
-    results.atomic_write_text(paths.DATA / "base_learning.md", "\n".join(md) + "\n")
-    print(f"wrote {paths.FIGURES / 'base_learning.png'} and {paths.DATA / 'base_learning.csv'}: "
+    results.atomic_write_text(data / "base_learning.md", "\n".join(md) + "\n")
+    print(f"wrote {args.figures / 'base_learning.png'} and {data / 'base_learning.csv'}: "
           f"{goals}/{len(rows)} greedy goals")
 
 

@@ -10,6 +10,8 @@ over the seeds with its 90 % CI and TOST p against ``study.EQUIVALENCE_MARGIN``,
 claims' verdict rule (``study.verdict``: "reproduced" = equivalent). Trains nothing; a missing
 or unfinished run, or a bf16 run that differs from its fp32 twin in anything but the precision,
 stops it, naming the run.
+
+    python replication/bf16_base.py [--figures DIR]
 """
 
 from __future__ import annotations
@@ -142,7 +144,7 @@ def markdown(s: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def draw(s: dict[str, Any]) -> None:
+def draw(s: dict[str, Any], figures: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(plotting.WIDTH_DOUBLE, 3.6))
     episodes = np.arange(s["curves"]["fp32"].shape[1])
     for name, curves in s["curves"].items():
@@ -160,15 +162,16 @@ def draw(s: dict[str, Any]) -> None:
                  f"[{low:+.0f}, {high:+.0f}] within ±{study.EQUIVALENCE_MARGIN:.0f}: "
                  f"{verdict['verdict']}")
     ax.legend(loc="lower right")
-    plotting.save(fig, "bf16_base")
+    return plotting.save(fig, "bf16_base", figures)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    args = plotting.arguments(__doc__, data=False).parse_args(argv)  # the paper's data/ only
     s = summary()
-    draw(s)
+    written = draw(s, args.figures)
     results.atomic_write_text(paths.PAPER_DATA / REPORT, markdown(s))
     c = s["comparisons"]["final_mean"]
-    print(f"wrote {paths.FIGURES / 'bf16_base.png'} and {paths.PAPER_DATA / REPORT}: goals "
+    print(f"wrote {written[0]} and {paths.PAPER_DATA / REPORT}: goals "
           f"fp32 {s['goals']['fp32']}, bf16 {s['goals']['bf16']}; last 20 % bf16 - fp32 "
           f"{c['contrast'].estimate:+.1f}, TOST p {c['p_tost']:.3g}: {c['verdict']}")
 

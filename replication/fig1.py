@@ -5,7 +5,7 @@ Drawn from ``shipcolav.config`` (sector bounds, R, r, ship domain); needs no res
 the own ship heads north, starboard is to the right. Sectors are relative bearings of the target
 ship from the own ship's bow, clockwise. Writes figures/fig1.png and figures/fig1.pdf.
 
-    python replication/fig1.py
+    python replication/fig1.py [--figures DIR]
 """
 
 from __future__ import annotations
@@ -234,7 +234,8 @@ def panel_actions(axes: list[Axes]) -> None:
     )
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    args = plotting.arguments(__doc__, data=False).parse_args(argv)
     fig = plt.figure(figsize=(plotting.WIDTH_DOUBLE, 6.6))
     panel_regions(fig.add_axes((0.08, 0.46, 0.52, 0.52)))
     panel_actions([fig.add_axes((0.02 + 0.245 * j, 0.055, 0.225, 0.215)) for j in range(4)])
@@ -245,7 +246,7 @@ def main() -> None:
         ha="center",
         fontsize=10,
     )
-    plotting.save(fig, "fig1")
+    plotting.save(fig, "fig1", args.figures)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ the r_a stored with {s, a, r_a, s'}. s is the frame at the action's start, s' th
 completion; the frames in between are never drawn. Needs no results. Writes figures/fig2.png and
 figures/fig2.pdf.
 
-    python replication/fig2.py
+    python replication/fig2.py [--figures DIR]
 """
 
 from __future__ import annotations
@@ -42,7 +42,8 @@ def traced_action() -> tuple[dict[str, float], list[dict[str, float]]]:
     return start, trace
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    args = plotting.arguments(__doc__, data=False).parse_args(argv)
     start, trace = traced_action()
     t = np.array([0.0] + [s["time"] - start["time"] for s in trace])
     heading = np.degrees([start["heading"]] + [s["heading"] for s in trace])
@@ -95,8 +96,8 @@ def main() -> None:
     if not math.isclose(r_a[-1], sum(step_reward)):
         raise AssertionError("r_a must be the sum of the steps' rewards")
     fig.align_ylabels()
-    plotting.save(fig, "fig2")
-    print(f"wrote {plotting.paths.FIGURES / 'fig2'}.png and .pdf")
+    written = plotting.save(fig, "fig2", args.figures)
+    print(f"wrote {written[0]} and .pdf")
 
 
 if __name__ == "__main__":

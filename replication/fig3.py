@@ -9,7 +9,7 @@ paper_tests/test_study.py checks against the network's ``TRANSFER_LEVELS`` and a
 ``transfer.build_network`` copies and freezes. Needs no results. Writes figures/fig3.png and
 figures/fig3.pdf.
 
-    python replication/fig3.py
+    python replication/fig3.py [--figures DIR]
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 from matplotlib.patches import Patch, Rectangle
 
-from shipcolav import paths, plotting, study
+from shipcolav import plotting, study
 
 ROLE_STYLE = {  # role -> (legend text, fill, hatch)
     "random": ("random initialisation, trained", "#F2F2F2", ""),
@@ -32,7 +32,8 @@ LAYER_TEXT = {
 }
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    args = plotting.arguments(__doc__, data=False).parse_args(argv)
     rows = study.CONFIGURATIONS
     fig, ax = plt.subplots(figsize=(plotting.WIDTH_DOUBLE, 4.6))
     for r, (method, level) in enumerate(rows):
@@ -65,8 +66,8 @@ def main() -> None:
                for text, fill, hatch in ROLE_STYLE.values()]
     fig.legend(handles=handles, loc="lower center", ncol=1, frameon=False, fontsize=8,
                bbox_to_anchor=(0.5, -0.13))
-    plotting.save(fig, "fig3")
-    print(f"wrote {paths.FIGURES / 'fig3'}.png and .pdf")
+    written = plotting.save(fig, "fig3", args.figures)
+    print(f"wrote {written[0]} and .pdf")
 
 
 if __name__ == "__main__":

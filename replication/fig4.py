@@ -12,12 +12,11 @@ decision points marked on it and the target ships' positions at those same momen
 their paths. A missing greedy.json, or one whose replay does not reproduce its stored outcome and
 return, is named and the script exits 1. Writes figures/fig4.png and figures/fig4.pdf.
 
-    python replication/fig4.py [--data DIR]
+    python replication/fig4.py [--data DIR] [--figures DIR]
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from pathlib import Path
@@ -27,7 +26,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Circle
 
-from shipcolav import config, paths, plotting, rollout, study
+from shipcolav import config, plotting, rollout, study
 from shipcolav.results import run_dir
 from shipcolav.scenarios import CASES
 
@@ -113,9 +112,8 @@ def panel(ax, case: str, greedy: Episode) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description="Fig. 4: the cases and the trained paths")
-    parser.add_argument("--data", type=Path, default=paths.DATA, help="results root")
-    data = parser.parse_args(argv).data
+    args = plotting.arguments(__doc__).parse_args(argv)
+    data = args.data
     rollouts, missing = {}, []
     for case in PANELS:
         try:
@@ -143,8 +141,8 @@ def main(argv: list[str] | None = None) -> None:
     legend_ax.text(0.5, 0.05, "arrows: start position and course\ndotted circle: waypoint "
                    "acceptance radius", transform=legend_ax.transAxes, ha="center", fontsize=7)
     fig.tight_layout()
-    plotting.save(fig, "fig4")
-    print(f"wrote {paths.FIGURES / 'fig4'}.png and .pdf")
+    written = plotting.save(fig, "fig4", args.figures)
+    print(f"wrote {written[0]} and .pdf")
 
 
 if __name__ == "__main__":

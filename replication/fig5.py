@@ -6,7 +6,7 @@ circle R, so every element of §4.2 is in view. Left: the full window (``render(
 enlarged pixel for pixel (nearest neighbour) so its exact colours show. Needs no results.
 Writes figures/fig5.png and figures/fig5.pdf.
 
-    python replication/fig5.py
+    python replication/fig5.py [--figures DIR]
 """
 
 from __future__ import annotations
@@ -49,7 +49,8 @@ def state_inside_R() -> tuple[np.ndarray, np.ndarray, int]:
     raise RuntimeError(f"no target ship inside R within {MAX_DECISIONS} keep-course decisions")
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    args = plotting.arguments(__doc__, data=False).parse_args(argv)
     window, obs, decision = state_inside_R()
     enlarge = window.shape[0] // obs.shape[0]  # whole pixels, so each observation pixel stays one
     obs_big = np.repeat(np.repeat(obs, enlarge, axis=0), enlarge, axis=1)
@@ -82,7 +83,7 @@ def main() -> None:
         f"Base case after {decision} keep-course decisions; own ship at the centre, heading up",
         fontsize=9,
     )
-    plotting.save(fig, "fig5")
+    plotting.save(fig, "fig5", args.figures)
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ and 1.6L = 480 m across around the L = 300 m own ship; a target ship inside it i
 ship and bumper outlines are the ones the gameplay window draws (``shipcolav.render``). Needs no
 results. Writes figures/fig6.png and figures/fig6.pdf.
 
-    python replication/fig6.py
+    python replication/fig6.py [--figures DIR]
 """
 
 from __future__ import annotations
@@ -45,7 +45,8 @@ def dimension(ax: Axes, start, end, text: str, offset, ha: str = "center") -> No
     )
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    args = plotting.arguments(__doc__, data=False).parse_args(argv)
     fig, ax = plt.subplots(figsize=(plotting.WIDTH_SINGLE + 0.8, 4.6))
     ax.add_patch(
         Ellipse(
@@ -105,7 +106,7 @@ def main() -> None:
         title="Minimal ship domain",
     )
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), frameon=False, fontsize=7)
-    plotting.save(fig, "fig6")
+    plotting.save(fig, "fig6", args.figures)
 
 
 if __name__ == "__main__":

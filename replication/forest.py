@@ -5,7 +5,7 @@ A reading's lines that are still training are left out (its marker is absent for
 drawn over the seeds that exist; so are the cases a reading reuses from the reference (the same
 runs). Writes figures/forest.png and .pdf.
 
-    python replication/forest.py
+    python replication/forest.py [--figures DIR]
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ MARKERS = "osD^vP*X"
 
 
 def main(argv: list[str] | None = None) -> None:
-    del argv
+    args = plotting.arguments(__doc__, data=False).parse_args(argv)  # the readings' data/
     names = robustness.readings_with_runs()
     try:
         by_reading = robustness.load_readings(names)
@@ -60,7 +60,7 @@ def main(argv: list[str] | None = None) -> None:
     fig.text(0.5, 0.93, "Gain of each transfer line over its case's baseline: mean reward over "
              "all episodes, difference of seed means, 95 % CI (Welch)", ha="center", fontsize=7)
     fig.tight_layout(rect=(0, 0.06, 1, 0.92))
-    written = plotting.save(fig, "forest")
+    written = plotting.save(fig, "forest", args.figures)
     print(f"wrote {written[0]} and .pdf ({', '.join(names)})")
 
 

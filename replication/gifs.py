@@ -22,17 +22,16 @@ A missing or unreproducible rollout is named and the script exits 1.
 
 Writes figures/watch_{case}.gif.
 
-    python replication/gifs.py [--data DIR]
+    python replication/gifs.py [--data DIR] [--figures DIR]
 """
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from pathlib import Path
 
-from shipcolav import paths, rollout, study, watch
+from shipcolav import plotting, rollout, study, watch
 from shipcolav.results import run_dir
 from shipcolav.scenarios import get_case
 
@@ -59,9 +58,8 @@ def frames_of(moments: list[rollout.Moment]) -> list[rollout.Moment]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description="the README's GIFs, one per case")
-    parser.add_argument("--data", type=Path, default=paths.DATA, help="results root")
-    data = parser.parse_args(argv).data
+    args = plotting.arguments(__doc__).parse_args(argv)
+    data = args.data
     episodes, problems = {}, []
     for case in RUNS:
         try:
@@ -71,7 +69,7 @@ def main(argv: list[str] | None = None) -> None:
     if problems:
         sys.exit("gifs: cannot make them:\n  " + "\n  ".join(problems))
     for case, moments in episodes.items():
-        target = paths.FIGURES / f"watch_{case}.gif"
+        target = args.figures / f"watch_{case}.gif"
         make_frame = watch.FrameMaker(get_case(case), RUNS[case][2], scale=SCALE)
         start = time.perf_counter()
         count = watch.save(frames_of(moments), make_frame, target, fps=FPS, progress=False)

@@ -15,12 +15,11 @@ A baseline network that is not (yet) regenerated and verified is listed by name 
 by default the script then fails (exit 1), ``--partial`` writes the section over the seeds
 measured, saying which.
 
-    python replication/similarity.py [--partial]
+    python replication/similarity.py [--figures DIR] [--partial]
 """
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import math
 import sys
@@ -72,7 +71,7 @@ def case_name(case: str) -> str:
 # --- The figures -----------------------------------------------------------------------------
 
 
-def figure_cka(m: similarity.Measures) -> list[Path]:
+def figure_cka(m: similarity.Measures, figures: Path) -> list[Path]:
     fig, axes = plt.subplots(1, len(TARGET_CASES), sharey=True,
                              figsize=(plotting.WIDTH_DOUBLE, 2.9))
     x = np.arange(len(similarity.MEASURE_LAYERS))
@@ -101,10 +100,11 @@ def figure_cka(m: similarity.Measures) -> list[Path]:
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=7, frameon=False)
     fig.tight_layout(rect=(0, 0.12, 1, 1))
-    return plotting.save(fig, "similarity_cka")
+    return plotting.save(fig, "similarity_cka", figures)
 
 
-def figure_gain(sg: similarity.SimilarityGain, name: str, title: str) -> list[Path]:
+def figure_gain(sg: similarity.SimilarityGain, name: str, title: str,
+                figures: Path) -> list[Path]:
     lines = [(method, level) for method, levels in
              (("finetune", study.FINETUNE_LEVELS), ("feature_extraction",
                                                     study.FEATURE_EXTRACTION_LEVELS))
@@ -145,7 +145,7 @@ def figure_gain(sg: similarity.SimilarityGain, name: str, title: str) -> list[Pa
                       fontsize=7, frameon=False)
     fig.suptitle(title, fontsize=8)
     fig.tight_layout()
-    return plotting.save(fig, name)
+    return plotting.save(fig, name, figures)
 
 
 # --- The section ------------------------------------------------------------------------------
@@ -410,7 +410,7 @@ def section(m: similarity.Measures, loaded: study.Study, by_reading: dict[str, s
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = plotting.arguments(__doc__, data=False)  # the paper's data/ and its readings
     parser.add_argument("--partial", action="store_true",
                         help="write the section over the baseline seeds measured so far, "
                              "listing the missing ones, instead of failing")
@@ -428,14 +428,15 @@ def main(argv: list[str] | None = None) -> None:
     subsets = {name: similarity.read_measures(subset=name, strict=not args.partial)
                for name in similarity.PROBE_SUBSETS}
     text, sgs = section(m, loaded, by_reading, subsets)
-    written = figure_cka(m)
+    written = figure_cka(m, args.figures)
     written += figure_gain(sgs["reference"], "similarity_gain",
                            "Gain over the baseline against the base-vs-baseline CKA of the "
-                           "deepest transferred layer (reference)")
+                           "deepest transferred layer (reference)", args.figures)
     for name, sg in sgs.items():
         if name != "reference":
             written += figure_gain(sg, f"similarity_gain_{name}",
-                                   f"Reading {name}: its gains against the reference's CKA")
+                                   f"Reading {name}: its gains against the reference's CKA",
+                                   args.figures)
     _update_report()(paths.REPORT, text, MARKERS)
     print(f"wrote the Similarity section of {paths.REPORT} and "
           + ", ".join(p.name for p in written if p.suffix == ".png"))

@@ -16,7 +16,7 @@ with the rliable library (pinned in environment.lock), from the stored runs:
 
 Writes figures/summary.png (.pdf) and the summary section of REPORT.md (between ``MARKERS``).
 
-    python replication/summary.py
+    python replication/summary.py [--figures DIR]
 """
 
 from __future__ import annotations
@@ -143,7 +143,7 @@ def table(values: dict[tuple[str, str, str], tuple[float, float, float]], baseli
     return "\n".join(out)
 
 
-def figure(iqm: dict, poi: dict) -> list[Path]:
+def figure(iqm: dict, poi: dict, figures: Path) -> list[Path]:
     lines = list(study.CONFIGURATIONS)
     fig, axes = plt.subplots(2, len(TASKS), sharey=True, sharex="row",
                              figsize=(plotting.WIDTH_DOUBLE, 5.0))
@@ -178,7 +178,7 @@ def figure(iqm: dict, poi: dict) -> list[Path]:
              f"stratified bootstrap CIs ({REPS} resamples). Squares: feature extraction.",
              ha="center", fontsize=6)
     fig.tight_layout(rect=(0, 0.03, 1, 1))
-    return plotting.save(fig, "summary")
+    return plotting.save(fig, "summary", figures)
 
 
 def section(loaded: study.Study, m: similarity.Measures) -> tuple[str, dict, dict]:
@@ -222,14 +222,14 @@ def section(loaded: study.Study, m: similarity.Measures) -> tuple[str, dict, dic
 
 
 def main(argv: list[str] | None = None) -> None:
-    del argv
+    args = plotting.arguments(__doc__, data=False).parse_args(argv)  # the paper's data/
     try:
         m = similarity.read_measures()
         loaded = study.load_study(paths.PAPER_DATA, partial=True)
     except (similarity.MeasuresError, study.StudyDataError) as exc:
         sys.exit(f"summary: {exc}")
     text, iqm, poi = section(loaded, m)
-    written = figure(iqm, poi)
+    written = figure(iqm, poi, args.figures)
     _update_report()(paths.REPORT, text, MARKERS)
     print(f"wrote the summary section of {paths.REPORT} and {written[0].name}")
 

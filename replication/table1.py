@@ -1,9 +1,10 @@
 """Table 1 of Wang & Jin (2024): the agent's action space.
 
 Each action a1..a7 commands a heading change from the current heading (+ = starboard), taken from
-``shipcolav.config.ACTIONS_DEG``. Needs no results. Writes data/table1.csv and data/table1.md.
+``shipcolav.config.ACTIONS_DEG``. Needs no results. Writes {data}/table1.csv and
+{data}/table1.md (``--data``, default data/).
 
-    python replication/table1.py
+    python replication/table1.py [--data DIR]
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from __future__ import annotations
 import csv
 import io
 
-from shipcolav import config, paths
+from shipcolav import config, plotting
 from shipcolav.results import atomic_write_text
 
 
@@ -26,7 +27,8 @@ def rows() -> list[dict[str, object]]:
     return out
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    data = plotting.arguments(__doc__, figures=False).parse_args(argv).data
     table = rows()
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, fieldnames=list(table[0]), lineterminator="\n")
@@ -39,10 +41,10 @@ def main() -> None:
         "|---|---|---|",
     ]
     md_lines += [f"| {r['action']} | {r['heading_change_deg']:g} | {r['turn']} |" for r in table]
-    paths.DATA.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(paths.DATA / "table1.csv", buffer.getvalue())
-    atomic_write_text(paths.DATA / "table1.md", "\n".join(md_lines) + "\n")
-    print(f"wrote {paths.DATA / 'table1.csv'} and {paths.DATA / 'table1.md'}")
+    data.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(data / "table1.csv", buffer.getvalue())
+    atomic_write_text(data / "table1.md", "\n".join(md_lines) + "\n")
+    print(f"wrote {data / 'table1.csv'} and {data / 'table1.md'}")
 
 
 if __name__ == "__main__":

@@ -391,6 +391,10 @@ def run_grid(
         if definition is None or "base" in cases:  # a reading keeping the base case: none
             reports += _parallel(base_runs(profile), profile, out, base_path, "base runs",
                                  progress)
+            if definition is None:  # the reference simulator: the random policy's level
+                from shipcolav.scripted import write_random_returns
+
+                write_random_returns(out / "base")
         if targets:
             if definition is not None and definition.base == "per-seed":
                 from shipcolav import paths

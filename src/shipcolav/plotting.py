@@ -1,4 +1,5 @@
-"""The one plotting style every figure script shares, and ``save``.
+"""What every figure script shares: the plotting style, the command line (``arguments``),
+``save``, and the learning-curve drawing of Figs. 7 and 8 (``learning_curves``).
 
 Importing this module selects matplotlib's non-interactive Agg backend (figures are written to
 files, never shown) and applies ``STYLE``. Each transfer level keeps one colour in every figure:
@@ -8,7 +9,10 @@ transferred, ``"4+2fc"`` is the whole network (4 conv + 2 fc).
 
 from __future__ import annotations
 
+import argparse
 import os
+import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
@@ -16,9 +20,10 @@ import matplotlib
 matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
+import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from shipcolav import paths  # noqa: E402
+from shipcolav import paths, study  # noqa: E402
 
 # Figure widths in inches: one journal column and the full page width.
 WIDTH_SINGLE = 3.5
@@ -97,3 +102,131 @@ def save(fig: Figure, name: str, out_dir: Path | None = None) -> list[Path]:
         written.append(target)
     plt.close(fig)
     return written
+
+
+# --- The command line every figure script shares ------------------------------------------------
+
+
+def arguments(description: str, *, data: bool = True,
+              figures: bool = True) -> argparse.ArgumentParser:
+    """The command line every figure and table script shares: ``--data DIR`` (the results root it
+    reads, or a table's output folder; default ``paths.DATA``) unless ``data`` is false (a figure
+    drawn from the configuration alone, or from the paper's fixed data), and ``--figures DIR``
+    (where figures go; default ``paths.FIGURES``) unless ``figures`` is false (a table). A script
+    adds its own options to the parser returned. The defaults are read when this is called, so
+    ``SHIPCOLAV_DATA`` / ``SHIPCOLAV_FIGURES`` (``paths``) still set them."""
+    parser = argparse.ArgumentParser(description=description.strip().split("\n\n")[0])
+    if data:
+        parser.add_argument("--data", type=Path, default=paths.DATA,
+                            help=f"results root: runs/, base/, grid.json (default {paths.DATA})")
+    if figures:
+        parser.add_argument("--figures", type=Path, default=paths.FIGURES,
+                            help=f"folder the figures are written to (default {paths.FIGURES})")
+    return parser
+
+
+# --- Learning curves (Figs. 7 and 8) -------------------------------------------------------------
+
+PANEL_METHODS = ("finetune", "feature_extraction")
+CURVE_FIGURES: dict[str, tuple[str, ...]] = {"fig7": ("case1", "case2"), "fig8": ("case3", "case4")}
+"""The paper's learning-curve figures and the cases (rows) each shows."""
+
+
+def curve_arguments(description: str) -> argparse.ArgumentParser:
+    """``arguments`` plus the learning-curve options: ``--reading NAME`` (a reading's runs, drawn
+    into ``{figures}/readings/NAME/``) and ``--partial`` (a grid still training)."""
+    parser = arguments(description)
+    parser.add_argument("--reading", default="reference", metavar="NAME",
+                        help="draw a reading's runs (shipcolav.readings; its unchanged cases are "
+                             "the reference's) into figures/readings/NAME/")
+    parser.add_argument("--partial", action="store_true",
+                        help="grid still training: draw only the lines complete over every seed "
+                             "and mark each panel 'runs missing: N'")
+    return parser
+
+
+def load_curves(name: str, cases: Sequence[str], args: argparse.Namespace) -> study.Study:
+    """The runs of ``cases`` as ``curve_arguments`` asked for them (``args.data``, or the reading
+    ``args.reading``), checked by ``study.load_study``; with ``--partial`` prints which lines are
+    left out. Exits 1 naming every missing, short or foreign run (STYLE 6)."""
+    data = args.data
+    try:
+        if args.reading != "reference":
+            data = paths.reading_data(args.reading)
+            loaded = study.load_reading(args.reading, partial=args.partial)
+        else:
+            loaded = study.load_study(data, cases=cases, partial=args.partial)
+    except (study.StudyDataError, ValueError) as exc:
+        sys.exit(f"{name}: cannot draw it from {data}:\n{exc}")
+    if loaded.missing:
+        left_out = ", ".join(f"{c}/{m}/layers={lv}" for c, m, lv in loaded.missing)
+        print(f"{name}: partial grid, {loaded.n_runs} of {loaded.n_runs_expected} runs; lines "
+              f"left out (incomplete): {left_out}")
+    return loaded
+
+
+def curve_figures(args: argparse.Namespace) -> Path:
+    """Where a learning-curve figure goes: ``args.figures``, or ``{figures}/readings/NAME``."""
+    if args.reading == "reference":
+        return args.figures
+    return args.figures / "readings" / args.reading
+
+
+def learning_curves(loaded: study.Study, cases: Sequence[str],
+                    reading: str = "reference") -> Figure:
+    """The learning-curve figure of Figs. 7 and 8: one row per case of ``cases``, one panel per
+    method (finetuning, feature extraction), the baseline and each level of that method.
+
+    Each line is the mean over the grid's seeds of each seed's curve smoothed by a trailing moving
+    average (``study.SMOOTHING_WINDOW`` episodes, stated in the caption), ± one standard
+    deviation across seeds shaded. A line of ``loaded.missing`` (``--partial``) is left out and
+    its panel marked "runs missing: N"; the caption then says the figure is partial."""
+    grid = loaded.grid
+    window = min(study.SMOOTHING_WINDOW, grid.episodes)
+    fig, axes = plt.subplots(len(cases), len(PANEL_METHODS), sharex=True, squeeze=False,
+                             figsize=(WIDTH_DOUBLE, 2.5 * len(cases) + 0.6))
+    episodes = np.arange(1, grid.episodes + 1)
+    letters = iter("abcdefgh")
+    for row, case in zip(axes, cases, strict=True):
+        for ax, method in zip(row, PANEL_METHODS, strict=True):
+            lines = [("baseline", "0")] + [(method, lv) for lv in study.METHOD_LEVELS[method]]
+            absent = sum(len(loaded.missing.get((case, m, lv), ())) for m, lv in lines)
+            for line_method, level in lines:
+                if (case, line_method, level) in loaded.missing:
+                    continue
+                smoothed = study.smooth(loaded.rewards(case, line_method, level), window)
+                mean = smoothed.mean(axis=0)
+                spread = smoothed.std(axis=0, ddof=1) if len(smoothed) > 1 else 0 * mean
+                colour = level_colour(level)
+                ax.plot(episodes, mean, color=colour, label=LEVEL_LABELS[level],
+                        lw=1.6 if level == "0" else 1.2, zorder=3 if level == "0" else 2)
+                ax.fill_between(episodes, mean - spread, mean + spread, color=colour,
+                                alpha=0.15, lw=0)
+            ax.set_title(f"({next(letters)}) {case.replace('case', 'Case ')}, "
+                         f"{study.METHOD_LABELS[method]}")
+            if absent:
+                ax.text(0.02, 0.97, f"runs missing: {absent}", transform=ax.transAxes,
+                        ha="left", va="top", fontsize=7, color="tab:red", fontweight="bold")
+            if ax.get_legend_handles_labels()[0]:
+                # where the curves leave room (cases 3-4 end low, cases 1-2 high), on a
+                # translucent box so a line behind it stays readable
+                ax.legend(loc="best", fontsize=6.5, ncol=2, frameon=True, framealpha=0.85,
+                          edgecolor="none")
+    for ax in axes[-1]:
+        ax.set_xlabel("episode")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("cumulated reward per episode")
+    profile = grid.profile or "not recorded"
+    fig.text(
+        0.5, 0.0,
+        f"Lines: mean over {len(grid.seeds)} seeds; shading: ± one standard deviation across "
+        f"seeds. Each seed's curve is a trailing\nmoving average over {window} episodes. "
+        f"Profile: {profile}; {grid.episodes} episodes per run."
+        + ("" if reading == "reference" else f" Reading: {reading}.")
+        + ("" if loaded.complete else
+           f"\nPARTIAL GRID ({loaded.n_runs} of {loaded.n_runs_expected} runs): only lines "
+           f"complete over all {len(grid.seeds)} seeds are drawn."),
+        ha="center", va="top", fontsize=7,
+    )
+    fig.tight_layout()
+    return fig
