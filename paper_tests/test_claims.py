@@ -338,11 +338,11 @@ def test_report_md_holds_the_claims_section_the_stored_runs_give():
                     f"{diff}")
 
 
-@pytest.mark.parametrize("name", ["report_intro", "readme_results", "readme_base"])
+@pytest.mark.parametrize("name", ["report_intro", "readme_results", "results", "base_case"])
 def test_every_number_of_the_hand_written_prose_is_what_the_stored_runs_give(name):
-    """The hand-written paragraphs of REPORT.md and README.md hold no number typed by hand: each
-    is a placeholder of ``replication/templates/{name}.md`` filled from the stored runs, and the
-    file must hold the template rendered now."""
+    """The hand-written paragraphs of REPORT.md, README.md and docs/ hold no number typed by hand:
+    each is a placeholder of ``replication/templates/{name}.md`` filled from the stored runs, and
+    the file must hold the template rendered now."""
     script = load_script("claims")
     loaded = study.load_study(paths.DATA, partial=True)
     results = claims.evaluate(loaded)

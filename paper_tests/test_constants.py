@@ -1,7 +1,8 @@
 """Every constant the paper gives has the paper's value; every value it leaves open says why.
 
 Wang & Jin (2024): §3.1 (Eq. 6-11), Table 1, §3.2.2, §4.1, §4.2.1-4.2.3, §4.3 (Eq. 12-17).
-The README's table of constants is ``shipcolav.config.constants_table()``, word for word.
+The table of constants in docs/constants.md is ``shipcolav.config.constants_table()``, word for
+word.
 """
 
 from __future__ import annotations
@@ -138,27 +139,28 @@ def test_every_choice_of_ours_says_why() -> None:
     assert not missing, f"our choices without a reason: {missing}"
 
 
-def test_readme_constants_table_is_generated_from_config() -> None:
-    readme = Path(__file__).resolve().parents[1] / "README.md"
-    text = readme.read_text(encoding="utf-8")
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+
+
+def test_the_constants_table_of_the_docs_is_generated_from_config() -> None:
+    text = (DOCS / "constants.md").read_text(encoding="utf-8")
     found = re.search(r"<!-- constants:start -->\n(.*?)\n<!-- constants:end -->", text, re.S)
-    assert found, "README.md lacks the <!-- constants:start --> / <!-- constants:end --> markers"
+    assert found, "docs/constants.md lacks the <!-- constants:start --> / <!-- constants:end -->"
     assert found.group(1).strip() == config.constants_table().strip(), (
-        "README constants table is stale: paste the output of `python -m shipcolav constants` "
+        "docs/constants.md's table is stale: paste the output of `python -m shipcolav constants` "
         "between the markers"
     )
 
 
-def test_the_readme_s_departures_quote_the_simulator_as_it_is() -> None:
-    """The numbers of README's "Where this replication departs" are the simulator's: the gain, the
-    completion thresholds, and a 25 deg starboard turn of the base ship (peak heading, duration in
-    simulation steps of SIM_DT, distance covered)."""
+def test_the_departures_quote_the_simulator_as_it_is() -> None:
+    """The numbers of docs/departures.md ("Where this replication departs") are the simulator's:
+    the gain, the completion thresholds, and a 25 deg starboard turn of the base ship (peak
+    heading, duration in simulation steps of SIM_DT, distance covered)."""
     import math
 
     from shipcolav.env import ShipEnv
 
-    readme = " ".join((Path(__file__).resolve().parents[1] / "README.md").read_text(
-        encoding="utf-8").split())
+    readme = " ".join((DOCS / "departures.md").read_text(encoding="utf-8").split())
     env = ShipEnv("base")
     env.reset(seed=0)
     trace = env.trace_action(len(config.ACTIONS_DEG) - 1)
@@ -175,5 +177,5 @@ def test_the_readme_s_departures_quote_the_simulator_as_it_is() -> None:
         f"after at least {config.MIN_ACTION_DURATION:.0f} s": "the minimum action length",
     }
     missing = [f"{what}: {text!r}" for text, what in quoted.items() if text not in readme]
-    assert not missing, ("README.md quotes other numbers than the simulator has:\n"
+    assert not missing, ("docs/departures.md quotes other numbers than the simulator has:\n"
                          + "\n".join(missing))

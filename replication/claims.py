@@ -306,10 +306,11 @@ def update_report(path: Path, section: str, markers: tuple[str, str] = MARKERS) 
 # --- Hand-written prose whose numbers come from the runs ----------------------------------------
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
-PROSE = {"report_intro": "REPORT.md", "readme_results": "README.md", "readme_base": "README.md"}
+PROSE = {"report_intro": "REPORT.md", "readme_results": "README.md",
+         "results": "docs/results.md", "base_case": "docs/base_case.md"}
 """Template (``replication/templates/{name}.md``) -> the file it is rendered into, between the
-markers ``prose_markers(name)``; only for the paper profile's data (the README shows the paper's
-results, never a quick run's)."""
+markers ``prose_markers(name)``; only for the paper profile's data (README and docs/ show the
+paper's results, never a quick run's)."""
 
 
 def prose_markers(name: str) -> tuple[str, str]:
@@ -319,11 +320,11 @@ def prose_markers(name: str) -> tuple[str, str]:
 
 def prose_targets(data: Path) -> dict[str, Path]:
     """Each template's target file for results root ``data``: REPORT.md is ``paths.REPORT``; the
-    README only for the paper's own data/."""
+    README and docs/ only for the paper's own data/."""
     targets = {"report_intro": paths.REPORT}
     if data.resolve() == paths.PAPER_DATA.resolve():
         targets.update({name: paths.REPO_ROOT / file for name, file in PROSE.items()
-                        if file == "README.md"})
+                        if file != "REPORT.md"})
     return targets
 
 

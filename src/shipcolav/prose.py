@@ -1,9 +1,10 @@
 """Numbers in hand-written prose, filled in from the stored results so that none goes stale.
 
-The report's and README's paragraphs are written by hand, but every number in them that comes
-from the runs is a placeholder, ``{{name arg ...}}``, that ``render`` replaces with what the
-stored data give now (``replication/claims.py`` renders ``replication/templates/*.md`` into
-REPORT.md and README.md; ``paper_tests/test_claims.py`` fails when a rendered file is stale).
+The paragraphs of the report, the README and docs/ are written by hand, but every number in them
+that comes from the runs is a placeholder, ``{{name arg ...}}``, that ``render`` replaces with
+what the stored data give now (``replication/claims.py`` renders ``replication/templates/*.md``
+into REPORT.md, README.md and docs/; ``paper_tests/test_claims.py`` fails when a rendered file
+is stale).
 An unknown placeholder or one naming a claim, check or line that does not exist is an error
 naming it, never an empty string.
 
