@@ -54,7 +54,7 @@ def base_runs(data: Path) -> list[tuple[results.Run, dict]]:
             run = results.load_run(directory)
             greedy = json.loads((directory / "greedy.json").read_text(encoding="utf-8"))
         except (results.IncompleteRunError, OSError, ValueError) as exc:
-            problems.append(f"seed {seed}: {directory}: {exc}")
+            problems.append(f"seed {seed}: {exc}")  # exc names the file
             continue
         loaded.append((run, greedy))
     if problems:
