@@ -60,7 +60,7 @@ from typing import Any
 
 import numpy as np
 
-from shipcolav import claims, study
+from shipcolav import claims, results, study
 
 PLACEHOLDER = re.compile(r"\{\{\s*([a-z_0-9]+)((?:\s+[^\s{}]+)*)\s*\}\}")
 BLOCK_EPISODES = 50
@@ -298,9 +298,16 @@ def _readings_with_runs(ctx: Context) -> str:
 
 
 def _base_provenance(ctx: Context) -> list[dict[str, Any]]:
-    return [json.loads((d / "config.json").read_text(encoding="utf-8"))
-            for d in sorted((ctx.data / "runs" / "base" / "baseline" / "layers=0").glob("seed=*"),
-                            key=lambda p: int(p.name.split("=")[1]))]
+    """config.json of the base run of every seed of the grid (a missing one is an error naming
+    it, never left out)."""
+    found = []
+    for seed in ctx.loaded.grid.seeds:
+        path = results.run_dir(ctx.data, "base", "baseline", "0", seed) / results.CONFIG_FILE
+        try:
+            found.append(json.loads(path.read_text(encoding="utf-8")))
+        except (OSError, ValueError):
+            raise ProseError(f"base run of seed {seed}: {path} is missing or unreadable") from None
+    return found
 
 
 def _base_commit(ctx: Context) -> str:
