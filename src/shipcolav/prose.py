@@ -1,9 +1,10 @@
 """Numbers in hand-written prose, filled in from the stored results so that none goes stale.
 
-The report's and README's paragraphs are written by hand, but every number in them that comes
-from the runs is a placeholder, ``{{name arg ...}}``, that ``render`` replaces with what the
-stored data give now (``replication/claims.py`` renders ``replication/templates/*.md`` into
-REPORT.md and README.md; ``paper_tests/test_claims.py`` fails when a rendered file is stale).
+The paragraphs of the report, the README and docs/ are written by hand, but every number in them
+that comes from the runs is a placeholder, ``{{name arg ...}}``, that ``render`` replaces with
+what the stored data give now (``replication/claims.py`` renders ``replication/templates/*.md``
+into REPORT.md, README.md and docs/; ``paper_tests/test_claims.py`` fails when a rendered file
+is stale).
 An unknown placeholder or one naming a claim, check or line that does not exist is an error
 naming it, never an empty string.
 
@@ -59,7 +60,7 @@ from typing import Any
 
 import numpy as np
 
-from shipcolav import claims, labels, paper_claims, study, study_statistics
+from shipcolav import claims, labels, paper_claims, results, study, study_statistics
 
 PLACEHOLDER = re.compile(r"\{\{\s*([a-z_0-9]+)((?:\s+[^\s{}]+)*)\s*\}\}")
 BLOCK_EPISODES = 50
@@ -297,9 +298,16 @@ def _readings_with_runs(ctx: Context) -> str:
 
 
 def _base_provenance(ctx: Context) -> list[dict[str, Any]]:
-    return [json.loads((d / "config.json").read_text(encoding="utf-8"))
-            for d in sorted((ctx.data / "runs" / "base" / "baseline" / "layers=0").glob("seed=*"),
-                            key=lambda p: int(p.name.split("=")[1]))]
+    """config.json of the base run of every seed of the grid (a missing one is an error naming
+    it, never left out)."""
+    found = []
+    for seed in ctx.loaded.grid.seeds:
+        path = results.run_dir(ctx.data, "base", "baseline", "0", seed) / results.CONFIG_FILE
+        try:
+            found.append(json.loads(path.read_text(encoding="utf-8")))
+        except (OSError, ValueError):
+            raise ProseError(f"base run of seed {seed}: {path} is missing or unreadable") from None
+    return found
 
 
 def _base_commit(ctx: Context) -> str:
