@@ -94,18 +94,22 @@ def learner_state(seed: int = 0, fused_adam: bool = True,
 
 def filled_replay(transitions: int, seed: int = 0, capacity: int | None = None) -> Any:
     """A ReplayBuffer holding ``transitions`` real base-case transitions of a random policy."""
-    from shipcolav.env import ShipEnv
+    from shipcolav.env import ACTIONS, ShipEnv
     from shipcolav.replay import ReplayBuffer
+    from shipcolav.rollout import Episode
 
     rng = np.random.default_rng(seed)
     replay = ReplayBuffer(capacity or transitions, np.random.default_rng(seed + 1))
     env = ShipEnv("base")
-    obs, _ = env.reset(seed=seed)
-    for _ in range(transitions):
-        action = int(rng.integers(7))
-        next_obs, reward, terminated, truncated, _ = env.step(action)
-        replay.add(obs, action, reward, next_obs, terminated)
-        obs = env.reset()[0] if terminated or truncated else next_obs
+    added, first = 0, True
+    while added < transitions:
+        for step in Episode(env, lambda _obs: int(rng.integers(len(ACTIONS))),
+                            seed=seed if first else None):
+            replay.add(step.obs, step.action, step.reward, step.next_obs, step.terminated)
+            added += 1
+            if added == transitions:
+                break
+        first = False
     env.close()
     return replay
 

@@ -14,7 +14,8 @@ import time
 
 import numpy as np
 
-from shipcolav import CASE_NAMES, config
+from shipcolav import config
+from shipcolav.cases import CASE_NAMES
 from shipcolav.dynamics import BASE_SHIP, nomoto_rhs, rudder_command
 from shipcolav.env import ShipEnv
 

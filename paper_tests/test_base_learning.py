@@ -62,7 +62,7 @@ def test_the_stored_greedy_rollout_is_the_committed_base_network_s() -> None:
 def test_the_stored_zero_shot_episodes_are_the_committed_base_network_s() -> None:
     """data/base/zero_shot.json (the base network played greedily in every case, read by the
     report) is what data/base/model.pt does now."""
-    from shipcolav import CASE_NAMES
+    from shipcolav.cases import CASE_NAMES
     from shipcolav.evaluate import evaluate
 
     base = paths.PAPER_DATA / "base"

@@ -21,7 +21,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import shipcolav
-from shipcolav import CASE_NAMES, config
+from shipcolav import config
+from shipcolav.cases import CASE_NAMES
 from shipcolav.dynamics import COMPLETION_HEADING, COMPLETION_YAW_RATE
 from shipcolav.env import ACTIONS, ShipEnv
 from shipcolav.reward import TERMS

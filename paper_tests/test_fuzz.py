@@ -25,7 +25,8 @@ import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from shipcolav import CASE_NAMES, config
+from shipcolav import config
+from shipcolav.cases import CASE_NAMES
 from shipcolav.dynamics import PHI1, PHI2, ShipParams, ShipState, Steering
 from shipcolav.env import ACTIONS, ShipEnv
 from shipcolav.reward import TERMS

@@ -35,12 +35,15 @@ TOP_LEVEL = [
 # package: the training loop writes through it and the figure scripts read through it, so it sits
 # at the bottom with config rather than where STYLE.md's data-flow list names it.
 LEVELS: list[tuple[str, ...]] = [
-    ("__init__", "config", "paths", "results", "architecture", "readings"),
+    ("config", "paths", "results", "architecture"),
     ("dynamics",),
     ("colregs", "reward"),
-    ("scenarios",),
-    ("env", "render", "scripted", "identity"),
-    ("rollout", "watch"),  # clients of the environment: episodes replayed, and the viewer
+    # cases: the names derived from scenarios.CASES, which readings, the package's environment
+    # registration (__init__) and everything above read
+    ("scenarios", "cases", "readings", "__init__"),
+    # rollout: the one episode loop (and replays), which the scripted policies run through
+    ("env", "render", "scripted", "identity", "rollout"),
+    ("watch",),  # the viewer
     ("network",),
     ("transfer",),
     ("replay", "dqn"),

@@ -13,7 +13,8 @@ import math
 import numpy as np
 import pytest
 
-from shipcolav import CASE_NAMES, config
+from shipcolav import config
+from shipcolav.cases import CASE_NAMES
 from shipcolav.colregs import Encounter, Zone, colreg_zone
 from shipcolav.env import ShipEnv
 from shipcolav.reward import (

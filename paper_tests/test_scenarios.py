@@ -33,7 +33,8 @@ import re
 
 import pytest
 
-from shipcolav import CASE_NAMES, config
+from shipcolav import config
+from shipcolav.cases import CASE_NAMES
 from shipcolav.dynamics import BASE_SHIP, CASE1_SHIP, ShipState, Steering, straight_line
 from shipcolav.scenarios import CASES, MEETING_TIME, Case, TargetShip, get_case, in_ship_domain
 from shipcolav.scripted import FirstTurnThenLookahead, keep_course, rollout
@@ -78,6 +79,7 @@ def test_case1_differs_from_base_only_in_the_own_ship() -> None:
     assert (case1.own_ship.K, case1.own_ship.T) == (0.05, 50.0)
     assert case1.own_ship == CASE1_SHIP and base.own_ship == BASE_SHIP
     assert dataclasses.replace(case1, name=base.name, description=base.description,
+                               label=base.label, title=base.title,
                                own_ship=base.own_ship) == base
 
 

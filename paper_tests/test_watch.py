@@ -277,7 +277,7 @@ def bad_argvs(tmp_path: Path) -> list[tuple[list[str], str]]:
         (["--model", str(tmp_path / "missing.pt")], "missing.pt does not exist"),
         (["--model", str(not_a_model)], "not a shipcolav checkpoint"),
         (["--rollout", str(tmp_path / "missing.json")], "missing.json does not exist"),
-        (["--rollout", str(not_json)], "not a readable JSON file"),
+        (["--rollout", str(not_json)], "is not valid JSON"),
         (["--rollout", base, "--case", "case9"], "case9"),
         (["--rollout", base, "--case", "case2"], "does not start as case2"),
         (["--rollout", base, "--model", "m.pt"], "not allowed with argument"),

@@ -28,18 +28,12 @@ import numpy as np
 from matplotlib.patches import Circle
 
 from shipcolav import config, paths, plotting, rollout, study
+from shipcolav.cases import CASE_NAMES
 from shipcolav.results import run_dir
 from shipcolav.scenarios import CASES
 
 NM = config.NM
-PANELS = ("base", "case1", "case2", "case3", "case4")
-TITLES = {
-    "base": "Base case",
-    "case1": "Case 1: lighter own ship",
-    "case2": "Case 2: + head-on ship",
-    "case3": "Case 3: + ship from port",
-    "case4": "Case 4: + ship from starboard",
-}
+PANELS = CASE_NAMES
 HALF_VIEW = 8.0  # nm around the meeting point, widened to show every stored path (up to the chart)
 OWN, TARGETS = "black", ("#1a9641", "#7570b3")
 
@@ -107,7 +101,7 @@ def panel(ax, case: str, greedy: Episode) -> None:
     ax.plot(own[decided, 1] / NM, own[decided, 0] / NM, "o", color=OWN, ms=3, zorder=6,
             label="own ship at each decision")
     arrow(ax, ox, oy, oh, OWN)
-    ax.set_title(f"{TITLES[case]}\n{greedy.outcome}, return {greedy.episode_return:.0f}",
+    ax.set_title(f"{CASES[case].title}\n{greedy.outcome}, return {greedy.episode_return:.0f}",
                  fontsize=8.5)
     ax.set_aspect("equal")
 

@@ -31,7 +31,7 @@ import numpy as np
 from matplotlib.ticker import MaxNLocator
 
 from shipcolav import paths, plotting, robustness, similarity, study
-from shipcolav.architecture import TARGET_CASES
+from shipcolav.cases import TARGET_CASES
 
 MARKERS = ("<!-- similarity: begin (written by replication/similarity.py) -->",
            "<!-- similarity: end -->")

@@ -32,7 +32,7 @@ from rliable import library as rly
 from rliable import metrics
 
 from shipcolav import paths, plotting, similarity, study
-from shipcolav.architecture import TARGET_CASES
+from shipcolav.cases import TARGET_CASES
 
 MARKERS = ("<!-- summary: begin (written by replication/summary.py) -->",
            "<!-- summary: end -->")

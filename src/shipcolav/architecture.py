@@ -1,10 +1,10 @@
-"""The names the whole study is keyed by, without torch: layers, transfer levels, methods, cases.
+"""The names the whole study is keyed by, without torch: layers, transfer levels, methods.
 
 The network's six layers (§4) carry fixed names, and a transfer level ("1" ... "4" conv, "4+2fc",
 §3.3 and §5) is the tuple of layer names it copies from the base network, so "n conv" and
 "4 conv + 2 fc" mean one thing in the code, the run directories and the figures. The network
 (``shipcolav.network``), the transfer (``shipcolav.transfer``), the grid and the figure scripts all
-read them from here.
+read them from here; the cases are ``shipcolav.cases``.
 """
 
 from __future__ import annotations
@@ -40,6 +40,3 @@ CONFIGURATIONS: tuple[tuple[str, str], ...] = tuple(
     (method, level) for method in METHODS for level in METHOD_LEVELS[method]
 )
 """The ten (method, level) configurations of every target case (SPEC "The study")."""
-
-TARGET_CASES: tuple[str, ...] = ("case1", "case2", "case3", "case4")
-"""The cases with transfer runs (§4.1); the base case trains only the base network."""

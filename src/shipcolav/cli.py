@@ -27,7 +27,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import shipcolav
+from shipcolav import cases
 from shipcolav.architecture import TRANSFER_LEVELS
 
 _METHOD_FLAGS = {"finetune": "finetune", "feature-extraction": "feature_extraction"}
@@ -92,7 +92,8 @@ def _add_train(sub: Any) -> None:
         description="Train one run; it is stored under OUT/runs/{case}/{method}/layers={L}/seed={S}"
         " (config.json, curve.csv, model.pt, then result.json as the completion marker).",
     )
-    p.add_argument("--case", choices=shipcolav.CASE_NAMES, default="base", help=help_of("case"))
+    p.add_argument("--case", choices=cases.CASE_NAMES, default=cases.BASE_CASE,
+                   help=help_of("case"))
     p.add_argument("--seed", type=_non_negative_int, default=0, help=help_of("seed"))
     p.add_argument("--episodes", type=_positive_int, default=fields["episodes"].default,
                    help=help_of("episodes"))
@@ -133,7 +134,7 @@ def _add_evaluate(sub: Any) -> None:
     )
     p.add_argument("--model", type=Path, required=True, metavar="PATH",
                    help="a run's model.pt (format shipcolav-qnet-v1)")
-    p.add_argument("--case", choices=shipcolav.CASE_NAMES, required=True,
+    p.add_argument("--case", choices=cases.CASE_NAMES, required=True,
                    help="encounter to evaluate in (§4.1)")
     p.add_argument("--episodes", type=_positive_int, required=True, metavar="K",
                    help="number of greedy episodes")
@@ -168,7 +169,7 @@ def _add_watch(sub: Any) -> None:
                         help="a run's model.pt: play its greedy policy")
     source.add_argument("--rollout", type=Path, metavar="PATH",
                         help="a run's greedy.json: replay it (no weights needed)")
-    p.add_argument("--case", choices=shipcolav.CASE_NAMES,
+    p.add_argument("--case", choices=cases.CASE_NAMES,
                    help="encounter (§4.1); default: the one the model or the run was trained in")
     p.add_argument("--reading", type=_reading, metavar="NAME",
                    help="the reading whose simulator plays the episode (shipcolav.readings); "
@@ -287,20 +288,11 @@ def _greedy_policy(model: Path) -> tuple[Any, dict[str, Any]]:
     configuration it was trained with."""
     import torch
 
-    from shipcolav.network import QNetwork
-    from shipcolav.transfer import load_checkpoint
+    from shipcolav.evaluate import greedy_policy, load_q_network
 
     torch.set_num_threads(1)
-    checkpoint = load_checkpoint(model)
-    q_network = QNetwork()
-    q_network.load_state_dict(checkpoint["state_dict"])
-    q_network.eval()
-
-    def policy(obs: Any) -> int:
-        with torch.no_grad():
-            return int(q_network(torch.from_numpy(obs.copy())[None]).argmax(dim=1))
-
-    return policy, checkpoint["config"]
+    q_network, checkpoint = load_q_network(model)
+    return greedy_policy(q_network), checkpoint["config"]
 
 
 def _watch(args: argparse.Namespace) -> int:
@@ -316,7 +308,7 @@ def _watch(args: argparse.Namespace) -> int:
         _check_out_dir(args.save.parent)
     if args.model is not None:
         policy, trained = _greedy_policy(args.model)
-        case = args.case or trained.get("case", "base")
+        case = args.case or trained.get("case", cases.BASE_CASE)
         reading = args.reading or trained.get("reading", "reference")
         moments = list(rollout.play(ShipEnv(case, reading=reading), policy))
         source, label = args.model, f"greedy policy of {args.model}"

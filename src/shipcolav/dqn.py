@@ -28,8 +28,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-import shipcolav
-from shipcolav import identity, network, readings, results, transfer
+from shipcolav import cases, identity, network, readings, results, transfer
 from shipcolav.network import N_ACTIONS
 from shipcolav.replay import Batch, ReplayBuffer
 
@@ -137,8 +136,8 @@ class DQNConfig:
     )
 
     def __post_init__(self) -> None:
-        if self.case not in shipcolav.CASE_NAMES:
-            raise ValueError(f"unknown case {self.case!r}; expected one of {shipcolav.CASE_NAMES}")
+        if self.case not in cases.CASE_NAMES:
+            raise ValueError(f"unknown case {self.case!r}; expected one of {cases.CASE_NAMES}")
         reading = readings.get_reading(self.reading)  # a ValueError naming the known ones
         for name, value in (reading.dqn.items() if reading is not None else ()):
             if getattr(self, name) != value:
@@ -394,7 +393,9 @@ def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True) -> 
     )
 
     # --- Environment, networks, optimiser, replay.
-    from shipcolav.env import ShipEnv  # imported here: the learner's modules load without pygame
+    # imported here: the learner's modules load without the environment's
+    from shipcolav import rollout
+    from shipcolav.env import ShipEnv
 
     env = ShipEnv(case=cfg.case, reading=cfg.reading)
     q_network = transfer.build_network(
@@ -423,24 +424,17 @@ def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True) -> 
     start = time.perf_counter()
     for episode in range(cfg.episodes):
         epsilon = epsilon_at(episode, cfg)
-        obs, info = env.reset(seed=cfg.seed) if episode == 0 else env.reset()
-        episode_reward = colreg_reward = 0.0
-        decisions = sim_steps = colreg_penalties = 0
-        terminated = truncated = False
-        while not (terminated or truncated):
-            action = choose_action(q_network, obs, epsilon, action_rng, obs_tensor,
-                                   cfg.precision)
-            next_obs, reward, terminated, truncated, info = env.step(action)
+
+        def policy(obs: np.ndarray, epsilon: float = epsilon) -> int:
+            return choose_action(q_network, obs, epsilon, action_rng, obs_tensor, cfg.precision)
+
+        played = rollout.Episode(env, policy, seed=cfg.seed if episode == 0 else None)
+        colreg_penalties = 0
+        for step in played:
             # A time-limit truncation is not terminal: s' still has a value to bootstrap from.
-            replay.add(obs, action, reward, next_obs, terminated)
-            obs = next_obs
+            replay.add(step.obs, step.action, step.reward, step.next_obs, step.terminated)
             decision += 1
-            decisions += 1
-            episode_reward += float(reward)
-            sim_steps += int(info["sim_steps"])
-            colreg_term = float(info["reward_terms"]["colregs"])
-            colreg_reward += colreg_term
-            colreg_penalties += int(colreg_term < 0.0)
+            colreg_penalties += int(float(step.info["reward_terms"]["colregs"]) < 0.0)
 
             if decision > cfg.learning_starts and decision % cfg.train_frequency == 0:
                 td_update(q_network, target_network, optimizer, trainable,
@@ -450,10 +444,10 @@ def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True) -> 
                 target_network.load_state_dict(q_network.state_dict())
 
         rows.append({
-            "episode": episode, "reward": episode_reward, "decisions": decisions,
-            "sim_steps": sim_steps, "outcome": info.get("outcome"),
-            "colreg_reward": colreg_reward, "colreg_penalties": colreg_penalties,
-            "epsilon": epsilon,
+            "episode": episode, "reward": played.episode_return, "decisions": played.decisions,
+            "sim_steps": played.sim_steps, "outcome": played.outcome,
+            "colreg_reward": played.reward_terms["colregs"],
+            "colreg_penalties": colreg_penalties, "epsilon": epsilon,
         })
         if bar is not None:
             bar.update(1)

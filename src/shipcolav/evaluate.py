@@ -9,7 +9,8 @@ The result is a JSON-ready dict::
                    own_ship     [[x_north, y_east], ...] at the start and after every decision (m)
                    target_ships [[[x, y], ...] per target ship], sampled at the same instants
 
-Positions come from ``info["own_ship"]`` and ``info["target_ships"]`` of ``reset`` and ``step``.
+Positions come from ``info["own_ship"]`` and ``info["target_ships"]`` of ``reset`` and ``step``
+(``rollout.Episode``); :func:`greedy_episode` is the same episode as a run's greedy.json holds it.
 """
 
 from __future__ import annotations
@@ -20,14 +21,41 @@ from typing import Any
 import numpy as np
 import torch
 
+from shipcolav import results
 from shipcolav.network import QNetwork
+from shipcolav.rollout import Episode, Policy
 from shipcolav.transfer import load_checkpoint
 
 
-def _positions(info: dict[str, Any]) -> tuple[list[float], list[list[float]]]:
-    own = [float(v) for v in info["own_ship"][:2]]
-    targets = [[float(v) for v in ship[:2]] for ship in info["target_ships"]]
-    return own, targets
+def load_q_network(model_path: str | os.PathLike) -> tuple[QNetwork, dict[str, Any]]:
+    """The Q-network of a ``shipcolav-qnet-v1`` checkpoint, in eval mode, and the checkpoint."""
+    checkpoint = load_checkpoint(model_path)
+    q_network = QNetwork()
+    q_network.load_state_dict(checkpoint["state_dict"])
+    q_network.eval()
+    return q_network, checkpoint
+
+
+def greedy_policy(q_network: torch.nn.Module) -> Policy:
+    """argmax_a Q(obs, a) of ``q_network`` on one (84, 84, 3) uint8 frame (ties: the lowest
+    index), the frame copied into one reused (1, 84, 84, 3) input."""
+    obs_tensor: torch.Tensor | None = None
+
+    def policy(obs: np.ndarray) -> int:
+        nonlocal obs_tensor
+        if obs_tensor is None:
+            obs_tensor = torch.empty((1, *obs.shape), dtype=torch.uint8)
+        obs_tensor.numpy()[0] = obs
+        with torch.no_grad():
+            return int(q_network(obs_tensor).argmax(dim=1))
+
+    return policy
+
+
+def _summary(episode: Episode) -> dict[str, Any]:
+    return {"return": episode.episode_return, "outcome": episode.outcome,
+            "decisions": episode.decisions, "sim_steps": episode.sim_steps,
+            "own_ship": episode.own_path, "target_ships": episode.target_paths}
 
 
 def evaluate(model_path: str | os.PathLike, case: str, episodes: int, seed: int = 0,
@@ -36,7 +64,7 @@ def evaluate(model_path: str | os.PathLike, case: str, episodes: int, seed: int 
 
     Args:
         model_path: a ``shipcolav-qnet-v1`` checkpoint (``model.pt`` of a run).
-        case: one of ``shipcolav.CASE_NAMES``.
+        case: one of ``shipcolav.cases.CASE_NAMES``.
         episodes: number of episodes.
         seed: passed to the first ``env.reset``.
         reading: the reading whose simulator the episodes run in (``shipcolav.readings``).
@@ -46,39 +74,11 @@ def evaluate(model_path: str | os.PathLike, case: str, episodes: int, seed: int 
     """
     from shipcolav.env import ShipEnv
 
-    checkpoint = load_checkpoint(model_path)
-    q_network = QNetwork()
-    q_network.load_state_dict(checkpoint["state_dict"])
-    q_network.eval()
+    q_network, checkpoint = load_q_network(model_path)
+    policy = greedy_policy(q_network)
     env = ShipEnv(case=case, reading=reading)
-    obs_tensor = torch.empty((1, *env.observation_space.shape), dtype=torch.uint8)
-
-    rollouts = []
-    for episode in range(episodes):
-        obs, info = env.reset(seed=seed) if episode == 0 else env.reset()
-        own, targets = _positions(info) if "own_ship" in info else (None, None)
-        own_path = [own] if own is not None else []
-        target_paths = [[t] for t in targets] if targets is not None else None
-        episode_return, decisions, sim_steps = 0.0, 0, 0
-        terminated = truncated = False
-        while not (terminated or truncated):
-            obs_tensor.numpy()[0] = obs
-            with torch.no_grad():
-                action = int(q_network(obs_tensor).argmax(dim=1))
-            obs, reward, terminated, truncated, info = env.step(action)
-            episode_return += float(reward)
-            decisions += 1
-            sim_steps += int(info["sim_steps"])
-            own, targets = _positions(info)
-            own_path.append(own)
-            if target_paths is None:
-                target_paths = [[] for _ in targets]
-            for path, position in zip(target_paths, targets, strict=True):
-                path.append(position)
-        rollouts.append({
-            "return": episode_return, "outcome": info.get("outcome"), "decisions": decisions,
-            "sim_steps": sim_steps, "own_ship": own_path, "target_ships": target_paths or [],
-        })
+    rollouts = [_summary(Episode(env, policy, seed if episode == 0 else None).run())
+                for episode in range(episodes)]
     env.close()
 
     outcomes: dict[str, int] = {}
@@ -96,3 +96,16 @@ def evaluate(model_path: str | os.PathLike, case: str, episodes: int, seed: int 
         "mean_return": float(np.mean([r["return"] for r in rollouts])) if rollouts else None,
         "rollouts": rollouts,
     }
+
+
+def greedy_episode(model_path: str | os.PathLike, case: str,
+                   reading: str = "reference") -> results.Greedy:
+    """The greedy episode of ``model_path`` in ``case`` (seed 0), as a run's greedy.json holds it
+    (the environment and the policy are deterministic: one episode is the policy's whole
+    behaviour)."""
+    rollout = evaluate(model_path, case, episodes=1, reading=reading)["rollouts"][0]
+    return results.Greedy(
+        outcome=rollout["outcome"], episode_return=rollout["return"],
+        decisions=rollout["decisions"], sim_steps=rollout["sim_steps"],
+        own_path=np.asarray(rollout["own_ship"], dtype=float),
+        target_paths=tuple(np.asarray(p, dtype=float) for p in rollout["target_ships"]))

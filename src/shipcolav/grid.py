@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import json
 import os
 import sys
 import time
@@ -32,12 +31,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from shipcolav import CASE_NAMES, readings, results
-from shipcolav.architecture import CONFIGURATIONS, TARGET_CASES
+from shipcolav import readings, results
+from shipcolav.architecture import BASELINE_LEVEL, CONFIGURATIONS
+from shipcolav.cases import BASE_CASE, CASE_NAMES, TARGET_CASES
 
 BASE_SEED = 0  # the base network is the base run of this seed (chosen before any run, not best)
 BACKENDS = ("loky", "dask")
-GREEDY_FILE = "greedy.json"
 
 
 @dataclass(frozen=True)
@@ -89,7 +88,7 @@ class RunSpec:
 
     @property
     def label(self) -> str:
-        return f"{self.case}/{self.method}/layers={self.level}/seed={self.seed}"
+        return results.run_label(self.case, self.method, self.level, self.seed)
 
 
 def get_profile(name: str) -> Profile:
@@ -101,7 +100,7 @@ def get_profile(name: str) -> Profile:
 
 def base_runs(profile: Profile) -> list[RunSpec]:
     """The baseline in the base case, one run per seed (issue: "the base case learns")."""
-    return [RunSpec("base", "baseline", "0", seed) for seed in range(profile.seeds)]
+    return [RunSpec(BASE_CASE, "baseline", BASELINE_LEVEL, seed) for seed in range(profile.seeds)]
 
 
 def expected_runs(profile: Profile, cases: tuple[str, ...] = TARGET_CASES) -> list[RunSpec]:
@@ -133,8 +132,8 @@ def make_config(spec: RunSpec, profile: Profile, base: Path) -> Any:
     reading = readings.get_reading(profile.reading)
     if reading is not None:
         schedule = {**schedule, **reading.dqn, "reading": profile.reading}
-    if spec.case == "base":
-        return DQNConfig(case="base", seed=spec.seed, episodes=profile.base_episodes, **schedule)
+    if spec.case == BASE_CASE:
+        return DQNConfig(case=BASE_CASE, seed=spec.seed, episodes=profile.base_episodes, **schedule)
     transfer_run = spec.method != "baseline"
     if transfer_run and reading is not None and reading.base == "per-seed":
         base = per_seed_base(base.parent.parent, spec.seed)  # base is {out}/base/model.pt
@@ -148,7 +147,7 @@ def make_config(spec: RunSpec, profile: Profile, base: Path) -> Any:
 def per_seed_base(out: Path, seed: int) -> Path:
     """The base network a ``per-seed`` reading's target seed ``seed`` transfers from: the grid's
     own base run of that seed."""
-    return results.run_dir(out, "base", "baseline", "0", seed) / results.MODEL_FILE
+    return results.run_dir(out, BASE_CASE, "baseline", BASELINE_LEVEL, seed) / results.MODEL_FILE
 
 
 def check_base_curves(profile: Profile, out: Path, reference: Path) -> None:
@@ -167,25 +166,20 @@ def check_base_curves(profile: Profile, out: Path, reference: Path) -> None:
 
 
 def write_greedy(directory: Path, case: str) -> None:
-    """One greedy episode of the run's final network (deterministic environment and policy, so
-    one episode is the policy's whole behaviour): outcome, return and both ships' paths (Fig. 4)."""
-    from shipcolav.evaluate import evaluate
+    """The run's ``greedy.json`` (``results.write_greedy``): one greedy episode of its final
+    network (``evaluate.greedy_episode``)."""
+    from shipcolav.evaluate import greedy_episode
 
-    rollout = evaluate(directory / results.MODEL_FILE, case, episodes=1)["rollouts"][0]
-    results.write_json(directory / GREEDY_FILE, {
-        "outcome": rollout["outcome"], "return": rollout["return"],
-        "decisions": rollout["decisions"], "sim_steps": rollout["sim_steps"],
-        "own_path": rollout["own_ship"], "target_paths": rollout["target_ships"],
-    })
+    results.write_greedy(directory / results.GREEDY_FILE,
+                         greedy_episode(directory / results.MODEL_FILE, case))
 
 
 def _greedy_ok(path: Path) -> bool:
     try:
-        with open(path, encoding="utf-8") as f:
-            data = json.load(f)
+        results.read_greedy(path)
     except (OSError, ValueError):
         return False
-    return isinstance(data, dict) and {"outcome", "return", "own_path"} <= data.keys()
+    return True
 
 
 def run_one(spec: RunSpec, profile: Profile, out: Path, base: Path) -> dict[str, Any]:
@@ -208,10 +202,10 @@ def run_one(spec: RunSpec, profile: Profile, out: Path, base: Path) -> dict[str,
             if directory.exists():
                 rerun = reason
             # greedy.json belongs to the model.pt about to be replaced.
-            (directory / GREEDY_FILE).unlink(missing_ok=True)
+            (directory / results.GREEDY_FILE).unlink(missing_ok=True)
             train(cfg, out, progress=False)
             status = "done"
-        if not _greedy_ok(directory / GREEDY_FILE):  # derived from model.pt: redone if missing
+        if not _greedy_ok(directory / results.GREEDY_FILE):  # derived from model.pt: redone
             write_greedy(directory, spec.case)
         report = {"run": spec.label, "status": status, "seconds": time.perf_counter() - start}
         if rerun is not None:
@@ -228,7 +222,7 @@ def publish_base(profile: Profile, out: Path) -> Path:
     there; refuse a stale base whose configuration hash differs from the one the code expects."""
     from shipcolav.dqn import config_hash
 
-    spec = RunSpec("base", "baseline", "0", BASE_SEED)
+    spec = RunSpec(BASE_CASE, "baseline", BASELINE_LEVEL, BASE_SEED)
     source = results.run_dir(out, *dataclasses.astuple(spec))
     expected = config_hash(make_config(spec, profile, base_checkpoint(out)))
     target_dir = base_checkpoint(out).parent
@@ -239,8 +233,8 @@ def publish_base(profile: Profile, out: Path) -> Path:
         raise RuntimeError(f"base run {spec.label} is not complete under {out}; cannot publish")
     target_dir.mkdir(parents=True, exist_ok=True)
     (target_dir / results.RESULT_FILE).unlink(missing_ok=True)
-    for name in (results.CONFIG_FILE, results.CURVE_FILE, results.MODEL_FILE, GREEDY_FILE,
-                 results.RESULT_FILE):
+    for name in (results.CONFIG_FILE, results.CURVE_FILE, results.MODEL_FILE,
+                 results.GREEDY_FILE, results.RESULT_FILE):
         if (source / name).exists():
             results.atomic_write_bytes(target_dir / name, (source / name).read_bytes())
     write_zero_shot(target_dir)
@@ -358,12 +352,12 @@ def run_grid(
     if cases:
         cases = tuple(dict.fromkeys(cases))
     elif definition is None:
-        cases = ("base", *TARGET_CASES)
+        cases = CASE_NAMES
     else:  # the cases the reading changes; a reading that keeps the base case trains no base
-        cases = (*(() if definition.base == "reference" else ("base",)), *definition.cases)
-    unknown = [c for c in cases if c not in ("base", *TARGET_CASES)]
+        cases = (*(() if definition.base == "reference" else (BASE_CASE,)), *definition.cases)
+    unknown = [c for c in cases if c not in CASE_NAMES]
     if unknown:
-        raise ValueError(f"unknown case(s) {unknown}; choose from base, {', '.join(TARGET_CASES)}")
+        raise ValueError(f"unknown case(s) {unknown}; choose from {', '.join(CASE_NAMES)}")
     if jobs is None:
         jobs = os.cpu_count() or 1
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
@@ -376,7 +370,7 @@ def run_grid(
     else:
         base_path = default_base(out)
     own_base = base_path.resolve() == base_checkpoint(out).resolve()
-    targets = tuple(c for c in cases if c != "base")
+    targets = tuple(c for c in cases if c != BASE_CASE)
     if targets and not own_base:
         check_base(base_path)  # before anything is written or trained
     if out.exists() and not out.is_dir():
@@ -388,7 +382,7 @@ def run_grid(
     start = time.perf_counter()
     reports: list[dict[str, Any]] = []
     with _backend(backend, jobs, scheduler):
-        if definition is None or "base" in cases:  # a reading keeping the base case: none
+        if definition is None or BASE_CASE in cases:  # a reading keeping the base case: none
             reports += _parallel(base_runs(profile), profile, out, base_path, "base runs",
                                  progress)
         if targets:
@@ -411,7 +405,7 @@ def run_grid(
                    for s in ("done", "skipped", "failed")},
         "runs": reports,
     }
-    results.write_json(out / "grid.json", summary)
+    results.write_json(out / results.GRID_FILE, summary)
     return summary
 
 

@@ -53,7 +53,7 @@ keeps every stored run's identity, and any other value changes it. ``precision``
 reference runs are fp32."""
 
 
-DOCUMENTATION_FIELDS = ("description", "note", "source", "unit", "name")
+DOCUMENTATION_FIELDS = ("description", "note", "source", "unit", "name", "label", "title")
 """Fields of a constant's dataclass that document it and change no behaviour: left out of its
 canonical form, so rewording a case's description does not re-key the stored runs."""
 

@@ -43,7 +43,8 @@ from typing import Any
 import numpy as np
 
 from shipcolav import paths, results
-from shipcolav.architecture import TARGET_CASES
+from shipcolav.architecture import BASELINE_LEVEL, CONFIGURATIONS
+from shipcolav.cases import BASE_CASE, TARGET_CASES
 
 SIMILARITY = paths.PAPER_DATA / "similarity"
 """data/similarity/: the regenerated networks (ignored), regenerated.json and measures.json."""
@@ -55,15 +56,15 @@ BASELINE_SEEDS: tuple[int, ...] = tuple(range(10))
 CEILING_SEED = 1
 """The second base-case seed: CKA(base seed 0, base seed 1) is the representational ceiling."""
 
-REGENERATION_ORDER: tuple[tuple[str, int], ...] = (("base", CEILING_SEED),) + tuple(
+REGENERATION_ORDER: tuple[tuple[str, int], ...] = ((BASE_CASE, CEILING_SEED),) + tuple(
     (case, seed) for seed in BASELINE_SEEDS for case in TARGET_CASES
 )
 """Seed-major, so an interrupted regeneration leaves every case with about as many seeds."""
 
 
 def run_name(case: str, seed: int) -> str:
-    """``"{case}/baseline/layers=0/seed={seed}"``, the key of ``regenerated.json``."""
-    return f"{case}/baseline/layers=0/seed={seed}"
+    """The key of ``regenerated.json``: the baseline run's ``results.run_label``."""
+    return results.run_label(case, "baseline", BASELINE_LEVEL, seed)
 
 
 def read_regenerated(root: Path = SIMILARITY) -> dict[str, dict[str, Any]]:
@@ -118,7 +119,8 @@ def regenerate_one(case: str, seed: int, data: Path = paths.PAPER_DATA,
                        == (stored / results.CURVE_FILE).read_bytes())
     sha = results.file_sha256(run / results.MODEL_FILE)
     stored_sha = stored_result.get("model_sha256")
-    greedy_identical = _greedy_identical(run / results.MODEL_FILE, case, stored / GREEDY_FILE)
+    greedy_identical = _greedy_identical(run / results.MODEL_FILE, case,
+                                         stored / results.GREEDY_FILE)
     entry = {"curve_identical": curve_identical, "greedy_identical": greedy_identical,
              "model_sha256": sha, "stored_model_sha256": stored_sha,
              "config_hash": config["config_hash"],
@@ -160,19 +162,14 @@ def _model_check(model: Path, entry: dict[str, Any]) -> dict[str, Any]:
             "model_sha256_as_trained": sha}
 
 
-GREEDY_FILE = "greedy.json"
-"""= ``shipcolav.grid.GREEDY_FILE``: the stored greedy episode of a run's final network."""
-
-
 def _greedy_identical(model: Path, case: str, stored: Path) -> bool:
     """Whether the network's greedy episode is the stored one: outcome, return and the own
     ship's path, exactly."""
-    from shipcolav.evaluate import evaluate
+    from shipcolav.evaluate import greedy_episode
 
-    rollout = evaluate(model, case, episodes=1)["rollouts"][0]
-    kept = json.loads(stored.read_text(encoding="utf-8"))
-    return bool(rollout["outcome"] == kept["outcome"] and rollout["return"] == kept["return"]
-                and rollout["own_ship"] == kept["own_path"])
+    ours, kept = greedy_episode(model, case), results.read_greedy(stored)
+    return bool(ours.outcome == kept.outcome and ours.episode_return == kept.episode_return
+                and np.array_equal(ours.own_path, kept.own_path))
 
 
 def regenerate(order: Sequence[tuple[str, int]] = REGENERATION_ORDER,
@@ -235,38 +232,20 @@ def _frames_sha256(frames: np.ndarray) -> str:
 
 def _episode_frames(env: Any, policy: Any) -> list[np.ndarray]:
     """The frames the network sees at every decision of one episode (``policy(obs)`` acts)."""
-    obs, _ = env.reset(seed=0)
-    frames, done = [], False
-    while not done:
-        frames.append(obs)
-        obs, _, terminated, truncated, _ = env.step(int(policy(obs)))
-        done = terminated or truncated
-    return frames
+    from shipcolav.rollout import Episode
 
-
-def greedy_policy(q_network: Any) -> Any:
-    """The greedy policy of a ``QNetwork`` on one frame."""
-    import torch
-
-    def policy(obs: np.ndarray) -> int:
-        with torch.inference_mode():
-            return int(q_network(torch.from_numpy(np.ascontiguousarray(obs))[None]).argmax(1))
-
-    return policy
+    return [step.obs for step in Episode(env, policy, seed=0)]
 
 
 def load_network(path: str | os.PathLike | None, seed: int | None = None) -> Any:
     """A ``QNetwork`` from a model.pt, or (``path`` None) the untrained initialisation of
     ``seed``, as ``transfer.build_network`` makes it for a baseline run of that seed."""
     from shipcolav import transfer
-    from shipcolav.network import QNetwork
+    from shipcolav.evaluate import load_q_network
 
     if path is None:
-        net = transfer.build_network("baseline", "0", None, None, int(seed))
-    else:
-        net = QNetwork()
-        net.load_state_dict(transfer.load_checkpoint(path)["state_dict"])
-    return net.eval()
+        return transfer.build_network("baseline", BASELINE_LEVEL, None, None, int(seed)).eval()
+    return load_q_network(path)[0]
 
 
 def probe_frames(case: str, data: Path = paths.PAPER_DATA, base_model: Path | None = None,
@@ -284,8 +263,9 @@ def probe_frames(case: str, data: Path = paths.PAPER_DATA, base_model: Path | No
         RuntimeError: fewer than ``size`` distinct frames after ``MAX_PROBE_EPISODES`` random
             episodes.
     """
-    from shipcolav import rollout, study
-    from shipcolav.env import ShipEnv
+    from shipcolav import rollout
+    from shipcolav.env import ACTIONS, ShipEnv
+    from shipcolav.evaluate import greedy_policy
 
     env = ShipEnv(case)
     seen: set[bytes] = set()
@@ -300,10 +280,11 @@ def probe_frames(case: str, data: Path = paths.PAPER_DATA, base_model: Path | No
                 frames.append(frame)
                 sources.append(source)
 
-    for method, level in study.CONFIGURATIONS:
+    for method, level in CONFIGURATIONS:
         for seed in BASELINE_SEEDS:
             directory = results.run_dir(data, case, method, level, seed)
-            actions = rollout.recover_actions(rollout.read_rollout(directory / GREEDY_FILE), env)
+            stored = rollout.read_rollout(directory / results.GREEDY_FILE)
+            actions = rollout.recover_actions(stored, env)
             add(_episode_frames(env, rollout.replay_policy(actions)),
                 f"greedy {method}/layers={level}/seed={seed}")
     base = load_network(base_model or paths.BASE_CHECKPOINT)
@@ -312,7 +293,7 @@ def probe_frames(case: str, data: Path = paths.PAPER_DATA, base_model: Path | No
     for episode in range(MAX_PROBE_EPISODES):
         if len(frames) == size:
             break
-        add(_episode_frames(env, lambda obs: int(rng.integers(7))), f"random {episode}")
+        add(_episode_frames(env, lambda obs: int(rng.integers(len(ACTIONS)))), f"random {episode}")
     env.close()
     if len(frames) < size:
         raise RuntimeError(f"{case}: only {len(frames)} distinct frames after "
@@ -363,7 +344,7 @@ def case_networks(case: str, root: Path = SIMILARITY) -> tuple[dict[str, Any], l
     from shipcolav import similarity
 
     nets: dict[str, Any] = {similarity.BASE_ID: (paths.BASE_CHECKPOINT, None)}
-    ceiling = verified_model("base", CEILING_SEED, root)
+    ceiling = verified_model(BASE_CASE, CEILING_SEED, root)
     if ceiling is None:
         raise RuntimeError(f"base seed {CEILING_SEED} has no verified network under {root}: "
                            "run `python -m shipcolav.probing regenerate` first")
@@ -435,7 +416,7 @@ def measure(data: Path = paths.PAPER_DATA, root: Path = SIMILARITY) -> Path:
         seeds[case] = [s for s in BASELINE_SEEDS if s not in missing[case]]
         print(f"{case}: {cases[case]['n_frames']} probe frames, baseline seeds {seeds[case]}"
               + (f", missing {missing[case]}" if missing[case] else ""), flush=True)
-    used = [run_name("base", CEILING_SEED)] + [run_name(c, s) for c in TARGET_CASES
+    used = [run_name(BASE_CASE, CEILING_SEED)] + [run_name(c, s) for c in TARGET_CASES
                                                for s in seeds[c]]
     out = Path(root) / MEASURES_FILE
     results.write_json(out, {

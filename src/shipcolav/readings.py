@@ -31,10 +31,11 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
+from shipcolav.cases import TARGET_CASES
+
 REFERENCE = "reference"
 """The frozen configuration of the paper profile: ``data/``."""
 
-TARGET_CASES = ("case1", "case2", "case3", "case4")
 BASES = ("reference", "retrain", "per-seed")
 
 HEAD_ON_ROUTE_HALF_SECTOR_DEG = 22.5

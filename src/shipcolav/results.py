@@ -8,6 +8,10 @@ Layout: one directory per run, named by what made it, never by time (STYLE.md, 5
         model.pt      the trained Q-network (checkpoint format below); not committed for grid
                       runs (only data/base/model.pt is), so readers never need it
         result.json   summary; written LAST: its presence marks the run complete
+        greedy.json   the final network's greedy episode (the format below), written by the grid
+                      after the run; derived from model.pt, so it is not part of completeness
+
+    {root}/grid.json  the grid's summary (``shipcolav.grid.run_grid``): profile, runs, statuses
 
 ``method`` is ``baseline``, ``finetune`` or ``feature_extraction``; ``level`` is the transfer level
 ("1", "2", "3", "4", "4+2fc"), "0" for the baseline.
@@ -24,6 +28,18 @@ Layout: one directory per run, named by what made it, never by time (STYLE.md, 5
     epsilon           float  exploration rate used throughout the episode
 
 Floats are written with ``repr`` (shortest text that reads back to the same double).
+
+``greedy.json``: one greedy episode of the run's final network (the environment and the policy are
+deterministic, so one episode is the policy's whole behaviour; Fig. 4), as a JSON object::
+
+    outcome        str    goal | collision | timeout | off_chart
+    return         float  cumulated unscaled reward of the episode
+    decisions      int    actions taken
+    sim_steps      int    simulation steps the episode lasted
+    own_path       [[x_north, y_east], ...]  the own ship at the start and after every decision (m)
+    target_paths   [[[x, y], ...] per target ship], at the same instants
+
+written by ``write_greedy`` and read by ``read_greedy`` (a :class:`Greedy`) only.
 
 ``model.pt`` (format ``shipcolav-qnet-v1``): ``torch.save`` of a dict ``{"format":
 "shipcolav-qnet-v1", "state_dict": QNetwork state dict, "config": DQNConfig as a dict,
@@ -59,6 +75,10 @@ CURVE_FILE = "curve.csv"
 MODEL_FILE = "model.pt"
 CONFIG_FILE = "config.json"
 RESULT_FILE = "result.json"
+GREEDY_FILE = "greedy.json"
+GRID_FILE = "grid.json"
+"""``{root}/grid.json``: the summary ``shipcolav.grid.run_grid`` writes: its ``"profile"`` holds
+the profile's ``name``, ``seeds`` (a count: seeds 0 ... seeds - 1) and ``episodes``."""
 
 CURVE_COLUMNS = (
     "episode", "reward", "decisions", "sim_steps", "outcome", "colreg_reward",
@@ -100,10 +120,11 @@ class Run:
     curve: dict[str, np.ndarray]
 
 
-def run_dir(root: str | os.PathLike, case: str, method: str, level: str | None, seed: int) -> Path:
-    """The directory of one run: ``root/runs/{case}/{method}/layers={level}/seed={seed}``.
+def run_label(case: str, method: str, level: str | None, seed: int) -> str:
+    """The name of one run, ``{case}/{method}/layers={level}/seed={seed}``: its directory under
+    ``root/runs/`` and its name in every report.
 
-    The baseline transfers nothing and is stored under ``layers=0`` (``level`` None or "0").
+    The baseline transfers nothing and is named ``layers=0`` (``level`` None or "0").
     """
     if method == "baseline":
         if level not in (None, "0"):
@@ -114,7 +135,12 @@ def run_dir(root: str | os.PathLike, case: str, method: str, level: str | None, 
     for name, part in (("case", case), ("method", method), ("level", level)):
         if not part or "/" in part or os.sep in part or part in (".", ".."):
             raise ValueError(f"{name} {part!r} cannot name a directory")
-    return Path(root) / "runs" / case / method / f"layers={level}" / f"seed={int(seed)}"
+    return f"{case}/{method}/layers={level}/seed={int(seed)}"
+
+
+def run_dir(root: str | os.PathLike, case: str, method: str, level: str | None, seed: int) -> Path:
+    """The directory of one run: ``root/runs/{run_label(...)}`` (``run_label``)."""
+    return Path(root) / "runs" / run_label(case, method, level, seed)
 
 
 # --- Atomic writing -------------------------------------------------------------------------------
@@ -233,6 +259,58 @@ def write_checkpoint(
     }
     torch.save(checkpoint, buf)
     atomic_write_bytes(path, buf.getvalue())
+
+
+# --- The greedy episode (greedy.json) -------------------------------------------------------------
+
+GREEDY_KEYS = ("outcome", "return", "decisions", "sim_steps", "own_path", "target_paths")
+"""greedy.json's keys, in the order they are written (the module docstring)."""
+
+
+@dataclass(frozen=True)
+class Greedy:
+    """A stored greedy episode (greedy.json): positions (x north, y east) [m] at the start and
+    after every decision."""
+
+    outcome: str | None
+    episode_return: float
+    """greedy.json's ``return``."""
+    decisions: int
+    sim_steps: int
+    own_path: np.ndarray
+    """Shape (n_points, 2)."""
+    target_paths: tuple[np.ndarray, ...]
+    """One array of shape (n_points, 2) per target ship."""
+
+
+def write_greedy(path: str | os.PathLike, greedy: Greedy) -> None:
+    """Write ``greedy`` as greedy.json (``GREEDY_KEYS``), atomically."""
+    values = (greedy.outcome, float(greedy.episode_return), int(greedy.decisions),
+              int(greedy.sim_steps), np.asarray(greedy.own_path, dtype=float).tolist(),
+              [np.asarray(p, dtype=float).tolist() for p in greedy.target_paths])
+    write_json(path, dict(zip(GREEDY_KEYS, values, strict=True)))
+
+
+def read_greedy(path: str | os.PathLike) -> Greedy:
+    """Read a greedy.json.
+
+    Raises:
+        IncompleteRunError: the file is missing or not JSON, lacks a key of ``GREEDY_KEYS``, or
+            a value does not parse (naming the file).
+    """
+    path = Path(path)
+    data = _read_json(path)
+    missing = [key for key in GREEDY_KEYS if key not in data]
+    if missing:
+        raise IncompleteRunError(f"{path} lacks {', '.join(missing)} (a run's {GREEDY_FILE} "
+                                 f"has {', '.join(GREEDY_KEYS)})")
+    try:
+        own = np.asarray(data["own_path"], dtype=float).reshape(-1, 2)
+        targets = tuple(np.asarray(t, dtype=float).reshape(-1, 2) for t in data["target_paths"])
+        return Greedy(data["outcome"], float(data["return"]), int(data["decisions"]),
+                      int(data["sim_steps"]), own, targets)
+    except (TypeError, ValueError) as exc:
+        raise IncompleteRunError(f"{path}: a value does not parse ({exc})") from None
 
 
 # --- Provenance -----------------------------------------------------------------------------------

@@ -1,6 +1,10 @@
-"""Episodes at every simulation step, and stored greedy rollouts replayed through the environment.
+"""Episodes: the one episode loop, every simulation step of one, stored greedy rollouts replayed.
 
-A run's ``greedy.json`` (``shipcolav.grid.write_greedy``) keeps the outcome, the return and the
+:class:`Episode` is the loop every episode of the package runs through, whoever acts: training
+(``dqn.train``), the greedy policy (``shipcolav.evaluate``), the scripted and random policies
+(``shipcolav.scripted``), the probe frames (``shipcolav.probing``) and the benchmarks' replay.
+
+A run's ``greedy.json`` (``shipcolav.results.write_greedy``) keeps the outcome, the return and the
 ships' positions at the start and after every decision, but not the actions, and only the base
 network's weights are committed. The environment is deterministic, so a stored rollout is replayed
 instead: at each decision, of Table 1's seven actions (previewed with ``ShipEnv.preview``) the one
@@ -26,7 +30,8 @@ from typing import Any
 
 import numpy as np
 
-from shipcolav import CASE_NAMES, config, readings, results
+from shipcolav import config, readings, results
+from shipcolav.cases import CASE_NAMES
 from shipcolav.env import ACTIONS, ShipEnv
 from shipcolav.reward import TERMS
 from shipcolav.scenarios import get_case
@@ -47,6 +52,70 @@ same order as the stored rollout, so its return matches to rounding."""
 
 Policy = Callable[[np.ndarray], int]
 """Maps the network's 84 x 84 x 3 observation to an action index of Table 1."""
+
+
+@dataclass(frozen=True)
+class Step:
+    """One decision: the transition {s, a, r_a, s'} (§3.2) and the environment's info after it."""
+
+    obs: np.ndarray
+    action: int
+    reward: float
+    next_obs: np.ndarray
+    terminated: bool
+    truncated: bool
+    info: dict[str, Any]
+
+
+def _xy(position: Iterable[float]) -> list[float]:
+    x, y = list(position)[:2]
+    return [float(x), float(y)]
+
+
+class Episode:
+    """One episode of ``env`` under ``policy`` (``policy(obs) -> action``): ``env.reset(seed=
+    seed)`` when made, then, while iterated, ``policy(obs)`` and ``env.step`` until the episode is
+    terminated or truncated, one :class:`Step` per decision.
+
+    Along the way it sums what its callers read: ``episode_return`` (unscaled rewards, summed in
+    order), ``decisions``, ``sim_steps``, ``reward_terms`` (each term of Eq. 12 summed), the
+    ``outcome`` and the ships' positions [m] at the reset and after every decision
+    (``own_path``: [x, y] each; ``target_paths``: one such list per target ship). ``run()`` plays
+    it to the end.
+    """
+
+    def __init__(self, env: ShipEnv, policy: Policy, seed: int | None = None) -> None:
+        self.env, self.policy = env, policy
+        self.obs, self.start_info = env.reset(seed=seed)
+        self.episode_return = 0.0
+        self.decisions = self.sim_steps = 0
+        self.reward_terms: dict[str, float] = {}
+        self.outcome: str | None = None
+        self.own_path = [_xy(self.start_info["own_ship"])]
+        self.target_paths = [[_xy(t)] for t in self.start_info["target_ships"]]
+
+    def __iter__(self) -> Iterator[Step]:
+        obs, done = self.obs, False
+        while not done:
+            action = int(self.policy(obs))
+            next_obs, reward, terminated, truncated, info = self.env.step(action)
+            self.episode_return += float(reward)
+            self.decisions += 1
+            self.sim_steps += int(info["sim_steps"])
+            for term, value in info["reward_terms"].items():
+                self.reward_terms[term] = self.reward_terms.get(term, 0.0) + value
+            self.outcome = info.get("outcome")
+            self.own_path.append(_xy(info["own_ship"]))
+            for path, position in zip(self.target_paths, info["target_ships"], strict=True):
+                path.append(_xy(position))
+            yield Step(obs, action, reward, next_obs, terminated, truncated, info)
+            obs, done = next_obs, terminated or truncated
+
+    def run(self) -> Episode:
+        """Play the episode to its end; returns itself."""
+        for _ in self:
+            pass
+        return self
 
 
 class ReplayError(ValueError):
@@ -95,7 +164,7 @@ def play(env: ShipEnv, policy: Policy, seed: int = 0) -> Iterator[Moment]:
     after every simulation step. The environment is stepped as in training (``env.step``);
     ``record_trace`` only adds each action's simulation steps to its ``info``."""
     env.record_trace = True
-    obs, info = env.reset(seed=seed)
+    episode = Episode(env, policy, seed)
     totals = dict.fromkeys(TERMS, 0.0)
     step = decision = 0
 
@@ -109,12 +178,9 @@ def play(env: ShipEnv, policy: Policy, seed: int = 0) -> Iterator[Moment]:
             outcome=outcome, at_decision=at_decision,
         )
 
-    yield moment(info, None, dict(totals), None, True)
-    done = False
-    while not done:
-        action = int(policy(obs))
-        obs, _, terminated, truncated, info = env.step(action)
-        done = terminated or truncated
+    yield moment(episode.start_info, None, dict(totals), None, True)
+    for taken in episode:
+        action, info = taken.action, taken.info
         decision += 1
         trace = info["trace"]
         for i, entry in enumerate(trace):
@@ -163,20 +229,15 @@ def read_rollout(path: str | os.PathLike, case: str | None = None,
         ValueError: an unknown reading.
     """
     path = Path(path)
+    if not path.is_file():
+        raise ReplayError(f"rollout {path} does not exist")
     try:
-        with open(path, encoding="utf-8") as f:
-            data = json.load(f)
-    except FileNotFoundError:
-        raise ReplayError(f"rollout {path} does not exist") from None
+        greedy = results.read_greedy(path)
     except (OSError, ValueError) as exc:
-        raise ReplayError(f"rollout {path} is not a readable JSON file ({exc})") from None
-    try:
-        own = tuple((float(x), float(y)) for x, y in data["own_path"])
-        targets = tuple(tuple((float(x), float(y)) for x, y in p) for p in data["target_paths"])
-        stored = (data.get("outcome"), float(data["return"]))
-    except (KeyError, TypeError, ValueError):
-        raise ReplayError(f"rollout {path} lacks own_path, target_paths or return (a run's "
-                          "greedy.json has them)") from None
+        raise ReplayError(f"rollout {exc}") from None
+    own = tuple((float(x), float(y)) for x, y in greedy.own_path)
+    targets = tuple(tuple((float(x), float(y)) for x, y in p) for p in greedy.target_paths)
+    stored = (greedy.outcome, greedy.episode_return)
     if not own:
         raise ReplayError(f"rollout {path} has an empty own_path")
     beside = _config_beside(path)

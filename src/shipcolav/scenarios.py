@@ -72,7 +72,10 @@ class TargetShip:
 
 @dataclass(frozen=True)
 class Case:
-    """One scenario: the own ship's dynamics, start and waypoint, and the target ships."""
+    """One scenario: the own ship's dynamics, start and waypoint, and the target ships; its
+    ``label`` and ``title`` name it in figures, the viewer and prose (``label`` and ``title``, like
+    ``name`` and ``description``, document the case and are left out of the configuration hash:
+    ``identity.DOCUMENTATION_FIELDS``)."""
 
     name: str
     description: str
@@ -80,8 +83,14 @@ class Case:
     own_start: tuple[float, float, float] = (-config.IMAZU_DISTANCE, 0.0, 0.0)  # x, y, heading
     waypoint: tuple[float, float] = (config.IMAZU_DISTANCE, 0.0)
     target_ships: tuple[TargetShip, ...] = field(default_factory=tuple)
+    label: str = ""
+    """Short name for a panel or a sentence ("Case 1"); empty: the name."""
+    title: str = ""
+    """Figure and viewer title ("Case 1: lighter own ship"); empty: the label."""
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "label", self.label or self.name)
+        object.__setattr__(self, "title", self.title or self.label)
         for i, v in enumerate((*self.own_start, *self.waypoint)):
             if not math.isfinite(v):
                 raise ValueError(f"case {self.name!r}: own start/waypoint value {i} is {v!r}")
@@ -115,17 +124,20 @@ CASES: dict[str, Case] = {
         "base",
         "one target ship crossing from starboard: give way, turn right, pass astern",
         target_ships=(_TS1,),
+        label="Base case",
     ),
     "case1": Case(
         "case1",
         "base geometry, lighter own ship (K = 0.05, T = 50): same task, more decisions",
         own_ship=CASE1_SHIP,
         target_ships=(_TS1,),
+        label="Case 1", title="Case 1: lighter own ship",
     ),
     "case2": Case(
         "case2",
         "base plus target ship 2 head-on, same speed and DCPA: turn right for both",
         target_ships=(_TS1, TargetShip.imazu("target ship 2", course_deg=180.0)),
+        label="Case 2", title="Case 2: + head-on ship",
     ),
     "case3": Case(
         "case3",
@@ -136,6 +148,7 @@ CASES: dict[str, Case] = {
             TargetShip.imazu("target ship 2", 90.0, aim=(_TURN_POINT[0], -_TURN_POINT[1]),
                              arrival=_TURN_TIME),
         ),
+        label="Case 3", title="Case 3: + ship from port",
     ),
     "case4": Case(
         "case4",
@@ -145,6 +158,7 @@ CASES: dict[str, Case] = {
             _TS1,
             TargetShip.imazu("target ship 2", 270.0, aim=_TURN_POINT, arrival=_TURN_TIME),
         ),
+        label="Case 4", title="Case 4: + ship from starboard",
     ),
 }
 

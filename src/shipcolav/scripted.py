@@ -11,10 +11,12 @@ give a reference return that a learned policy should approach.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from shipcolav import config
 from shipcolav.env import ACTIONS, ShipEnv
+from shipcolav.rollout import Episode
 
 KEEP = config.KEEP_COURSE_ACTION
 
@@ -66,42 +68,26 @@ class FirstTurnThenLookahead:
 
 
 def random_policy_returns(case: str, episodes: int = 200, seed: int = 0) -> list[float]:
-    """Returns of a uniform random policy (the level a learning curve starts from)."""
+    """Returns of a uniform random policy (the level a learning curve starts from): Table 1's
+    actions drawn from ``numpy.random.default_rng(seed)``, the first reset seeded with ``seed``."""
     import numpy as np
 
     rng = np.random.default_rng(seed)
     env = ShipEnv(case)
-    returns = []
-    for episode in range(episodes):
-        env.reset(seed=seed) if episode == 0 else env.reset()
-        total, done = 0.0, False
-        while not done:
-            _, r, terminated, truncated, _ = env.step(int(rng.integers(len(ACTIONS))))
-            total += r
-            done = terminated or truncated
-        returns.append(total)
+    returns = [Episode(env, lambda _obs: int(rng.integers(len(ACTIONS))),
+                       seed if episode == 0 else None).run().episode_return
+               for episode in range(episodes)]
     env.close()
     return returns
 
 
-def rollout(case: str, policy, max_decisions: int = 1000) -> dict:
-    """Run ``policy`` (a function of the env) for one episode of ``case``; return a summary."""
+def rollout(case: str, policy: Callable[[ShipEnv], int]) -> dict:
+    """Run ``policy`` (a function of the env) for one episode of ``case`` (reset with seed 0);
+    return its outcome, return, decisions, simulation steps, each reward term's sum (``terms``)
+    and the own ship's path [(x, y), ...] at the start and after every decision."""
     env = ShipEnv(case)
-    env.reset(seed=0)
-    total, decisions, steps = 0.0, 0, 0
-    terms_sum: dict[str, float] = {}
-    path = [(env.own.x, env.own.y)]
-    info: dict = {}
-    for _ in range(max_decisions):
-        _, r, terminated, truncated, info = env.step(policy(env))
-        total += r
-        decisions += 1
-        steps += info["sim_steps"]
-        for k, v in info["reward_terms"].items():
-            terms_sum[k] = terms_sum.get(k, 0.0) + v
-        path.append((env.own.x, env.own.y))
-        if terminated or truncated:
-            break
+    episode = Episode(env, lambda _obs: policy(env), seed=0).run()
     env.close()
-    return {"outcome": info.get("outcome"), "return": total, "decisions": decisions,
-            "sim_steps": steps, "terms": terms_sum, "path": path}
+    return {"outcome": episode.outcome, "return": episode.episode_return,
+            "decisions": episode.decisions, "sim_steps": episode.sim_steps,
+            "terms": episode.reward_terms, "path": [tuple(xy) for xy in episode.own_path]}

@@ -37,7 +37,7 @@ import numpy as np
 from scipy import stats
 
 from shipcolav import paths, robustness, study
-from shipcolav.architecture import TARGET_CASES
+from shipcolav.cases import TARGET_CASES
 
 MEASURE_LAYERS: tuple[str, ...] = ("conv1", "conv2", "conv3", "conv4", "head")
 """Where CKA is measured: each conv layer's output after its ReLU, and the head's (value,

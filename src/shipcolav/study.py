@@ -86,9 +86,9 @@ from shipcolav.architecture import (
     LAYERS,
     METHOD_LEVELS,
     METHODS,
-    TARGET_CASES,
     TRANSFER_LEVELS,
 )
+from shipcolav.cases import TARGET_CASES
 from shipcolav.results import (
     CONFIG_FILE,
     FINAL_FRACTION,

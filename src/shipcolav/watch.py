@@ -44,9 +44,6 @@ COLOUR_DIM = (150, 160, 170)
 COLOUR_OUTCOME = (255, 200, 0)
 TERM_NAMES = {"goal": "R_goal", "col": "R_col", "colregs": "R_colregs", "dist": "R_dist",
               "dev": "R_dev"}
-CASE_TITLES = {"base": "Base case", "case1": "Case 1: lighter own ship",
-               "case2": "Case 2: + head-on ship", "case3": "Case 3: + ship from port",
-               "case4": "Case 4: + ship from starboard"}
 FORMATS = (".gif", ".mp4")
 
 Line = tuple[str, str, tuple[int, int, int]]  # label, value (right-aligned), colour
@@ -55,7 +52,7 @@ Line = tuple[str, str, tuple[int, int, int]]  # label, value (right-aligned), co
 def panel_lines(moment: Moment, case: Case, label: str = "") -> list[Line]:
     """The overlay's text for ``moment``: what :class:`FrameMaker` writes in the panel."""
     action = "start" if moment.action_deg is None else f"{moment.action_deg:+.0f} deg"
-    lines: list[Line] = [(CASE_TITLES.get(case.name, case.name), "", COLOUR_TEXT),
+    lines: list[Line] = [(case.title, "", COLOUR_TEXT),
                          (label, "", COLOUR_DIM), ("", "", COLOUR_TEXT),
                          ("time", f"{moment.time:.0f} s", COLOUR_TEXT),
                          ("simulation step", f"{moment.step}", COLOUR_TEXT),
