@@ -9,6 +9,15 @@ read them from here; the cases are ``shipcolav.cases``.
 
 from __future__ import annotations
 
+from shipcolav import config
+
+N_ACTIONS: int = len(config.ACTIONS_DEG)
+"""Table 1's actions: the network's outputs and the environment's ``Discrete`` action space."""
+
+OBS_SHAPE: tuple[int, int, int] = (config.OBS_SIZE, config.OBS_SIZE, 3)
+"""One observation: height, width, RGB channels, uint8 (§3.2.1, SPEC "Observation"): the
+network's input, as the environment draws it and the replay stores it."""
+
 LAYERS: tuple[str, ...] = ("conv1", "conv2", "conv3", "conv4", "fc_value", "fc_advantage")
 """The six layers of §4, input to output; the names used in every checkpoint and transfer."""
 

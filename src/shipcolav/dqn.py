@@ -29,7 +29,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from shipcolav import cases, identity, network, readings, results, transfer
-from shipcolav.network import N_ACTIONS
+from shipcolav.architecture import N_ACTIONS
 from shipcolav.replay import Batch, ReplayBuffer
 
 PRECISIONS = ("fp32", "bf16")

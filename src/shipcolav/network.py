@@ -27,13 +27,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from shipcolav.architecture import LAYERS, TRANSFER_LEVELS
-
-N_ACTIONS = 7
-"""Table 1: heading changes of -25, -20, -15, 0, 15, 20, 25 deg."""
-
-OBS_SHAPE = (84, 84, 3)
-"""One observation: height, width, RGB channels, uint8 (§3.2.1, SPEC "Observation")."""
+from shipcolav.architecture import LAYERS, N_ACTIONS, OBS_SHAPE, TRANSFER_LEVELS
 
 CONV_FEATURES = 200
 """conv4's 200 filters on a 1 x 1 map: the flattened feature vector the dueling head reads."""

@@ -19,7 +19,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-OBS_SHAPE = (84, 84, 3)
+from shipcolav.architecture import OBS_SHAPE
+
 BYTES_PER_TRANSITION = 2 * int(np.prod(OBS_SHAPE)) + 8 + 4 + 1
 
 
