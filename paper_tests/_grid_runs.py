@@ -55,7 +55,7 @@ def differences(a: Path, b: Path, directories: list[Path], models: bool = True) 
         left, right = a / rel, b / rel
         if (left / results.CURVE_FILE).read_bytes() != (right / results.CURVE_FILE).read_bytes():
             problems.append(f"{rel}: curve.csv differs")
-        greedy = [json.loads((d / grid.GREEDY_FILE).read_text()) for d in (left, right)]
+        greedy = [json.loads((d / results.GREEDY_FILE).read_text()) for d in (left, right)]
         if greedy[0] != greedy[1]:
             problems.append(f"{rel}: greedy.json differs")
         if models:

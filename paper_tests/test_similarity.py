@@ -18,7 +18,7 @@ import torch
 
 from _fake_study import write_study
 from shipcolav import paths, similarity, study
-from shipcolav.architecture import TARGET_CASES
+from shipcolav.cases import TARGET_CASES
 
 REPO = paths.REPO_ROOT
 MEASURES = paths.PAPER_DATA / "similarity" / "measures.json"

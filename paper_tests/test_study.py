@@ -133,14 +133,14 @@ def test_combining_checks():
 
 
 def test_configurations_mirror_the_network_the_transfer_and_the_grid():
-    from shipcolav import grid, network, plotting, transfer
+    from shipcolav import grid, network, plotting, results, transfer
 
     assert study.LAYERS == network.LAYERS
     assert study.TRANSFER_LEVELS == network.TRANSFER_LEVELS
     assert study.METHODS == transfer.METHODS
     assert study.CONFIGURATIONS == grid.CONFIGURATIONS
     assert study.TARGET_CASES == grid.TARGET_CASES
-    assert study.GREEDY_FILE == grid.GREEDY_FILE
+    assert study.GREEDY_FILE == results.GREEDY_FILE
     assert study.LEVEL_LABELS == plotting.LEVEL_LABELS
     for method, level in study.CONFIGURATIONS:
         checkpoint = None if method == "baseline" else "base.pt"

@@ -302,7 +302,7 @@ def test_the_grid_reports_and_redoes_a_damaged_run(tmp_path, pristine_base_run, 
 def test_a_damaged_greedy_rollout_is_redrawn_without_retraining(tmp_path, pristine_base_run):
     out = tmp_path / "out"
     shutil.copytree(pristine_base_run, out)
-    greedy = results.run_dir(out, "base", "baseline", "0", 0) / grid.GREEDY_FILE
+    greedy = results.run_dir(out, "base", "baseline", "0", 0) / results.GREEDY_FILE
     whole = json.loads(greedy.read_text())
     _truncate(greedy, 40)
     summary = grid.run_grid("smoke", out, jobs=1, cases=("base",), progress=False)

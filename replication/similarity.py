@@ -30,8 +30,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
-from shipcolav import paths, plotting, robustness, similarity, study
-from shipcolav.cases import TARGET_CASES
+from shipcolav import paths, plotting, results, robustness, similarity, study
+from shipcolav.architecture import BASELINE_LEVEL
+from shipcolav.cases import BASE_CASE, TARGET_CASES
 
 MARKERS = ("<!-- similarity: begin (written by replication/similarity.py) -->",
            "<!-- similarity: end -->")
@@ -152,7 +153,8 @@ def figure_gain(sg: similarity.SimilarityGain, name: str, title: str) -> list[Pa
 
 
 def provenance(m: similarity.Measures) -> str:
-    ceiling = m.regenerated.get(f"base/baseline/layers=0/seed={m.ceiling_seed}", {})
+    ceiling = m.regenerated.get(
+        results.run_label(BASE_CASE, "baseline", BASELINE_LEVEL, m.ceiling_seed), {})
     per_case = ", ".join(f"{case}: {len(m.seeds[case])} of {len(m.expected_seeds)}"
                          for case in TARGET_CASES)
     sha_checked = sum(1 for e in m.regenerated.values()

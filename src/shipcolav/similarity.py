@@ -36,7 +36,8 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from shipcolav import paths, robustness, study
+from shipcolav import paths, results, robustness, study
+from shipcolav.architecture import BASELINE_LEVEL
 from shipcolav.cases import TARGET_CASES
 
 MEASURE_LAYERS: tuple[str, ...] = ("conv1", "conv2", "conv3", "conv4", "head")
@@ -190,9 +191,9 @@ class Measures:
         return not any(self.missing.values())
 
     def missing_runs(self) -> list[str]:
-        """``"{case}/baseline/layers=0/seed={s}"`` of every expected seed not measured."""
-        return [f"{case}/baseline/layers=0/seed={s}" for case, seeds in self.missing.items()
-                for s in seeds]
+        """``results.run_label`` of the baseline run of every expected seed not measured."""
+        return [results.run_label(case, "baseline", BASELINE_LEVEL, s)
+                for case, seeds in self.missing.items() for s in seeds]
 
 
 def baseline_id(case: str, seed: int) -> str:
