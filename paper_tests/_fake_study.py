@@ -112,11 +112,12 @@ def write_grid(root: Path, profile: str, seeds: int, episodes: int) -> Path:
 
 
 def write_greedy(directory: Path, own_path, target_paths, outcome: str = "goal",
-                 ret: float = 900.0) -> Path:
-    """A greedy.json in the format the training code writes (SPEC: greedy-evaluation rollouts)."""
+                 ret: float = 900.0, sim_steps: int = 0) -> Path:
+    """A greedy.json written as the grid writes one (``results.write_greedy``)."""
     directory.mkdir(parents=True, exist_ok=True)
-    path = directory / "greedy.json"
-    results.write_json(path, {"outcome": outcome, "return": ret,
-                              "own_path": [list(p) for p in own_path],
-                              "target_paths": [[list(p) for p in t] for t in target_paths]})
+    path = directory / results.GREEDY_FILE
+    results.write_greedy(path, results.Greedy(
+        outcome=outcome, episode_return=ret, decisions=len(own_path) - 1, sim_steps=sim_steps,
+        own_path=np.asarray(own_path, dtype=float),
+        target_paths=tuple(np.asarray(t, dtype=float) for t in target_paths)))
     return path

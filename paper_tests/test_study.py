@@ -133,7 +133,7 @@ def test_combining_checks():
 
 
 def test_configurations_mirror_the_network_the_transfer_and_the_grid():
-    from shipcolav import grid, network, plotting, results, transfer
+    from shipcolav import architecture, grid, network, results, transfer
 
     assert study.LAYERS == network.LAYERS
     assert study.TRANSFER_LEVELS == network.TRANSFER_LEVELS
@@ -141,7 +141,7 @@ def test_configurations_mirror_the_network_the_transfer_and_the_grid():
     assert study.CONFIGURATIONS == grid.CONFIGURATIONS
     assert study.TARGET_CASES == grid.TARGET_CASES
     assert study.GREEDY_FILE == results.GREEDY_FILE
-    assert study.LEVEL_LABELS == plotting.LEVEL_LABELS
+    assert study.LEVEL_LABELS == architecture.LEVEL_LABELS
     for method, level in study.CONFIGURATIONS:
         checkpoint = None if method == "baseline" else "base.pt"
         assert transfer.check_method_level(method, level, checkpoint) == level

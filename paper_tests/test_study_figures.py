@@ -135,7 +135,7 @@ def write_played_greedy(directory: Path, case: str, actions: list[int]) -> dict:
             path.append(ship[:2])
         if terminated or truncated:
             break
-    write_greedy(directory, own, targets, outcome=info["outcome"], ret=total)
+    write_greedy(directory, own, targets, outcome=info["outcome"], ret=total, sim_steps=steps)
     return {"decisions": len(own) - 1, "sim_steps": steps}
 
 

@@ -14,7 +14,6 @@ stops it, naming the run.
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -46,7 +45,7 @@ def load(root: Path, precision: str) -> dict[int, tuple[results.Run, dict[str, A
     for directory in seeds:
         try:
             run = results.load_run(directory)
-            greedy = json.loads((directory / study.GREEDY_FILE).read_text(encoding="utf-8"))
+            greedy = results.read_greedy(directory / results.GREEDY_FILE)
         except (results.IncompleteRunError, OSError, ValueError) as exc:
             sys.exit(f"bf16_base: {directory}: {exc}")
         found = run.config.get("precision", "fp32")
@@ -76,7 +75,7 @@ def summary(fp32_root: Path = FP32_ROOT, bf16_root: Path = BF16_ROOT) -> dict[st
               for name, runs in (("fp32", fp32), ("bf16", bf16))}
     if curves["fp32"].shape != curves["bf16"].shape:
         sys.exit(f"bf16_base: curves of shapes {curves['fp32'].shape} and {curves['bf16'].shape}")
-    goals = {name: sum(runs[s][1]["outcome"] == "goal" for s in seeds)
+    goals = {name: sum(runs[s][1].outcome == "goal" for s in seeds)
              for name, runs in (("fp32", fp32), ("bf16", bf16))}
     outcomes_differ = {s: (fp32[s][1]["outcome"], bf16[s][1]["outcome"]) for s in seeds
                        if fp32[s][1]["outcome"] != bf16[s][1]["outcome"]}

@@ -27,9 +27,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Circle
 
-from shipcolav import config, paths, plotting, rollout, study
+from shipcolav import config, paths, plotting, rollout
 from shipcolav.cases import CASE_NAMES
-from shipcolav.results import run_dir
+from shipcolav.results import GREEDY_FILE, run_dir
 from shipcolav.scenarios import CASES
 
 NM = config.NM
@@ -42,7 +42,7 @@ def greedy_file(data: Path, case: str) -> Path:
     """Where the greedy rollout drawn for ``case`` is stored."""
     # The base network is the base run of seed 0 (data/base is a copy of it); reading the run keeps
     # this working for a quick or smoke profile, whose results root has no base/ folder.
-    return run_dir(data, case, "baseline", "0", 0) / study.GREEDY_FILE
+    return run_dir(data, case, "baseline", "0", 0) / GREEDY_FILE
 
 
 def arrow(ax, x_north: float, y_east: float, course: float, colour: str, length: float = 2.0):

@@ -28,6 +28,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from shipcolav import paths, plotting, study
+from shipcolav.architecture import LEVEL_LABELS
 
 PANEL_METHODS = ("finetune", "feature_extraction")
 
@@ -78,7 +79,7 @@ def learning_curves(cases: Sequence[str], name: str, argv: list[str] | None = No
                 mean = smoothed.mean(axis=0)
                 spread = smoothed.std(axis=0, ddof=1) if len(smoothed) > 1 else 0 * mean
                 colour = plotting.level_colour(level)
-                ax.plot(episodes, mean, color=colour, label=plotting.LEVEL_LABELS[level],
+                ax.plot(episodes, mean, color=colour, label=LEVEL_LABELS[level],
                         lw=1.6 if level == "0" else 1.2, zorder=3 if level == "0" else 2)
                 ax.fill_between(episodes, mean - spread, mean + spread, color=colour,
                                 alpha=0.15, lw=0)

@@ -32,8 +32,8 @@ import sys
 import time
 from pathlib import Path
 
-from shipcolav import paths, rollout, study, watch
-from shipcolav.results import run_dir
+from shipcolav import paths, rollout, watch
+from shipcolav.results import GREEDY_FILE, run_dir
 from shipcolav.scenarios import get_case
 
 RUNS = {
@@ -49,7 +49,7 @@ SCALE, EVERY, FPS = 0.75, 2, 5.0
 def greedy_file(data: Path, case: str) -> Path:
     """The rollout animated for ``case``."""
     method, level, _ = RUNS[case]
-    return run_dir(data, case, method, level, 0) / study.GREEDY_FILE
+    return run_dir(data, case, method, level, 0) / GREEDY_FILE
 
 
 def frames_of(moments: list[rollout.Moment]) -> list[rollout.Moment]:

@@ -32,6 +32,10 @@ TRANSFER_LEVELS: dict[str, tuple[str, ...]] = {
 copied from the base network. §3.3: level n copies "the former n convolution layers closer to the
 input"; "4+2fc" is the whole network (§5)."""
 
+LEVEL_LABELS: dict[str, str] = {"0": "baseline", "1": "1 conv", "2": "2 conv", "3": "3 conv",
+                                "4": "4 conv", "4+2fc": "4 conv + 2 fc"}
+"""Transfer level (the baseline's "0" included) -> its name in the legends of Figs. 7-8."""
+
 METHODS: tuple[str, ...] = ("baseline", "finetune", "feature_extraction")
 """Transfer methods of §3.3 and Fig. 3 (and the legend of Figs. 7-8)."""
 

@@ -45,14 +45,6 @@ plt.rcParams.update(STYLE)
 
 # Transfer levels in the order the legends list them.
 LEVELS: tuple[str, ...] = ("0", "1", "2", "3", "4", "4+2fc")
-LEVEL_LABELS: dict[str, str] = {
-    "0": "baseline",
-    "1": "1 conv",
-    "2": "2 conv",
-    "3": "3 conv",
-    "4": "4 conv",
-    "4+2fc": "4 conv + 2 fc",
-}
 # Okabe-Ito colours (distinguishable with the common colour-vision deficiencies); baseline black.
 LEVEL_COLOURS: dict[str, str] = {
     "0": "#000000",

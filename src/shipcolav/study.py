@@ -106,7 +106,7 @@ METHOD_LABELS = {"baseline": "baseline", "finetune": "finetuning",
                  "feature_extraction": "feature extraction"}
 LEVEL_LABELS = {"0": "baseline", "1": "1 conv", "2": "2 conv", "3": "3 conv", "4": "4 conv",
                 "4+2fc": "4 conv + 2 fc"}
-"""The legends of Figs. 7-8 (= ``shipcolav.plotting.LEVEL_LABELS``)."""
+"""The legends of Figs. 7-8 (= ``shipcolav.architecture.LEVEL_LABELS``)."""
 
 ROLES = ("random", "copied_trained", "copied_frozen")
 """What a configuration does to one layer (Fig. 3): fresh random initialisation; copied from the
