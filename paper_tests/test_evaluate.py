@@ -36,3 +36,29 @@ def test_greedy_rollouts_record_outcomes_returns_and_paths(model, case):
     # Greedy policy, deterministic environment: every episode is the same.
     first, second = summary["rollouts"]
     assert first == second
+
+
+def test_one_episode_loop_sums_what_its_steps_say() -> None:
+    """rollout.Episode, the loop of every episode (training, greedy, scripted, random): the
+    return, decisions, simulation steps, reward terms and paths are its steps' own."""
+    from shipcolav.env import ShipEnv
+    from shipcolav.rollout import Episode
+
+    env = ShipEnv("case2")
+    actions = iter([6, 6, 3, 0] * 20)
+    episode = Episode(env, lambda _obs: next(actions), seed=0)
+    steps = list(episode)
+    assert [s.action for s in steps] == ([6, 6, 3, 0] * 20)[:len(steps)]
+    assert steps[-1].terminated or steps[-1].truncated
+    assert not any(s.terminated or s.truncated for s in steps[:-1])
+    total = 0.0
+    for s in steps:
+        total += float(s.reward)
+    assert episode.episode_return == total and episode.decisions == len(steps)
+    assert episode.sim_steps == sum(s.info["sim_steps"] for s in steps)
+    assert episode.outcome == steps[-1].info["outcome"]
+    assert sum(episode.reward_terms.values()) == pytest.approx(total, rel=1e-12)
+    assert len(episode.own_path) == len(steps) + 1
+    assert all(len(p) == len(steps) + 1 for p in episode.target_paths)
+    assert episode.own_path[1:] == [s.info["own_ship"][:2] for s in steps]
+    assert all(a.next_obs is b.obs for a, b in zip(steps[:-1], steps[1:], strict=True))

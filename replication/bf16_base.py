@@ -77,8 +77,8 @@ def summary(fp32_root: Path = FP32_ROOT, bf16_root: Path = BF16_ROOT) -> dict[st
         sys.exit(f"bf16_base: curves of shapes {curves['fp32'].shape} and {curves['bf16'].shape}")
     goals = {name: sum(runs[s][1].outcome == "goal" for s in seeds)
              for name, runs in (("fp32", fp32), ("bf16", bf16))}
-    outcomes_differ = {s: (fp32[s][1]["outcome"], bf16[s][1]["outcome"]) for s in seeds
-                       if fp32[s][1]["outcome"] != bf16[s][1]["outcome"]}
+    outcomes_differ = {s: (fp32[s][1].outcome, bf16[s][1].outcome) for s in seeds
+                       if fp32[s][1].outcome != bf16[s][1].outcome}
     goals_p = float(stats.fisher_exact([[goals["fp32"], len(seeds) - goals["fp32"]],
                                         [goals["bf16"], len(seeds) - goals["bf16"]]]).pvalue)
     comparisons = {}
