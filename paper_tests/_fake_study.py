@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from shipcolav import architecture, results, study
+from shipcolav import architecture, results
+from shipcolav.cases import TARGET_CASES
 
 HYPERPARAMETERS = {"learning_rate": 1e-4, "batch_size": 32, "gamma": 0.99}
 BASE_HASH = "base00000000"
@@ -77,7 +78,7 @@ def write_base(root: Path, config_hash: str = BASE_HASH, commit: str | None = "a
 
 def write_study(root: Path, mean: Mean | None = None, seeds: Sequence[int] = (0, 1, 2),
                 episodes: int = 10, noise: float = 10.0,
-                cases: Sequence[str] = architecture.TARGET_CASES,
+                cases: Sequence[str] = TARGET_CASES,
                 configurations: Sequence[tuple[str, str]] = architecture.CONFIGURATIONS,
                 profile: str | None = None) -> Path:
     """A complete fake study: data/base, every run and, with ``profile``, data/grid.json naming
@@ -103,7 +104,7 @@ def write_study(root: Path, mean: Mean | None = None, seeds: Sequence[int] = (0,
 
 def write_grid(root: Path, profile: str, seeds: int, episodes: int) -> Path:
     """data/grid.json as ``shipcolav.grid.run_grid`` leaves it (the parts study reads)."""
-    path = root / study.GRID_FILE
+    path = root / results.GRID_FILE
     results.write_json(path, {
         "profile": {"name": profile, "seeds": seeds, "episodes": episodes,
                     "base_episodes": episodes, "description": "fake"},
@@ -113,11 +114,12 @@ def write_grid(root: Path, profile: str, seeds: int, episodes: int) -> Path:
 
 
 def write_greedy(directory: Path, own_path, target_paths, outcome: str = "goal",
-                 ret: float = 900.0) -> Path:
-    """A greedy.json in the format the training code writes (SPEC: greedy-evaluation rollouts)."""
+                 ret: float = 900.0, sim_steps: int = 0) -> Path:
+    """A greedy.json written as the grid writes one (``results.write_greedy``)."""
     directory.mkdir(parents=True, exist_ok=True)
-    path = directory / "greedy.json"
-    results.write_json(path, {"outcome": outcome, "return": ret,
-                              "own_path": [list(p) for p in own_path],
-                              "target_paths": [[list(p) for p in t] for t in target_paths]})
+    path = directory / results.GREEDY_FILE
+    results.write_greedy(path, results.Greedy(
+        outcome=outcome, episode_return=ret, decisions=len(own_path) - 1, sim_steps=sim_steps,
+        own_path=np.asarray(own_path, dtype=float),
+        target_paths=tuple(np.asarray(t, dtype=float) for t in target_paths)))
     return path

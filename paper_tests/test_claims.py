@@ -22,6 +22,7 @@ import pytest
 
 from _fake_study import write_greedy, write_study
 from shipcolav import architecture, claims, paper_claims, paths, study, study_statistics
+from shipcolav.cases import TARGET_CASES
 
 REPO = Path(__file__).resolve().parents[1]
 SUBSECTIONS = ("5.1.1", "5.1.2", "5.2.1", "5.2.2")
@@ -43,7 +44,7 @@ def test_every_claim_names_its_section_sentence_and_checks():
             assert check.relation in (study_statistics.DIFFERENCE_RELATIONS
                                       + study_statistics.TREND_RELATIONS)
             for line in check.lines:
-                assert line.case in architecture.TARGET_CASES, (claim.id, line)
+                assert line.case in TARGET_CASES, (claim.id, line)
                 assert (line.method, line.level) in architecture.CONFIGURATIONS, (claim.id, line)
 
 
@@ -51,9 +52,9 @@ def test_every_results_subsection_has_claims_and_every_case_is_tested():
     sections = {c.section for c in paper_claims.CLAIMS}
     assert set(SUBSECTIONS) <= sections
     lines = claims.required_lines(paper_claims.CLAIMS)
-    assert {ln.case for ln in lines} == set(architecture.TARGET_CASES)
+    assert {ln.case for ln in lines} == set(TARGET_CASES)
     for method in ("finetune", "feature_extraction"):
-        for case in architecture.TARGET_CASES:
+        for case in TARGET_CASES:
             assert any(ln.case == case and ln.method == method for ln in lines), (case, method)
 
 
@@ -297,7 +298,7 @@ def test_the_stored_claims_table_matches_the_stored_runs_number_for_number():
     wrong case or line, or a changed statistic, fails here. The committed paper grid must be
     there: a data/ without runs or without the table fails rather than passing empty."""
     rerun = "rerun python replication/claims.py (it reads data/runs, writes data/claims.csv)"
-    assert any((paths.RUNS / case).exists() for case in architecture.TARGET_CASES), (
+    assert any((paths.RUNS / case).exists() for case in TARGET_CASES), (
         f"{paths.RUNS} holds no target-case run: the paper grid is committed")
     assert paths.CLAIMS.exists(), f"{paths.CLAIMS} is missing: {rerun}"
     loaded = study.load_study(paths.DATA, partial=True)

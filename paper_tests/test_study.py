@@ -10,22 +10,20 @@ import json
 import pytest
 
 from _fake_study import flat, write_base, write_grid, write_run, write_study
-from shipcolav import architecture, labels, study, study_statistics
+from shipcolav import architecture, labels, results, study, study_statistics
 from shipcolav.study import StudyDataError
 
 # --- The grid's configurations mirror the training code -------------------------------------------
 
 
 def test_configurations_mirror_the_network_the_transfer_and_the_grid():
-    from shipcolav import grid, network, plotting, transfer
+    from shipcolav import architecture, cases, grid, network, transfer
 
     assert architecture.LAYERS == network.LAYERS
     assert architecture.TRANSFER_LEVELS == network.TRANSFER_LEVELS
     assert architecture.METHODS == transfer.METHODS
     assert architecture.CONFIGURATIONS == grid.CONFIGURATIONS
-    assert architecture.TARGET_CASES == grid.TARGET_CASES
-    assert study.GREEDY_FILE == grid.GREEDY_FILE
-    assert labels.LEVEL_LABELS == plotting.LEVEL_LABELS
+    assert cases.TARGET_CASES == grid.TARGET_CASES
     for method, level in architecture.CONFIGURATIONS:
         checkpoint = None if method == "baseline" else "base.pt"
         assert transfer.check_method_level(method, level, checkpoint) == level
@@ -235,11 +233,11 @@ def test_greedy_rollouts_are_read_or_named_missing(tmp_path):
     from _fake_study import write_greedy
 
     path = write_greedy(tmp_path / "run", [[0, 0], [100, 5]], [[[10, 10], [9, 9]]])
-    greedy = study.read_greedy(path)
+    greedy = results.read_greedy(path)
     assert greedy.own_path.shape == (2, 2) and greedy.target_paths[0][1].tolist() == [9, 9]
     assert greedy.outcome == "goal" and greedy.episode_return == 900.0
-    with pytest.raises(StudyDataError, match="nowhere/greedy.json is missing"):
-        study.read_greedy(tmp_path / "nowhere" / "greedy.json")
+    with pytest.raises(results.IncompleteRunError, match="nowhere/greedy.json is missing"):
+        results.read_greedy(tmp_path / "nowhere" / "greedy.json")
     (tmp_path / "bad.json").write_text(json.dumps({"outcome": "goal"}))
-    with pytest.raises(StudyDataError, match="lacks"):
-        study.read_greedy(tmp_path / "bad.json")
+    with pytest.raises(results.IncompleteRunError, match="lacks"):
+        results.read_greedy(tmp_path / "bad.json")

@@ -18,7 +18,8 @@ from pathlib import Path
 import pytest
 
 from _fake_study import write_greedy, write_grid, write_run, write_study
-from shipcolav import architecture, paths, plotting, results, scripted, study
+from shipcolav import paths, plotting, results, scripted
+from shipcolav.cases import TARGET_CASES
 from shipcolav.results import run_dir
 
 REPLICATION = Path(__file__).resolve().parents[1] / "replication"
@@ -134,13 +135,13 @@ def write_played_greedy(directory: Path, case: str, actions: list[int]) -> dict:
             path.append(ship[:2])
         if terminated or truncated:
             break
-    write_greedy(directory, own, targets, outcome=info["outcome"], ret=total)
+    write_greedy(directory, own, targets, outcome=info["outcome"], ret=total, sim_steps=steps)
     return {"decisions": len(own) - 1, "sim_steps": steps}
 
 
 def test_fig4_draws_every_case_along_the_simulated_track(figures, saved):
     episodes = {}
-    for case in ("base", *architecture.TARGET_CASES):
+    for case in ("base", *TARGET_CASES):
         directory = run_dir(paths.DATA, case, "baseline", "0", 0)  # base: the base network's run
         episodes[case] = write_played_greedy(directory, case, [6, 3, 3, 0, 3])
     script("fig4").main([])
@@ -154,7 +155,7 @@ def test_fig4_draws_every_case_along_the_simulated_track(figures, saved):
 
 
 def test_fig4_refuses_a_rollout_it_cannot_replay(figures):
-    for case in ("base", *architecture.TARGET_CASES):
+    for case in ("base", *TARGET_CASES):
         write_played_greedy(run_dir(paths.DATA, case, "baseline", "0", 0), case, [6, 3])
     tampered = run_dir(paths.DATA, "case3", "baseline", "0", 0) / "greedy.json"
     data = json.loads(tampered.read_text(encoding="utf-8"))
@@ -242,8 +243,8 @@ def test_base_learning_needs_the_grid_manifest_and_the_random_returns(figures):
     (paths.DATA / "base" / scripted.RANDOM_RETURNS_FILE).unlink()
     with pytest.raises(SystemExit, match=r"random_returns.json is missing"):
         script("base_learning").main([])
-    (paths.DATA / study.GRID_FILE).unlink()
+    (paths.DATA / results.GRID_FILE).unlink()
     write_base_runs(paths.DATA, (0,), grid_seeds=1)
-    (paths.DATA / study.GRID_FILE).unlink()
+    (paths.DATA / results.GRID_FILE).unlink()
     with pytest.raises(SystemExit, match=r"no grid.json under"):
         script("base_learning").main([])

@@ -40,8 +40,8 @@ def first_turn(own_path: list[list[float]]) -> str:
 def base_runs(data: Path) -> list[tuple[results.Run, dict]]:
     """(run, greedy.json) of the base run of every seed of the grid manifest under ``data``;
     exits 1 naming each seed whose run or greedy episode is missing."""
-    if not (data / study.GRID_FILE).is_file():
-        sys.exit(f"base_learning: no {study.GRID_FILE} under {data}: the grid writes it, and the "
+    if not (data / results.GRID_FILE).is_file():
+        sys.exit(f"base_learning: no {results.GRID_FILE} under {data}: the grid writes it, and the "
                  "base seeds are the ones it names (python -m shipcolav grid)")
     try:
         seeds = study.read_grid(data).seeds

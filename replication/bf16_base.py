@@ -16,7 +16,6 @@ but the precision, stops it, naming the run.
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -25,7 +24,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from scipy import stats
 
-from shipcolav import paths, plotting, results, study, study_statistics
+from shipcolav import paths, plotting, results, study_statistics
 
 LINE = Path("runs") / "base" / "baseline" / "layers=0"
 FP32_ROOT = paths.PAPER_DATA
@@ -48,7 +47,7 @@ def load(root: Path, precision: str) -> dict[int, tuple[results.Run, dict[str, A
     for directory in seeds:
         try:
             run = results.load_run(directory)
-            greedy = json.loads((directory / study.GREEDY_FILE).read_text(encoding="utf-8"))
+            greedy = results.read_greedy(directory / results.GREEDY_FILE)
         except (results.IncompleteRunError, OSError, ValueError) as exc:
             sys.exit(f"bf16_base: {directory}: {exc}")
         found = run.config.get("precision", "fp32")
@@ -78,10 +77,10 @@ def summary(fp32_root: Path = FP32_ROOT, bf16_root: Path = BF16_ROOT) -> dict[st
               for name, runs in (("fp32", fp32), ("bf16", bf16))}
     if curves["fp32"].shape != curves["bf16"].shape:
         sys.exit(f"bf16_base: curves of shapes {curves['fp32'].shape} and {curves['bf16'].shape}")
-    goals = {name: sum(runs[s][1]["outcome"] == "goal" for s in seeds)
+    goals = {name: sum(runs[s][1].outcome == "goal" for s in seeds)
              for name, runs in (("fp32", fp32), ("bf16", bf16))}
-    outcomes_differ = {s: (fp32[s][1]["outcome"], bf16[s][1]["outcome"]) for s in seeds
-                       if fp32[s][1]["outcome"] != bf16[s][1]["outcome"]}
+    outcomes_differ = {s: (fp32[s][1].outcome, bf16[s][1].outcome) for s in seeds
+                       if fp32[s][1].outcome != bf16[s][1].outcome}
     goals_p = float(stats.fisher_exact([[goals["fp32"], len(seeds) - goals["fp32"]],
                                         [goals["bf16"], len(seeds) - goals["bf16"]]]).pvalue)
     comparisons = {}

@@ -32,17 +32,18 @@ from pathlib import Path
 import numpy as np
 
 from shipcolav import (
-    architecture,
     claims,
     labels,
     paper_claims,
     paths,
     prose,
     readings,
+    results,
     robustness,
     study,
     study_statistics,
 )
+from shipcolav.cases import TARGET_CASES
 from shipcolav.results import atomic_write_text
 
 MARKERS = ("<!-- claims: begin (written by replication/claims.py) -->", "<!-- claims: end -->")
@@ -197,7 +198,7 @@ def outcome_table(loaded: study.Study) -> str:
             outcomes = []
             for run in group:  # a run without a readable greedy.json is left out, and said so
                 with contextlib.suppress(study.StudyDataError):
-                    outcomes.append(study.read_greedy(run.path / study.GREEDY_FILE).outcome)
+                    outcomes.append(results.read_greedy(run.path / results.GREEDY_FILE).outcome)
             spread = f" ± {final.std(ddof=1):.0f}" if final.size > 1 else ""
             greedy = (f"goal {outcomes.count('goal')}/{len(outcomes)}" if outcomes
                       else "no greedy rollout")
@@ -255,7 +256,7 @@ def robustness_section(by_reading: dict[str, study.Study],
     def reused(name: str) -> str:
         if name == "reference":
             return ""
-        kept = [c for c in architecture.TARGET_CASES if c not in readings.READINGS[name].cases]
+        kept = [c for c in TARGET_CASES if c not in readings.READINGS[name].cases]
         return f" ({', '.join(kept)} reused from the reference)" if kept else ""
 
     progress = "; ".join(f"`{name}`: {loaded.n_runs} of {loaded.n_runs_expected} target-case "

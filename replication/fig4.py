@@ -26,19 +26,13 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Circle
 
-from shipcolav import config, plotting, rollout, study
-from shipcolav.results import run_dir
+from shipcolav import config, plotting, rollout
+from shipcolav.cases import CASE_NAMES
+from shipcolav.results import GREEDY_FILE, run_dir
 from shipcolav.scenarios import CASES
 
 NM = config.NM
-PANELS = ("base", "case1", "case2", "case3", "case4")
-TITLES = {
-    "base": "Base case",
-    "case1": "Case 1: lighter own ship",
-    "case2": "Case 2: + head-on ship",
-    "case3": "Case 3: + ship from port",
-    "case4": "Case 4: + ship from starboard",
-}
+PANELS = CASE_NAMES
 HALF_VIEW = 8.0  # nm around the meeting point, widened to show every stored path (up to the chart)
 OWN, TARGETS = "black", ("#1a9641", "#7570b3")
 
@@ -47,7 +41,7 @@ def greedy_file(data: Path, case: str) -> Path:
     """Where the greedy rollout drawn for ``case`` is stored."""
     # The base network is the base run of seed 0 (data/base is a copy of it); reading the run keeps
     # this working for a quick or smoke profile, whose results root has no base/ folder.
-    return run_dir(data, case, "baseline", "0", 0) / study.GREEDY_FILE
+    return run_dir(data, case, "baseline", "0", 0) / GREEDY_FILE
 
 
 def arrow(ax, x_north: float, y_east: float, course: float, colour: str, length: float = 2.0):
@@ -106,7 +100,7 @@ def panel(ax, case: str, greedy: Episode) -> None:
     ax.plot(own[decided, 1] / NM, own[decided, 0] / NM, "o", color=OWN, ms=3, zorder=6,
             label="own ship at each decision")
     arrow(ax, ox, oy, oh, OWN)
-    ax.set_title(f"{TITLES[case]}\n{greedy.outcome}, return {greedy.episode_return:.0f}",
+    ax.set_title(f"{CASES[case].title}\n{greedy.outcome}, return {greedy.episode_return:.0f}",
                  fontsize=8.5)
     ax.set_aspect("equal")
 

@@ -15,6 +15,7 @@ import sys
 import matplotlib.pyplot as plt
 
 from shipcolav import architecture, labels, plotting, readings, robustness, study
+from shipcolav.cases import TARGET_CASES
 
 MARKERS = "osD^vP*X"
 
@@ -29,11 +30,11 @@ def main(argv: list[str] | None = None) -> None:
     gains = {name: {(g.case, g.method, g.level): g for g in robustness.gains(loaded)}
              for name, loaded in by_reading.items()}
     lines = [c for c in architecture.CONFIGURATIONS if c[0] != "baseline"]
-    fig, axes = plt.subplots(1, len(architecture.TARGET_CASES), sharey=True,
+    fig, axes = plt.subplots(1, len(TARGET_CASES), sharey=True,
                              figsize=(plotting.WIDTH_DOUBLE, 3.6))
     step = 0.7 / max(1, len(names))
     labelled: set[str] = set()
-    for ax, case in zip(axes, architecture.TARGET_CASES, strict=True):
+    for ax, case in zip(axes, TARGET_CASES, strict=True):
         ax.axvline(0.0, color="0.5", lw=0.8)
         for k, name in enumerate(names):
             for i, (method, level) in enumerate(lines):

@@ -1,13 +1,22 @@
-"""The names the whole study is keyed by, without torch: layers, transfer levels, methods, cases.
+"""The names the whole study is keyed by, without torch: layers, transfer levels, methods.
 
 The network's six layers (§4) carry fixed names, and a transfer level ("1" ... "4" conv, "4+2fc",
 §3.3 and §5) is the tuple of layer names it copies from the base network, so "n conv" and
 "4 conv + 2 fc" mean one thing in the code, the run directories and the figures. The network
 (``shipcolav.network``), the transfer (``shipcolav.transfer``), the grid and the figure scripts all
-read them from here.
+read them from here; the cases are ``shipcolav.cases``.
 """
 
 from __future__ import annotations
+
+from shipcolav import config
+
+N_ACTIONS: int = len(config.ACTIONS_DEG)
+"""Table 1's actions: the network's outputs and the environment's ``Discrete`` action space."""
+
+OBS_SHAPE: tuple[int, int, int] = (config.OBS_SIZE, config.OBS_SIZE, 3)
+"""One observation: height, width, RGB channels, uint8 (§3.2.1, SPEC "Observation"): the
+network's input, as the environment draws it and the replay stores it."""
 
 LAYERS: tuple[str, ...] = ("conv1", "conv2", "conv3", "conv4", "fc_value", "fc_advantage")
 """The six layers of §4, input to output; the names used in every checkpoint and transfer."""
@@ -40,6 +49,3 @@ CONFIGURATIONS: tuple[tuple[str, str], ...] = tuple(
     (method, level) for method in METHODS for level in METHOD_LEVELS[method]
 )
 """The ten (method, level) configurations of every target case (SPEC "The study")."""
-
-TARGET_CASES: tuple[str, ...] = ("case1", "case2", "case3", "case4")
-"""The cases with transfer runs (§4.1); the base case trains only the base network."""

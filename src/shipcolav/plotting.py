@@ -50,14 +50,6 @@ plt.rcParams.update(STYLE)
 
 # Transfer levels in the order the legends list them.
 LEVELS: tuple[str, ...] = ("0", "1", "2", "3", "4", "4+2fc")
-LEVEL_LABELS: dict[str, str] = {
-    "0": "baseline",
-    "1": "1 conv",
-    "2": "2 conv",
-    "3": "3 conv",
-    "4": "4 conv",
-    "4+2fc": "4 conv + 2 fc",
-}
 # Okabe-Ito colours (distinguishable with the common colour-vision deficiencies); baseline black.
 LEVEL_COLOURS: dict[str, str] = {
     "0": "#000000",
@@ -199,7 +191,7 @@ def learning_curves(loaded: study.Study, cases: Sequence[str],
                 mean = smoothed.mean(axis=0)
                 spread = smoothed.std(axis=0, ddof=1) if len(smoothed) > 1 else 0 * mean
                 colour = level_colour(level)
-                ax.plot(episodes, mean, color=colour, label=LEVEL_LABELS[level],
+                ax.plot(episodes, mean, color=colour, label=labels.LEVEL_LABELS[level],
                         lw=1.6 if level == "0" else 1.2, zorder=3 if level == "0" else 2)
                 ax.fill_between(episodes, mean - spread, mean + spread, color=colour,
                                 alpha=0.15, lw=0)

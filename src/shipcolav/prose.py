@@ -165,7 +165,7 @@ def _final_range(ctx: Context, *specs: str) -> str:
 
 def _goals(ctx: Context, spec: str) -> str:
     group = ctx.loaded.runs[_line(ctx, spec)]
-    outcomes = [study.read_greedy(r.path / study.GREEDY_FILE).outcome for r in group]
+    outcomes = [results.read_greedy(r.path / results.GREEDY_FILE).outcome for r in group]
     return f"{outcomes.count('goal')} of {len(outcomes)}"
 
 
@@ -225,7 +225,7 @@ def _median_decisions_range(ctx: Context) -> str:
 
 
 def _last_grid(ctx: Context) -> str:
-    manifest = json.loads((ctx.data / study.GRID_FILE).read_text(encoding="utf-8"))
+    manifest = json.loads((ctx.data / results.GRID_FILE).read_text(encoding="utf-8"))
     counts = manifest["counts"]
     return (f"trained {counts['done']} runs in {manifest['wall_seconds']:,.0f} s, skipped "
             f"{counts['skipped']}, {counts['failed']} failed")

@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from shipcolav import architecture, claims, paths, readings, study, study_statistics
+from shipcolav import claims, paths, readings, study, study_statistics
+from shipcolav.cases import TARGET_CASES
 
 ROBUST, DEPENDENT, UNTESTED = "robust", "reading-dependent", "untested"
 
@@ -85,7 +86,7 @@ def classify(results: Mapping[str, Sequence[claims.ClaimResult]]) -> list[Row]:
 def claim_cases(claim: object) -> set[str]:
     """The target cases a claim's checks read (every case when it names no lines)."""
     cases = {ln.case for check in getattr(claim, "checks", ()) for ln in check.lines}
-    return cases or set(architecture.TARGET_CASES)
+    return cases or set(TARGET_CASES)
 
 
 def markdown(rows: Sequence[Row], names: Sequence[str]) -> str:

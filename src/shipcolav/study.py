@@ -31,12 +31,8 @@ hyperparameters or another base network is not the grid's run, and no amount of 
 one.
 
 **Readings** (``load_reading``): a reading's own runs for the cases it retrains, the reference's
-for the others. **Greedy paths** (``read_greedy``): the one greedy episode the grid stores beside
-each run (Fig. 4).
-
-A little over the package's module size while ``GRID_FILE`` and the greedy.json reader
-(``GREEDY_FILE``, ``Greedy``, ``read_greedy``) live here, until ``results`` holds one reader and
-writer per stored file (#13, item 2).
+for the others. The greedy episode stored beside each run (Fig. 4)
+is read by ``results.read_greedy``.
 """
 
 from __future__ import annotations
@@ -52,20 +48,20 @@ from typing import Any
 import numpy as np
 
 from shipcolav import identity, paths
-from shipcolav.architecture import CONFIGURATIONS, TARGET_CASES
+from shipcolav.architecture import CONFIGURATIONS
+from shipcolav.cases import TARGET_CASES
 from shipcolav.results import (
     CONFIG_FILE,
+    GRID_FILE,
     IncompleteRunError,
     Run,
     load_run,
     run_dir,
+    run_label,
 )
 
 # --- The grid and its runs ------------------------------------------------------------------------
 
-GRID_FILE = "grid.json"
-"""``data/grid.json``, the summary ``shipcolav.grid.run_grid`` writes: its ``"profile"`` holds the
-profile's ``name``, ``seeds`` (a count: seeds 0 ... seeds - 1) and ``episodes``."""
 
 IDENTITY_FIELDS = ("case", "method", "level", "seed", "checkpoint", "base_config_hash",
                    "episodes")
@@ -218,11 +214,6 @@ def _hyperparameters(run: Run) -> dict[str, Any]:
             and not (k in identity.HASH_OMITTED_AT and v == identity.HASH_OMITTED_AT[k])}
 
 
-def run_label(case: str, method: str, level: str, seed: int) -> str:
-    """A run's name relative to data/runs: ``"{case}/{method}/layers={level}/seed={seed}"``."""
-    return f"{case}/{method}/layers={level}/seed={seed}"
-
-
 def base_config_file(data_root: str | os.PathLike) -> Path:
     """config.json of the base network the transfer runs under ``data_root`` started from: the
     grid's own ``{data_root}/base/`` if it has one, else the checkpoint ``grid.json`` names (a
@@ -370,42 +361,6 @@ def _hyperparameter_problems(runs: list[Run]) -> list[str]:
             problems.append(f"{run.path}: hyperparameters differ from the rest of the grid: "
                             f"{diffs}")
     return problems
-
-
-GREEDY_FILE = "greedy.json"
-"""= ``shipcolav.grid.GREEDY_FILE``: one greedy episode of a run's final network (Fig. 4)."""
-
-
-@dataclass(frozen=True)
-class Greedy:
-    """A stored greedy rollout: positions (x north, y east) [m] at the start and after every
-    decision."""
-
-    outcome: str | None
-    episode_return: float
-    own_path: np.ndarray
-    """Shape (n_points, 2)."""
-    target_paths: tuple[np.ndarray, ...]
-    """One array of shape (n_points, 2) per target ship."""
-
-
-def read_greedy(path: str | os.PathLike) -> Greedy:
-    """Read a run's greedy.json (``{"outcome", "return", "own_path", "target_paths"}``).
-
-    Raises:
-        StudyDataError: the file is missing or lacks those fields (naming it).
-    """
-    path = Path(path)
-    data = _read_config(path)
-    if data is None:
-        raise StudyDataError(f"{path} is missing or unreadable (the grid writes it after "
-                             "training each run)")
-    try:
-        own = np.asarray(data["own_path"], dtype=float).reshape(-1, 2)
-        targets = tuple(np.asarray(t, dtype=float).reshape(-1, 2) for t in data["target_paths"])
-        return Greedy(data.get("outcome"), float(data["return"]), own, targets)
-    except (KeyError, TypeError, ValueError):
-        raise StudyDataError(f"{path} lacks own_path, target_paths or return") from None
 
 
 def freeze_commit(base: Mapping[str, Any], data_root: str | os.PathLike | None = None) -> str:
