@@ -38,13 +38,12 @@ from shipcolav import (
     paths,
     prose,
     readings,
-    results,
     robustness,
     study,
     study_statistics,
 )
 from shipcolav.cases import TARGET_CASES
-from shipcolav.results import atomic_write_text
+from shipcolav.results import GREEDY_FILE, IncompleteRunError, atomic_write_text, read_greedy
 
 MARKERS = ("<!-- claims: begin (written by replication/claims.py) -->", "<!-- claims: end -->")
 
@@ -197,8 +196,8 @@ def outcome_table(loaded: study.Study) -> str:
             final = np.array([float(r.result["final_mean_reward"]) for r in group])
             outcomes = []
             for run in group:  # a run without a readable greedy.json is left out, and said so
-                with contextlib.suppress(study.StudyDataError):
-                    outcomes.append(results.read_greedy(run.path / results.GREEDY_FILE).outcome)
+                with contextlib.suppress(IncompleteRunError):
+                    outcomes.append(read_greedy(run.path / GREEDY_FILE).outcome)
             spread = f" ± {final.std(ddof=1):.0f}" if final.size > 1 else ""
             greedy = (f"goal {outcomes.count('goal')}/{len(outcomes)}" if outcomes
                       else "no greedy rollout")
