@@ -143,7 +143,7 @@ def decision_times(sizes: dict[str, int]) -> tuple[dict[str, float], dict[str, l
                                                     list[int]]:
     """Median ms per training decision of real dqn.train runs per precision (alternating), the
     per-repeat values, and the decisions of each bf16 run."""
-    from shipcolav.dqn import DQNConfig
+    from shipcolav.run_config import DQNConfig
 
     per: dict[str, list[float]] = {p: [] for p in PRECISIONS}
     decisions: list[int] = []

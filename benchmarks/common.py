@@ -80,7 +80,8 @@ def learner_state(seed: int = 0, fused_adam: bool = True,
     in ``precision``; ``prepare(q_network)`` may change the network (e.g. its memory format)
     before the copy."""
     from shipcolav import transfer
-    from shipcolav.dqn import DQNConfig, make_optimizer, prepare_network
+    from shipcolav.dqn import make_optimizer, prepare_network
+    from shipcolav.run_config import DQNConfig
 
     cfg = DQNConfig(case="base", seed=seed, fused_adam=fused_adam, precision=precision)
     q_network = transfer.build_network("baseline", "0", None, None, seed)
@@ -198,7 +199,7 @@ def warm_up() -> None:
         return
     import tempfile
 
-    from shipcolav.dqn import DQNConfig
+    from shipcolav.run_config import DQNConfig
 
     with tempfile.TemporaryDirectory(prefix="bench-warm-") as tmp:
         train_quietly(DQNConfig(case="base", episodes=2, learning_starts=4), Path(tmp))

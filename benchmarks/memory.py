@@ -39,7 +39,7 @@ def child_training_run(episodes: int, learning_starts: int) -> dict[str, Any]:
     import torch
 
     from benchmarks.common import run_decisions, train_quietly
-    from shipcolav.dqn import DQNConfig
+    from shipcolav.run_config import DQNConfig
 
     torch.set_num_threads(1)
     with tempfile.TemporaryDirectory(prefix="bench-mem-") as tmp:

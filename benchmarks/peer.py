@@ -105,8 +105,8 @@ def sb3_train(decisions: int, learning_starts: int, seed: int) -> tuple[float, f
     construction + learn, mean ms per training decision)."""
     from stable_baselines3 import DQN
 
-    from shipcolav.dqn import DQNConfig
     from shipcolav.env import ShipEnv
+    from shipcolav.run_config import DQNConfig
 
     ours = DQNConfig()  # our defaults, mirrored setting by setting
     clock = _decision_clock(learning_starts)
@@ -135,7 +135,7 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
         return [row(name, "not installed", target="" if name != "peer/ours_over_sb3"
                     else f">= {SPEEDUP_TARGET}", note="pip install stable-baselines3==2.9.2")
                 for name in ROW_NAMES]
-    from shipcolav.dqn import DQNConfig
+    from shipcolav.run_config import DQNConfig
 
     sizes = QUICK if quick else FULL
     torch.set_num_threads(1)

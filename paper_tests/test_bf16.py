@@ -20,9 +20,10 @@ import pytest
 import torch
 
 from shipcolav import cli, dqn, grid, identity, network, paths, results, transfer
-from shipcolav.dqn import DQNConfig, config_hash
+from shipcolav.checkpoint import load_checkpoint, write_checkpoint
 from shipcolav.network import QNetwork, bf16_weights
 from shipcolav.replay import Batch
+from shipcolav.run_config import PRECISIONS, DQNConfig, config_hash
 
 REPO = Path(__file__).resolve().parents[1]
 needs_bf16 = pytest.mark.skipif(dqn.bf16_unavailable() is not None,
@@ -58,7 +59,7 @@ def frames(n: int, seed: int = 0) -> torch.Tensor:
 
 def test_precision_is_fp32_unless_asked_and_an_unknown_one_is_refused_by_name():
     assert DQNConfig().precision == "fp32"
-    assert dqn.PRECISIONS == ("fp32", "bf16")
+    assert PRECISIONS == ("fp32", "bf16")
     with pytest.raises(ValueError, match="'fp16'"):
         DQNConfig(precision="fp16")
     with pytest.raises(ValueError, match="'tf32'"):
@@ -89,7 +90,7 @@ def test_the_stored_base_run_is_still_an_fp32_run_of_its_hash():
 def test_the_cli_and_the_grid_take_the_precision():
     fields = {f.name: f for f in dataclasses.fields(DQNConfig)}
     assert fields["precision"].metadata["help"].startswith("our choice: ")
-    assert fields["precision"].metadata["choices"] == dqn.PRECISIONS
+    assert fields["precision"].metadata["choices"] == PRECISIONS
     args = cli.build_parser().parse_args(["train", "--out", "x", "--precision", "bf16"])
     assert args.precision == "bf16"
     profile = grid.get_profile("smoke")
@@ -202,7 +203,7 @@ def _batch(n: int = 4, seed: int = 0) -> Batch:
 def test_a_bf16_step_updates_fp32_masters_and_leaves_frozen_layers_alone(tmp_path):
     base = tmp_path / "base.pt"
     cfg0 = DQNConfig(episodes=5)
-    results.write_checkpoint(base, perturbed_network(4).state_dict(), cfg0.to_dict(),
+    write_checkpoint(base, perturbed_network(4).state_dict(), cfg0.to_dict(),
                              config_hash(cfg0))
     q = transfer.build_network("feature_extraction", "2", base, config_hash(cfg0), seed=0)
     cfg = DQNConfig(case="case1", method="feature_extraction", level="2",
@@ -235,7 +236,7 @@ def test_bf16_training_is_reproducible_and_stores_the_usual_run(tmp_path):
         assert (first / name).read_bytes() == (second / name).read_bytes(), name
     run = results.load_run(first)
     assert run.config["precision"] == "bf16" and run.config_hash == config_hash(TINY)
-    checkpoint = transfer.load_checkpoint(first / results.MODEL_FILE, config_hash(TINY))
+    checkpoint = load_checkpoint(first / results.MODEL_FILE, config_hash(TINY))
     for name, value in checkpoint["state_dict"].items():  # fp32 masters, as every model.pt
         assert value.dtype == torch.float32 and value.is_contiguous(), name
 

@@ -15,9 +15,10 @@ import torch
 
 import shipcolav
 from shipcolav import cli, results
+from shipcolav.checkpoint import write_checkpoint
 from shipcolav.config import constants_table
-from shipcolav.dqn import DQNConfig, config_hash
 from shipcolav.network import layer_parameters
+from shipcolav.run_config import DQNConfig, config_hash
 from shipcolav.transfer import build_network
 
 SRC = Path(shipcolav.__file__).resolve().parents[1]
@@ -42,7 +43,7 @@ def checkpoint(tmp_path_factory) -> tuple[Path, str]:
     cfg = DQNConfig(episodes=3)
     path = tmp_path_factory.mktemp("ckpt") / "model.pt"
     net = build_network("baseline", None, None, None, seed=0)
-    results.write_checkpoint(path, net.state_dict(), cfg.to_dict(), config_hash(cfg))
+    write_checkpoint(path, net.state_dict(), cfg.to_dict(), config_hash(cfg))
     truncated = path.with_name("truncated.pt")
     truncated.write_bytes(path.read_bytes()[:1000])
     return path, config_hash(cfg)

@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import json
+import subprocess
+import sys
 
 import pytest
 
 from shipcolav import dqn, transfer
-from shipcolav.dqn import DQNConfig, config_hash, epsilon_at
+from shipcolav.dqn import epsilon_at
+from shipcolav.run_config import DQNConfig, config_hash
 
 RUN_FIELDS = {"case", "method", "level", "seed", "episodes", "checkpoint", "base_config_hash",
               "reading"}
@@ -86,6 +90,33 @@ def test_hash_omits_a_later_field_only_at_its_reference_value(monkeypatch):
     assert identity.config_hash({**values, "new_field": "other"}) != h
 
 
+def test_the_stored_configurations_read_back_to_the_same_dict_and_hash():
+    """``to_dict`` gives, field for field and in order, what config.json holds, and the hash is
+    the stored one: moving ``DQNConfig`` changed no run's identity."""
+    from shipcolav import paths
+
+    for path in (paths.PAPER_DATA / "base" / "config.json",
+                 *sorted(paths.PAPER_DATA.glob("runs/case1/finetune/layers=2/seed=*/config.json"))):
+        stored = json.loads(path.read_text(encoding="utf-8"))
+        cfg = DQNConfig.from_dict(stored["config"])
+        assert list(cfg.to_dict().items()) == list(stored["config"].items()), path
+        assert config_hash(cfg) == stored["config_hash"], path
+
+
+def test_hashing_a_configuration_imports_no_torch():
+    """A grid manifest or a figure script names a run by its hash without the learner."""
+    code = ("import sys\n"
+            "from shipcolav import run_config\n"
+            "cfg = run_config.DQNConfig(case='case1', method='finetune', level='2',"
+            " checkpoint='m.pt', base_config_hash='0' * 12)\n"
+            "print(run_config.config_hash(cfg))\n"
+            "assert 'torch' not in sys.modules, 'run_config imported torch'\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, check=False)
+    assert done.returncode == 0, done.stderr
+    assert len(done.stdout.strip()) == 12
+
+
 def test_epsilon_decays_linearly_in_episodes_then_stays():
     cfg = DQNConfig(episodes=200)  # decay over the first 0.5 * 200 = 100 episodes
     assert epsilon_at(0, cfg) == 1.0
@@ -122,12 +153,12 @@ def test_baseline_level_is_canonical():
 
 
 def test_optimiser_sees_only_trainable_parameters(tmp_path):
-    from shipcolav import results
+    from shipcolav.checkpoint import write_checkpoint
 
     cfg = DQNConfig()
     net = transfer.build_network("baseline", None, None, None, seed=0)
     path = tmp_path / "model.pt"
-    results.write_checkpoint(path, net.state_dict(), cfg.to_dict(), config_hash(cfg))
+    write_checkpoint(path, net.state_dict(), cfg.to_dict(), config_hash(cfg))
     fe = transfer.build_network("feature_extraction", "4", path, config_hash(cfg), seed=1)
     optimizer = dqn.make_optimizer(transfer.trainable_parameters(fe), cfg)
     names = {id(p): n for n, p in fe.named_parameters()}

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from shipcolav import results
-from shipcolav.dqn import DQNConfig, config_hash
+from shipcolav.checkpoint import write_checkpoint
 from shipcolav.evaluate import evaluate
+from shipcolav.run_config import DQNConfig, config_hash
 from shipcolav.scenarios import get_case
 from shipcolav.transfer import build_network
 
@@ -16,7 +16,7 @@ def model(tmp_path_factory):
     cfg = DQNConfig()
     path = tmp_path_factory.mktemp("model") / "model.pt"
     net = build_network("baseline", None, None, None, seed=0)
-    results.write_checkpoint(path, net.state_dict(), cfg.to_dict(), config_hash(cfg))
+    write_checkpoint(path, net.state_dict(), cfg.to_dict(), config_hash(cfg))
     return path
 
 

@@ -18,7 +18,8 @@ import json
 import pytest
 
 from shipcolav import grid, identity, paths, results
-from shipcolav.dqn import config_hash, prepare_config
+from shipcolav.checkpoint import prepare_config
+from shipcolav.run_config import config_hash
 
 FREEZE = paths.PAPER_DATA / "base" / "FREEZE.json"
 

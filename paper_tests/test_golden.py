@@ -17,6 +17,7 @@ import pytest
 import torch
 
 from shipcolav import dqn, paths, results
+from shipcolav.run_config import DQNConfig, config_hash
 
 BASE = paths.PAPER_DATA / "base"
 
@@ -27,8 +28,8 @@ def test_retraining_base_seed_0_gives_the_committed_curve_and_network(tmp_path) 
         if not (BASE / name).is_file():
             pytest.fail(f"{BASE / name} is missing: the golden replay needs the committed base run")
     stored = json.loads((BASE / results.CONFIG_FILE).read_text(encoding="utf-8"))
-    cfg = dqn.DQNConfig.from_dict(stored["config"])
-    assert dqn.config_hash(cfg) == stored["config_hash"], (
+    cfg = DQNConfig.from_dict(stored["config"])
+    assert config_hash(cfg) == stored["config_hash"], (
         "the code's configuration hash for the base run differs from the committed one: a "
         "constant or a setting changed")
     run = dqn.train(cfg, tmp_path, progress=False)

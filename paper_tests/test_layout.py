@@ -1,6 +1,23 @@
 """The repository's fixed top level (SPEC, "Layout") and the one-way imports of STYLE.md.
 
-Imports are read with ``ast`` (no module is imported), including imports inside functions.
+``STEPS`` is STYLE.md's list (``STYLE_ORDER``) step by step, in its order. Imports are read with
+``ast`` (no module is imported), including imports inside functions. The code departs from
+STYLE's list in two places, because the list is a data flow and imports do not always run with
+the data:
+
+* ``results`` (the run files' names and formats and their atomic writing) sits with the
+  configuration, at the bottom, not after the training loop. The training loop *writes* its run
+  (STYLE, 5: "written atomically, with the configuration that made them beside them"), so the
+  module that owns those formats must be importable by their writer; the grid and the figure
+  scripts read them from above, and ``results`` imports nothing of the package. STYLE's
+  "results" step is the reading of stored results (``study``, ``claims``...), which sits where
+  STYLE puts it. The checkpoint is not one of those plain files: reading it checks the network's
+  architecture, so ``checkpoint`` (its format, writer and reader) sits right above the network,
+  below the transfer and the learner that use it.
+* The run's configuration and its hash (``run_config``, ``identity``) sit above the environment,
+  not with the paper's constants (``config``): the hash covers every simulator module's
+  constants, and the behavioural fingerprint runs the environment. They import no torch, so a
+  grid or a figure script names a run without the learner (``test_dqn.py`` checks it).
 """
 
 from __future__ import annotations
@@ -26,32 +43,40 @@ TOP_LEVEL = [
     ".ci/run",
 ]
 
-# STYLE.md: configuration -> dynamics -> colregs/reward -> scenarios -> env/render -> network ->
-# transfer -> replay/dqn -> results/evaluate -> grid -> cli. A module may import modules of its own
-# level or lower, never higher. ``paths`` sits with the configuration; ``scripted`` (scripted
-# policies, clients of the environment) with env/render; ``plotting`` with results. Modules not
-# written yet are skipped; a module that exists but is not listed here fails the test.
-# ``results`` is the storage layer (file formats, atomic writes) and imports nothing of the
-# package: the training loop writes through it and the figure scripts read through it, so it sits
-# at the bottom with config rather than where STYLE.md's data-flow list names it.
-LEVELS: list[tuple[str, ...]] = [
-    ("__init__", "config", "paths", "results", "architecture", "readings"),
-    ("dynamics",),
-    ("colregs", "reward"),
-    ("scenarios",),
-    ("env", "render", "scripted", "identity"),
-    ("rollout", "watch"),  # clients of the environment: episodes replayed, and the viewer
-    ("network",),
-    ("transfer",),
-    ("replay", "dqn"),
-    ("evaluate", "plotting", "study", "claims", "prose", "robustness", "similarity"),
-    ("grid", "probing"),
-    ("cli", "__main__"),
+STYLE_ORDER = (
+    "configuration", "dynamics", "COLREG and reward", "scenarios", "environment and renderer",
+    "network", "transfer", "agent and training loop", "results", "grid", "figure scripts",
+)
+"""STYLE.md, 1, as written: "Nothing lower imports anything higher"."""
+
+# (STYLE's step, its modules), lowest first. A module may import modules of its own level or
+# lower, never higher. A step may span several levels (a stricter order inside it); modules STYLE
+# does not name sit where their imports put them. Modules not written yet are skipped; a module
+# that exists but is not listed here fails the test. The two places where the code departs from
+# STYLE's list (results.py, and the run's configuration) are explained in the module docstring.
+STEPS: list[tuple[str, tuple[str, ...]]] = [
+    ("configuration", ("__init__", "config", "paths", "architecture", "readings", "results")),
+    ("dynamics", ("dynamics",)),
+    ("COLREG and reward", ("colregs", "reward")),
+    ("scenarios", ("scenarios",)),
+    ("environment and renderer", ("env", "render", "scripted")),
+    # clients of the environment: episodes replayed, and the viewer
+    ("environment and renderer", ("rollout", "watch")),
+    # the run's identity: hashes every simulator constant, fingerprints the environment
+    ("environment and renderer", ("identity", "run_config")),
+    ("network", ("network",)),
+    ("network", ("checkpoint",)),  # reading checks the network's architecture
+    ("transfer", ("transfer",)),
+    ("agent and training loop", ("replay", "dqn")),
+    ("results", ("evaluate", "plotting", "study", "claims", "prose", "robustness", "similarity")),
+    ("grid", ("grid", "probing", "rekey")),
+    ("figure scripts", ("cli", "__main__")),  # the command line; replication/ is checked below
 ]
+LEVELS: list[tuple[str, ...]] = [modules for _, modules in STEPS]
 RANK = {name: rank for rank, names in enumerate(LEVELS) for name in names}
 
 # replication/ reads results; it never trains (STYLE.md, 1).
-TRAINING_MODULES = {"replay", "dqn", "transfer", "grid", "cli", "__main__"}
+TRAINING_MODULES = {"replay", "dqn", "transfer", "checkpoint", "grid", "rekey", "cli", "__main__"}
 
 
 def _imported_modules(path: Path, package_relative: bool) -> set[str]:
@@ -103,6 +128,14 @@ def _closure(start: set[str]) -> set[str]:
 def test_top_level_layout_exists(entry: str) -> None:
     path = REPO / entry
     assert path.is_dir() if entry.endswith("/") else path.is_file(), f"SPEC layout: {entry} missing"
+
+
+def test_levels_follow_styles_order() -> None:
+    steps = [step for step, _ in STEPS]
+    assert set(steps) == set(STYLE_ORDER)
+    assert steps == sorted(steps, key=STYLE_ORDER.index), "STEPS out of STYLE.md's order"
+    listed = [name for modules in LEVELS for name in modules]
+    assert len(listed) == len(set(listed)), "a module listed twice"
 
 
 def test_every_package_module_has_a_level() -> None:

@@ -20,9 +20,11 @@ import torch
 from torch import nn
 
 from shipcolav import dqn, paths, results, transfer
-from shipcolav.dqn import DQNConfig, choose_action, td_update
+from shipcolav.checkpoint import prepare_config
+from shipcolav.dqn import choose_action, td_update
 from shipcolav.network import N_ACTIONS, QNetwork, layer_parameters
 from shipcolav.replay import Batch
+from shipcolav.run_config import DQNConfig
 
 # --- td_update, worked by hand -----------------------------------------------------------------
 
@@ -212,7 +214,7 @@ def test_transferred_layers_after_gradient_steps(tmp_path, method, level) -> Non
     assert decisions > cfg.learning_starts + 10, "the run must take gradient steps"
     trained = torch.load(run / results.MODEL_FILE, weights_only=True)["state_dict"]
     base = torch.load(paths.BASE_CHECKPOINT, weights_only=True)["state_dict"]
-    cfg = dqn.prepare_config(cfg)
+    cfg = prepare_config(cfg)
     initial = transfer.build_network(method, level, cfg.checkpoint, cfg.base_config_hash,
                                      cfg.seed).state_dict()
     transferred = set(layer_parameters(QNetwork(), level))

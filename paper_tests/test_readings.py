@@ -16,8 +16,8 @@ import pytest
 
 from _grid_runs import subprocess_env
 from shipcolav import identity, paths, readings, scripted, study
-from shipcolav.dqn import DQNConfig, config_hash
 from shipcolav.env import ShipEnv
+from shipcolav.run_config import DQNConfig, config_hash
 
 # --- The registry ------------------------------------------------------------------------------
 

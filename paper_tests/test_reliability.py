@@ -29,7 +29,8 @@ import pytest
 
 from _grid_runs import differences, expected_dirs, grid_argv, state_dict, subprocess_env
 from shipcolav import grid, results
-from shipcolav.dqn import prepare_config, train
+from shipcolav.checkpoint import prepare_config
+from shipcolav.dqn import train
 from shipcolav.network import layer_parameters
 from shipcolav.transfer import build_network
 

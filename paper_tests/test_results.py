@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from shipcolav import results
+from shipcolav.checkpoint import write_checkpoint
 from shipcolav.results import IncompleteRunError, is_complete, load_run, run_dir
 
 ROWS = [
@@ -28,7 +29,7 @@ def write_run(path: Path, rows=ROWS, config_hash="abcdef012345", episodes=None) 
     config = {"case": "base", "episodes": len(rows) if episodes is None else episodes}
     results.write_config(path / results.CONFIG_FILE, config, config_hash)
     results.write_curve(path / results.CURVE_FILE, rows)
-    results.write_checkpoint(path / results.MODEL_FILE, {"w": torch.zeros(2)}, config, config_hash)
+    write_checkpoint(path / results.MODEL_FILE, {"w": torch.zeros(2)}, config, config_hash)
     results.write_json(path / results.RESULT_FILE, results.summarize(rows, 1.5, config_hash))
     return path
 

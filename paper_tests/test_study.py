@@ -133,29 +133,30 @@ def test_combining_checks():
 
 
 def test_configurations_mirror_the_network_the_transfer_and_the_grid():
-    from shipcolav import grid, network, plotting, transfer
+    from shipcolav import grid, network, plotting, run_config
 
     assert study.LAYERS == network.LAYERS
     assert study.TRANSFER_LEVELS == network.TRANSFER_LEVELS
-    assert study.METHODS == transfer.METHODS
+    assert study.METHODS == run_config.METHODS
     assert study.CONFIGURATIONS == grid.CONFIGURATIONS
     assert study.TARGET_CASES == grid.TARGET_CASES
     assert study.GREEDY_FILE == grid.GREEDY_FILE
     assert study.LEVEL_LABELS == plotting.LEVEL_LABELS
     for method, level in study.CONFIGURATIONS:
         checkpoint = None if method == "baseline" else "base.pt"
-        assert transfer.check_method_level(method, level, checkpoint) == level
+        assert run_config.check_method_level(method, level, checkpoint) == level
 
 
 def test_layer_roles_are_what_build_network_copies_and_freezes(tmp_path):
     """Fig. 3 is drawn from ``layer_roles``: it must say what the training code does."""
     import torch
 
-    from shipcolav import network, results, transfer
+    from shipcolav import network, transfer
+    from shipcolav.checkpoint import write_checkpoint
 
     base = transfer.build_network("baseline", None, None, None, seed=1)
     path = tmp_path / "model.pt"
-    results.write_checkpoint(path, base.state_dict(), {"case": "base"}, "h")
+    write_checkpoint(path, base.state_dict(), {"case": "base"}, "h")
     for method, level in study.CONFIGURATIONS:
         net = transfer.build_network(method, level, None if method == "baseline" else path,
                                      None, seed=2)

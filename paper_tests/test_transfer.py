@@ -9,26 +9,28 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from shipcolav import dqn, results, transfer
+from shipcolav import dqn, transfer
+from shipcolav.checkpoint import CheckpointError, load_checkpoint, prepare_config, write_checkpoint
 from shipcolav.network import QNetwork, layer_parameters
-from shipcolav.transfer import CheckpointError, build_network
+from shipcolav.run_config import DQNConfig, config_hash
+from shipcolav.transfer import build_network
 
 
 @pytest.fixture(scope="module")
 def base(tmp_path_factory) -> tuple[Path, str, dict[str, torch.Tensor]]:
     """A base checkpoint (random weights of seed 123), its config hash and its state dict."""
-    cfg = dqn.DQNConfig(case="base", episodes=7)
-    h = dqn.config_hash(cfg)
+    cfg = DQNConfig(case="base", episodes=7)
+    h = config_hash(cfg)
     net = build_network("baseline", None, None, None, seed=123)
     path = tmp_path_factory.mktemp("base") / "model.pt"
-    results.write_checkpoint(path, net.state_dict(), cfg.to_dict(), h)
+    write_checkpoint(path, net.state_dict(), cfg.to_dict(), h)
     return path, h, {k: v.clone() for k, v in net.state_dict().items()}
 
 
 def train_steps(net: QNetwork, steps: int = 3) -> torch.optim.Optimizer:
     """A few Huber/Adam steps on random frames and targets, as train() takes them."""
     params = transfer.trainable_parameters(net)
-    optimizer = dqn.make_optimizer(params, dqn.DQNConfig(learning_rate=1e-3))
+    optimizer = dqn.make_optimizer(params, DQNConfig(learning_rate=1e-3))
     g = torch.Generator().manual_seed(0)
     for _ in range(steps):
         obs = torch.randint(0, 256, (8, 84, 84, 3), dtype=torch.uint8, generator=g)
@@ -135,7 +137,7 @@ def test_checkpoint_of_another_architecture_is_refused(base, tmp_path):
     del foreign["fc_value.bias"]
     foreign["fc_extra.weight"] = torch.zeros(3)
     bad = tmp_path / "foreign.pt"
-    results.write_checkpoint(bad, foreign, {}, h)
+    write_checkpoint(bad, foreign, {}, h)
     with pytest.raises(CheckpointError, match="another architecture") as err:
         build_network("finetune", "2", bad, h, seed=0)
     for name in ("conv_trunk.conv4.weight", "fc_value.bias", "fc_extra.weight"):
@@ -158,7 +160,7 @@ def test_truncated_checkpoint_is_refused(base, tmp_path):
     garbage = tmp_path / "garbage.pt"
     garbage.write_text("not a checkpoint")
     with pytest.raises(CheckpointError, match="truncated or not a shipcolav checkpoint"):
-        transfer.load_checkpoint(garbage)
+        load_checkpoint(garbage)
 
 
 def test_bare_state_dict_and_missing_file_are_refused(base, tmp_path):
@@ -166,9 +168,9 @@ def test_bare_state_dict_and_missing_file_are_refused(base, tmp_path):
     bare = tmp_path / "bare.pt"
     torch.save(base_sd, bare)
     with pytest.raises(CheckpointError, match="not a shipcolav checkpoint"):
-        transfer.load_checkpoint(bare)
+        load_checkpoint(bare)
     with pytest.raises(CheckpointError, match="does not exist"):
-        transfer.load_checkpoint(tmp_path / "absent.pt")
+        load_checkpoint(tmp_path / "absent.pt")
 
 
 def test_stale_base_is_refused_when_the_configuration_changed(base, tmp_path):
@@ -176,9 +178,9 @@ def test_stale_base_is_refused_when_the_configuration_changed(base, tmp_path):
     code: a base trained under other settings (here: a stored hash that no longer matches) is
     refused before anything is trained."""
     path, h, base_sd = base
-    cfg = dqn.DQNConfig(case="case1", method="finetune", level="3", checkpoint=str(path))
-    assert dqn.prepare_config(cfg).base_config_hash == h
+    cfg = DQNConfig(case="case1", method="finetune", level="3", checkpoint=str(path))
+    assert prepare_config(cfg).base_config_hash == h
     stale = tmp_path / "stale.pt"
-    results.write_checkpoint(stale, base_sd, dqn.DQNConfig(episodes=7).to_dict(), "ffffffffffff")
+    write_checkpoint(stale, base_sd, DQNConfig(episodes=7).to_dict(), "ffffffffffff")
     with pytest.raises(CheckpointError, match="ffffffffffff"):
-        dqn.prepare_config(dataclasses.replace(cfg, checkpoint=str(stale)))
+        prepare_config(dataclasses.replace(cfg, checkpoint=str(stale)))

@@ -25,7 +25,8 @@ import torch
 from _fake_study import write_run, write_study
 from _grid_runs import subprocess_env
 from shipcolav import cli, grid, paths, results, study
-from shipcolav.dqn import DQNConfig, config_hash
+from shipcolav.checkpoint import write_checkpoint
+from shipcolav.run_config import DQNConfig, config_hash
 from shipcolav.transfer import build_network
 
 REPLICATION = Path(__file__).resolve().parents[1] / "replication"
@@ -39,7 +40,7 @@ def checkpoints(tmp_path_factory) -> dict[str, Path]:
     cfg = DQNConfig(episodes=3)
     net = build_network("baseline", None, None, None, seed=0)
     good = root / "good.pt"
-    results.write_checkpoint(good, net.state_dict(), cfg.to_dict(), config_hash(cfg))
+    write_checkpoint(good, net.state_dict(), cfg.to_dict(), config_hash(cfg))
     truncated = root / "truncated.pt"
     truncated.write_bytes(good.read_bytes()[:2000])
     foreign = root / "foreign.pt"  # a torch file, but not ours: a bare state dict
@@ -47,7 +48,7 @@ def checkpoints(tmp_path_factory) -> dict[str, Path]:
     text = root / "notes.pt"
     text.write_text("not a checkpoint at all\n")
     stale = root / "stale.pt"  # records a hash its own configuration does not give
-    results.write_checkpoint(stale, net.state_dict(), cfg.to_dict(), STALE_HASH)
+    write_checkpoint(stale, net.state_dict(), cfg.to_dict(), STALE_HASH)
     a_file = root / "a_file"
     a_file.write_text("")
     return {"good": good, "missing": root / "absent.pt", "truncated": truncated,

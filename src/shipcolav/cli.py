@@ -75,7 +75,7 @@ _non_negative_int = _int_at_least(0, "negative")
 
 
 def _dqn_fields() -> list[dataclasses.Field]:
-    from shipcolav.dqn import DQNConfig
+    from shipcolav.run_config import DQNConfig
 
     return list(dataclasses.fields(DQNConfig))
 
@@ -199,7 +199,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _train_config(args: argparse.Namespace) -> Any:
     """The DQNConfig the train flags describe, checked (checkpoint included) but nothing written."""
-    from shipcolav.dqn import DQNConfig, prepare_config
+    from shipcolav.checkpoint import prepare_config
+    from shipcolav.run_config import DQNConfig
 
     if args.method in (None, "baseline"):
         if args.from_checkpoint is not None:
@@ -266,9 +267,9 @@ def _run(args: argparse.Namespace) -> int:
         return 0
 
     if args.command == "evaluate":
+        from shipcolav.checkpoint import load_checkpoint
         from shipcolav.evaluate import evaluate
         from shipcolav.results import write_json
-        from shipcolav.transfer import load_checkpoint
 
         load_checkpoint(args.model)
         if args.out.is_dir():
@@ -287,8 +288,8 @@ def _greedy_policy(model: Path) -> tuple[Any, dict[str, Any]]:
     configuration it was trained with."""
     import torch
 
+    from shipcolav.checkpoint import load_checkpoint
     from shipcolav.network import QNetwork
-    from shipcolav.transfer import load_checkpoint
 
     torch.set_num_threads(1)
     checkpoint = load_checkpoint(model)

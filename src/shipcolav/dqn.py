@@ -1,25 +1,25 @@
 """Deep Q-learning with experience replay and a target network (§3.2; Mnih et al. 2013, 2015).
 
-``DQNConfig`` holds every hyperparameter, each with the source of its value: "anchor: SPEC" for the
-starting points SPEC.md gives (the paper gives none), "our choice" with the reason otherwise.
 ``train`` is the whole algorithm in one function, read top to bottom (after CleanRL's
 ``dqn_atari.py``): seeding, environment, networks, then the loop of Fig. 3 - choose an action
 epsilon-greedily, let the environment run it to completion (§3.2.2), store {s, a, r_a, s'}, take
-one gradient step on a uniform minibatch, sync the target network now and then.
+one gradient step on a uniform minibatch, sync the target network now and then. The run's
+configuration (``DQNConfig``, every hyperparameter with the source of its value) and its hash live
+in ``shipcolav.run_config``, which imports no torch; ``shipcolav.checkpoint`` reads the base
+network and writes the trained one.
 
 One decision is one transition, one replay entry and (after ``learning_starts``) one gradient
-step; episodes are tens of decisions, so every schedule here counts decisions or episodes, never
-simulation steps.
+step. An episode is a few decisions (their measured median is
+``readings.SCHEDULE_DECISIONS_PER_EPISODE``), so every schedule here counts decisions or episodes,
+never simulation steps.
 """
 
 from __future__ import annotations
 
 import copy
-import dataclasses
 import os
 import sys
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -28,189 +28,10 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-import shipcolav
-from shipcolav import identity, network, readings, results, transfer
+from shipcolav import checkpoint, network, results, transfer
 from shipcolav.network import N_ACTIONS
 from shipcolav.replay import Batch, ReplayBuffer
-
-PRECISIONS = ("fp32", "bf16")
-"""``DQNConfig.precision``: fp32, the reference's numerics, or bf16 on the CPU's matrix units."""
-
-
-def _f(default: Any, help: str, choices: tuple[str, ...] | None = None) -> Any:
-    """A dataclass field whose help text (its source and reason) also serves as ``--help``;
-    ``choices``, for a text field, the values it takes (the CLI offers exactly those)."""
-    metadata: dict[str, Any] = {"help": help}
-    if choices is not None:
-        metadata["choices"] = choices
-    return field(default=default, metadata=metadata)
-
-
-@dataclass(frozen=True)
-class DQNConfig:
-    """Every setting of one training run. Field help texts say where each value comes from."""
-
-    # --- What is trained -------------------------------------------------------------------------
-    case: str = _f("base", "encounter to train in: base, case1 ... case4 (§4.1, Fig. 4)")
-    method: str = _f(
-        "baseline", "baseline (random init), finetune or feature_extraction (§3.3, Fig. 3)"
-    )
-    level: str = _f(
-        "0", "transfer level: 1, 2, 3, 4 (conv layers) or 4+2fc (whole network); 0 = baseline"
-    )
-    seed: int = _f(0, "seeds the initialisation, exploration and replay sampling (§5: 10 seeds)")
-    episodes: int = _f(
-        400,
-        "our choice: episodes per run (the paper profile's value): the base case learns within "
-        "them (data/base_learning.md); decisions per run and run times are in the runs' "
-        "result.json and REPORT.md's Compute line",
-    )
-    checkpoint: str | None = _f(
-        None, "base network model.pt to transfer from (transfer methods only); a path, so it is "
-        "left out of the configuration hash: base_config_hash identifies it",
-    )
-    base_config_hash: str | None = _f(
-        None, "configuration hash the base checkpoint must carry; None: the hash its own stored "
-        "configuration gives under the current code (refuses a stale base)",
-    )
-    reading: str = _f(
-        readings.REFERENCE, "the reading of the paper this run belongs to (shipcolav.readings): "
-        "reference (the frozen configuration) or a named set of changes to it; its DQN changes "
-        "must be set in the other fields, its simulator changes reach the environment",
-    )
-
-    # --- DQN (anchors: SPEC "DQN"; the paper gives no hyperparameters) ----------------------------
-    learning_rate: float = _f(1e-4, "anchor: SPEC (Adam learning rate)")
-    batch_size: int = _f(32, "anchor: SPEC (minibatch of transitions per gradient step)")
-    gamma: float = _f(
-        0.99, "anchor: SPEC (discount per decision; horizon ~100 decisions > an episode, so the "
-        "terminal +-1000 reaches the first decision)",
-    )
-    huber_delta: float = _f(
-        1.0, "anchor: SPEC (Huber loss); delta 1 = smooth L1, applied to reward-scaled targets"
-    )
-    reward_scale: float = _f(
-        0.01, "our choice: TD targets use reward * 0.01, since returns reach +-1000 and Huber/Adam "
-        "at lr 1e-4 expect O(1) targets; logged rewards stay unscaled",
-    )
-    buffer_size: int = _f(
-        10_000, "our choice: replay capacity in transitions, meant to hold a whole run; no "
-        "reference run fills it (readings.SCHEDULE_LONGEST_RUN, checked by test_readings; "
-        "bytes per transition: shipcolav.replay)",
-    )
-    learning_starts: int = _f(
-        300, "our choice: decisions of (mostly random) experience before the first gradient "
-        "step, meant as about 10 episodes; the reference runs' episodes are shorter than "
-        "assumed (the schedule reading re-derives it from readings.SCHEDULE_DECISIONS_PER_EPISODE)",
-    )
-    train_frequency: int = _f(
-        1, "our choice: one gradient step per decision; a decision is a whole manoeuvre (§3.2.2), "
-        "not an Atari frame",
-    )
-    target_sync: int = _f(
-        250, "our choice: hard copy of the Q-network to the target network every target_sync "
-        "decisions, meant as about 10 episodes (see learning_starts and the schedule reading)",
-    )
-    epsilon_start: float = _f(1.0, "anchor: SPEC (exploration rate of the first episode)")
-    epsilon_end: float = _f(0.05, "anchor: SPEC (exploration rate after the decay)")
-    exploration_fraction: float = _f(
-        0.5, "our choice: epsilon falls linearly over this fraction of the episodes, then stays; "
-        "constant within an episode, a schedule in episodes as Figs. 7-8's x axis",
-    )
-    max_grad_norm: float = _f(
-        10.0, "our choice: gradient-norm clip (Stable-Baselines3's DQN value)"
-    )
-    fused_adam: bool = _f(
-        True, "our choice: fused Adam where torch offers it on CPU (same maths, ~2 ms less per "
-        "step), plain Adam otherwise",
-    )
-    torch_threads: int = _f(
-        1, "anchor: SPEC (one run per core, one thread each: 1.5x the throughput of 2 threads)"
-    )
-    precision: str = _f(
-        "fp32", "our choice: arithmetic of the training step and the greedy action. fp32: the "
-        "reference's numerics. bf16: the conv trunk's weights and activations in bf16 on the "
-        "CPU's AMX / AVX512-BF16 units, with fp32 master weights, gradient norm, Adam state and "
-        "dueling head (network.Bf16Weights); ~3x cheaper per step, shown equivalent on the base "
-        "case (data/bf16_base.md); needs a CPU with bf16 instructions",
-        choices=PRECISIONS,
-    )
-
-    def __post_init__(self) -> None:
-        if self.case not in shipcolav.CASE_NAMES:
-            raise ValueError(f"unknown case {self.case!r}; expected one of {shipcolav.CASE_NAMES}")
-        reading = readings.get_reading(self.reading)  # a ValueError naming the known ones
-        for name, value in (reading.dqn.items() if reading is not None else ()):
-            if getattr(self, name) != value:
-                raise ValueError(f"reading {self.reading!r} sets {name} = {value!r}, the "
-                                 f"configuration has {getattr(self, name)!r}")
-        level = transfer.check_method_level(self.method, self.level, self.checkpoint)
-        object.__setattr__(self, "level", level)
-        for name in ("episodes", "batch_size", "buffer_size", "train_frequency", "target_sync",
-                     "torch_threads"):
-            if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
-                raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)!r}")
-        if not isinstance(self.seed, int) or self.seed < 0:
-            raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
-        if self.learning_starts < 0:
-            raise ValueError(f"learning_starts must be >= 0, got {self.learning_starts!r}")
-        for name in ("gamma", "epsilon_start", "epsilon_end", "exploration_fraction"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ValueError(f"{name} must lie in [0, 1], got {getattr(self, name)!r}")
-        for name in ("learning_rate", "huber_delta", "reward_scale", "max_grad_norm"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
-        if self.precision not in PRECISIONS:
-            raise ValueError(f"unknown precision {self.precision!r}; expected one of {PRECISIONS}")
-
-    def to_dict(self) -> dict[str, Any]:
-        """All fields as a JSON-ready dict, less the fields added after the reference runs
-        (``identity.HASH_OMITTED_AT``) while they hold the reference's value: a reference run's
-        config.json and model.pt stay byte for byte what they were (``from_dict`` restores the
-        default)."""
-        return {k: v for k, v in dataclasses.asdict(self).items()
-                if not (k in identity.HASH_OMITTED_AT and v == identity.HASH_OMITTED_AT[k])}
-
-    @classmethod
-    def from_dict(cls, values: dict[str, Any]) -> DQNConfig:
-        """The inverse of ``to_dict``; refuses unknown fields by name."""
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(values) - names)
-        if unknown:
-            raise ValueError(f"unknown DQNConfig fields {unknown}")
-        return cls(**values)
-
-
-HASH_EXCLUDED = identity.HASH_EXCLUDED
-
-
-def config_hash(cfg: DQNConfig) -> str:
-    """The run identity of ``cfg``: ``identity.config_hash`` of its fields and of every simulator
-    constant (seed and checkpoint path left out), so changing either changes the hash."""
-    return identity.config_hash(cfg.to_dict())
-
-
-def prepare_config(cfg: DQNConfig) -> DQNConfig:
-    """Check the base checkpoint of a transfer run and fill in ``base_config_hash``.
-
-    With ``base_config_hash`` None, the expected hash is the one the checkpoint's own stored
-    configuration gives under the current code, so a base network trained before a change to the
-    simulator or the DQN settings is refused. Raises ``transfer.CheckpointError`` (a ValueError).
-    """
-    if cfg.checkpoint is None:
-        return cfg
-    expected = cfg.base_config_hash
-    if expected is None:
-        stored = transfer.load_checkpoint(cfg.checkpoint)["config"]
-        try:
-            expected = config_hash(DQNConfig.from_dict(stored))
-        except (TypeError, ValueError) as exc:
-            raise transfer.CheckpointError(
-                f"checkpoint {cfg.checkpoint} holds a configuration this version cannot "
-                f"read ({exc})"
-            ) from None
-    transfer.load_checkpoint(cfg.checkpoint, expected)
-    return dataclasses.replace(cfg, base_config_hash=expected)
+from shipcolav.run_config import PRECISIONS, DQNConfig, config_hash
 
 
 def bf16_unavailable() -> str | None:
@@ -244,7 +65,7 @@ def prepare_network(q_network: nn.Module, precision: str) -> nn.Module:
     fp32 keeps the network's channels-last layout (its convolutions read it). In bf16 the masters
     feed no convolution (``network.Bf16Weights`` does), only Adam, whose fused kernel takes about
     half the time on dense NCHW tensors (benchmarks/bf16.py). model.pt is contiguous either way
-    (``results.write_checkpoint``).
+    (``checkpoint.write_checkpoint``).
     """
     if precision == "bf16":
         q_network.to(memory_format=torch.contiguous_format)
@@ -381,7 +202,7 @@ def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True) -> 
         The run directory, holding config.json, curve.csv, model.pt and, last, result.json.
     """
     check_precision(cfg.precision)  # before anything is read or written
-    cfg = prepare_config(cfg)
+    cfg = checkpoint.prepare_config(cfg)
     run_hash = config_hash(cfg)
     run_path = results.run_dir(out_dir, cfg.case, cfg.method, cfg.level, cfg.seed)
 
@@ -465,7 +286,7 @@ def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True) -> 
 
     # --- Results: result.json last, as the completion marker.
     results.write_curve(run_path / results.CURVE_FILE, rows)
-    results.write_checkpoint(
+    checkpoint.write_checkpoint(
         run_path / results.MODEL_FILE, q_network.state_dict(), cfg.to_dict(), run_hash
     )
     summary = results.summarize(rows, wall_time, run_hash)

@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from shipcolav.checkpoint import load_checkpoint
 from shipcolav.network import QNetwork
-from shipcolav.transfer import load_checkpoint
 
 
 def _positions(info: dict[str, Any]) -> tuple[list[float], list[list[float]]]:

@@ -125,7 +125,7 @@ def default_base(out: Path) -> Path:
 
 def make_config(spec: RunSpec, profile: Profile, base: Path) -> Any:
     """The DQNConfig of ``spec``; transfer runs start from the base network at ``base``."""
-    from shipcolav.dqn import DQNConfig
+    from shipcolav.run_config import DQNConfig
 
     schedule = {} if profile.learning_starts is None else {
         "learning_starts": profile.learning_starts}
@@ -197,7 +197,9 @@ def run_one(spec: RunSpec, profile: Profile, out: Path, base: Path) -> dict[str,
     """
     start = time.perf_counter()
     try:
-        from shipcolav.dqn import config_hash, prepare_config, train
+        from shipcolav.checkpoint import prepare_config
+        from shipcolav.dqn import train
+        from shipcolav.run_config import config_hash
 
         cfg = prepare_config(make_config(spec, profile, base))
         expected = config_hash(cfg)
@@ -226,7 +228,7 @@ def run_one(spec: RunSpec, profile: Profile, out: Path, base: Path) -> dict[str,
 def publish_base(profile: Profile, out: Path) -> Path:
     """Copy the base run of BASE_SEED to ``{out}/base/`` (atomically) unless an identical one is
     there; refuse a stale base whose configuration hash differs from the one the code expects."""
-    from shipcolav.dqn import config_hash
+    from shipcolav.run_config import config_hash
 
     spec = RunSpec("base", "baseline", "0", BASE_SEED)
     source = results.run_dir(out, *dataclasses.astuple(spec))
@@ -265,10 +267,12 @@ def write_zero_shot(base_dir: Path, reading: str = "reference") -> None:
 
 def check_base(path: Path) -> str:
     """The configuration hash of the base network at ``path``, checked as every transfer run
-    checks it (``dqn.prepare_config``: it exists, is a whole ``shipcolav-qnet-v1`` checkpoint of
-    this architecture, and its recorded hash is the one its stored configuration gives under this
-    code). Raises ``transfer.CheckpointError`` (a ValueError) naming the problem."""
-    from shipcolav.dqn import DQNConfig, prepare_config
+    checks it (``checkpoint.prepare_config``: it exists, is a whole ``shipcolav-qnet-v1``
+    checkpoint of this architecture, and its recorded hash is the one its stored configuration
+    gives under this code). Raises ``checkpoint.CheckpointError`` (a ValueError) naming the
+    problem."""
+    from shipcolav.checkpoint import prepare_config
+    from shipcolav.run_config import DQNConfig
 
     probe = DQNConfig(case=TARGET_CASES[0], method="finetune", level="1", checkpoint=str(path))
     return prepare_config(probe).base_config_hash

@@ -3,11 +3,12 @@
 A stored run is reused only while the code would make the same run again, so its identity must
 cover everything that can change its behaviour:
 
-* ``config_hash``: sha256 over the run's configuration (``dqn.DQNConfig`` as a dict, less the seed
-  and the checkpoint path) and over ``simulator_constants()``, every module-level constant of the
-  simulator's modules (``config``, ``dynamics``, ``colregs``, ``reward``, ``scenarios``, ``render``,
-  ``env``): the paper's constants of ``config.CONSTANTS``, the integrator's ``SUBSTEPS`` and
-  ``MAX_PIECE``, the case geometry of ``scenarios.CASES``, the colours and sizes of the frame.
+* ``config_hash``: sha256 over the run's configuration (``run_config.DQNConfig`` as a dict, less
+  the seed and the checkpoint path) and over ``simulator_constants()``, every module-level constant
+  of the simulator's modules (``config``, ``dynamics``, ``colregs``, ``reward``, ``scenarios``,
+  ``render``, ``env``): the paper's constants of ``config.CONSTANTS``, the integrator's
+  ``SUBSTEPS`` and ``MAX_PIECE``, the case geometry of ``scenarios.CASES``, the colours and sizes
+  of the frame.
 * ``behaviour_fingerprint``: what the simulator *does*, which no list of constants can cover (a
   changed line of code): the return, outcome and decisions of scripted and seeded random episodes
   in every case, and a digest of every frame they show the network. It is stored with the freeze
@@ -16,8 +17,8 @@ cover everything that can change its behaviour:
 
 Hash versions: version 1 (until 2026-12) hashed ``config.CONSTANTS`` only, so ``SUBSTEPS`` or the
 case geometry could change without changing any run's identity; version 2 hashes every constant
-above. The stored runs were re-keyed once from version 1 to 2 by ``python -m shipcolav.identity
-rekey`` (their version-1 hash is kept as ``config_hash_v1``), which is valid because none of the
+above. The stored runs were re-keyed once from version 1 to 2 by ``python -m shipcolav.rekey``
+(their version-1 hash is kept as ``config_hash_v1``), which is valid because none of the
 constants added in version 2 changed between the freeze commit and the re-keying (checked there
 against the golden replay and the fingerprint).
 
@@ -223,87 +224,3 @@ def fingerprint_differences(stored: Mapping[str, Any], current: Mapping[str, Any
                 if not same:
                     lines.append(f"{case} {name}: {key} {x!r} -> {y!r}")
     return lines
-
-
-# --- Re-keying the stored runs from hash version 1 to 2 (done once, 2026-12-16) ---------------
-
-
-def _rekeyed(record: dict[str, Any], old: str, new: str, where: str) -> dict[str, Any]:
-    if record.get("config_hash") != old:
-        raise ValueError(f"{where}: config_hash {record.get('config_hash')!r}, expected {old!r}")
-    keyed = {}
-    for key, value in record.items():  # keep the key order; the v1 hash goes right after
-        keyed[key] = new if key == "config_hash" else value
-        if key == "config_hash":
-            keyed["config_hash_v1"] = old
-    return keyed
-
-
-def rekey(data: Any) -> int:
-    """Re-key every stored run under ``data`` (``base/`` and ``runs/``) from hash version 1 to 2.
-
-    Each run's stored hash must be the version-1 hash of its stored configuration (refused,
-    naming the file, otherwise). A transfer run's ``base_config_hash`` is re-keyed with its base,
-    so its own hash follows. config.json and result.json keep every other field (the provenance
-    of the code that trained them) and gain ``config_hash_v1``; ``base/model.pt`` is rewritten
-    with the same tensors and the new hash; FREEZE.json records both base hashes and the
-    behavioural fingerprint. Returns the number of runs re-keyed.
-    """
-    import json as json_module
-    from pathlib import Path
-
-    from shipcolav import results
-
-    root = Path(data)
-
-    def read(path: Path) -> dict[str, Any]:
-        return json_module.loads(path.read_text(encoding="utf-8"))
-
-    base_config = read(root / "base" / results.CONFIG_FILE)
-    old_base = config_hash_v1(base_config["config"])
-    if old_base != base_config["config_hash"]:
-        raise ValueError(f"{root}/base: stored hash {base_config['config_hash']} is not the v1 "
-                         f"hash {old_base} of its configuration")
-    new_base = config_hash(base_config["config"])
-    run_dirs = sorted(p.parent for p in root.glob("runs/*/*/layers=*/seed=*/config.json"))
-    n = 0
-    for directory in [root / "base", *run_dirs]:
-        stored = read(directory / results.CONFIG_FILE)
-        old = config_hash_v1(stored["config"])
-        if old != stored["config_hash"]:
-            raise ValueError(f"{directory}: stored hash {stored['config_hash']} is not the v1 "
-                             f"hash {old} of its configuration")
-        config = dict(stored["config"])
-        if config.get("base_config_hash") is not None:
-            if config["base_config_hash"] != old_base:
-                raise ValueError(f"{directory}: transfers from base {config['base_config_hash']},"
-                                 f" not from {old_base}")
-            config["base_config_hash"] = new_base
-        new = config_hash(config)
-        updated = _rekeyed({**stored, "config": config}, old, new, str(directory))
-        result_path = directory / results.RESULT_FILE
-        if result_path.exists():
-            results.write_json(result_path, _rekeyed(read(result_path), old, new, str(result_path)))
-        results.write_json(directory / results.CONFIG_FILE, updated)
-        n += 1
-    import torch
-
-    model = root / "base" / results.MODEL_FILE
-    checkpoint = torch.load(model, map_location="cpu", weights_only=True)
-    if checkpoint["config_hash"] != old_base:
-        raise ValueError(f"{model}: config_hash {checkpoint['config_hash']}, expected {old_base}")
-    results.write_checkpoint(model, checkpoint["state_dict"], checkpoint["config"], new_base)
-    freeze_path = root / "base" / "FREEZE.json"
-    freeze = read(freeze_path)
-    freeze.update({"base_config_hash": new_base, "base_config_hash_v1": old_base,
-                   "hash_version": HASH_VERSION, "behaviour_fingerprint": behaviour_fingerprint()})
-    results.write_json(freeze_path, freeze)
-    return n
-
-
-if __name__ == "__main__":
-    import sys
-
-    if len(sys.argv) != 3 or sys.argv[1] != "rekey":
-        sys.exit("usage: python -m shipcolav.identity rekey DATA")
-    print(f"re-keyed {rekey(sys.argv[2])} runs under {sys.argv[2]} to hash version {HASH_VERSION}")

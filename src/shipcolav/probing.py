@@ -102,13 +102,14 @@ def regenerate_one(case: str, seed: int, data: Path = paths.PAPER_DATA,
         runs), greedy_identical, config_hash, seconds.
     """
     from shipcolav import dqn
+    from shipcolav.run_config import DQNConfig, config_hash
 
     stored = results.run_dir(data, case, "baseline", "0", seed)
     config = json.loads((stored / results.CONFIG_FILE).read_text(encoding="utf-8"))
     stored_result = json.loads((stored / results.RESULT_FILE).read_text(encoding="utf-8"))
-    cfg = dqn.DQNConfig.from_dict(config["config"])
-    if dqn.config_hash(cfg) != config["config_hash"]:
-        raise RuntimeError(f"{stored}: the code's configuration hash {dqn.config_hash(cfg)} is "
+    cfg = DQNConfig.from_dict(config["config"])
+    if config_hash(cfg) != config["config_hash"]:
+        raise RuntimeError(f"{stored}: the code's configuration hash {config_hash(cfg)} is "
                            f"not the stored {config['config_hash']}: it cannot be regenerated")
     run = results.run_dir(root, case, "baseline", "0", seed)
     if not results.is_complete(run, config["config_hash"]):
@@ -135,7 +136,7 @@ def _model_check(model: Path, entry: dict[str, Any]) -> dict[str, Any]:
 
     The stored result.json's ``model_sha256`` is the hash of model.pt as the grid wrote it, and a
     checkpoint carries the run's configuration hash. The runs were re-keyed from hash version 1
-    to 2 after training (``identity.rekey``, FREEZE.json), which rewrote config.json and
+    to 2 after training (``rekey.rekey``, FREEZE.json), which rewrote config.json and
     result.json but not the uncommitted model.pt files: so the regenerated checkpoint is written
     once more, same tensors and configuration, with the run's version-1 hash
     (``config_hash_v1``), as it was written at training time, and that file's sha256 must equal
@@ -146,14 +147,16 @@ def _model_check(model: Path, entry: dict[str, Any]) -> dict[str, Any]:
 
     import torch
 
+    from shipcolav.checkpoint import write_checkpoint
+
     if entry["stored_model_sha256"] is None:
         return {"verified": bool(entry["curve_identical"] and entry["greedy_identical"]),
                 "model_sha256_as_trained": None}
     checkpoint = torch.load(model, map_location="cpu", weights_only=True)
     with tempfile.TemporaryDirectory() as tmp:
         as_trained = Path(tmp) / results.MODEL_FILE
-        results.write_checkpoint(as_trained, checkpoint["state_dict"], checkpoint["config"],
-                                 entry["config_hash_v1"] or checkpoint["config_hash"])
+        write_checkpoint(as_trained, checkpoint["state_dict"], checkpoint["config"],
+                         entry["config_hash_v1"] or checkpoint["config_hash"])
         sha = results.file_sha256(as_trained)
     return {"verified": bool(entry["curve_identical"] and entry["greedy_identical"]
                              and sha == entry["stored_model_sha256"]),
@@ -259,13 +262,14 @@ def load_network(path: str | os.PathLike | None, seed: int | None = None) -> Any
     """A ``QNetwork`` from a model.pt, or (``path`` None) the untrained initialisation of
     ``seed``, as ``transfer.build_network`` makes it for a baseline run of that seed."""
     from shipcolav import transfer
+    from shipcolav.checkpoint import load_checkpoint
     from shipcolav.network import QNetwork
 
     if path is None:
         net = transfer.build_network("baseline", "0", None, None, int(seed))
     else:
         net = QNetwork()
-        net.load_state_dict(transfer.load_checkpoint(path)["state_dict"])
+        net.load_state_dict(load_checkpoint(path)["state_dict"])
     return net.eval()
 
 

@@ -5,8 +5,8 @@ Layout: one directory per run, named by what made it, never by time (STYLE.md, 5
     {root}/runs/{case}/{method}/layers={level}/seed={seed}/
         config.json   the full DQNConfig, its hash, shipcolav version, git commit, library versions
         curve.csv     one row per episode (the stable format below)
-        model.pt      the trained Q-network (checkpoint format below); not committed for grid
-                      runs (only data/base/model.pt is), so readers never need it
+        model.pt      the trained Q-network (format: ``shipcolav.checkpoint``); not committed
+                      for grid runs (only data/base/model.pt is), so readers never need it
         result.json   summary; written LAST: its presence marks the run complete
 
 ``method`` is ``baseline``, ``finetune`` or ``feature_extraction``; ``level`` is the transfer level
@@ -25,9 +25,8 @@ Layout: one directory per run, named by what made it, never by time (STYLE.md, 5
 
 Floats are written with ``repr`` (shortest text that reads back to the same double).
 
-``model.pt`` (format ``shipcolav-qnet-v1``): ``torch.save`` of a dict ``{"format":
-"shipcolav-qnet-v1", "state_dict": QNetwork state dict, "config": DQNConfig as a dict,
-"config_hash": str}``; loaded by ``shipcolav.transfer.load_checkpoint``.
+``model.pt`` is written and read by ``shipcolav.checkpoint`` (through ``atomic_write_bytes``);
+this module knows only its name, and its sha256 in result.json.
 
 Every file is written to ``name.tmp`` in the same directory, flushed, fsynced and renamed over
 ``name`` (``os.replace`` is atomic on POSIX), so a crash never leaves a half-written file under its
@@ -54,7 +53,6 @@ from typing import Any
 
 import numpy as np
 
-CHECKPOINT_FORMAT = "shipcolav-qnet-v1"
 CURVE_FILE = "curve.csv"
 MODEL_FILE = "model.pt"
 CONFIG_FILE = "config.json"
@@ -214,25 +212,6 @@ def read_curve(path: str | os.PathLike) -> dict[str, np.ndarray]:
     if not np.array_equal(curve["episode"], np.arange(len(rows))):
         raise IncompleteRunError(f"{path}: episodes are not 0, 1, ... {len(rows) - 1} in order")
     return curve
-
-
-def write_checkpoint(
-    path: str | os.PathLike, state_dict: Mapping[str, Any], config: Mapping[str, Any],
-    config_hash: str,
-) -> None:
-    """Write a Q-network checkpoint in format ``shipcolav-qnet-v1``, atomically."""
-    import torch
-
-    buf = io.BytesIO()
-    checkpoint = {
-        "format": CHECKPOINT_FORMAT,
-        # Plain contiguous tensors: the checkpoint does not depend on the memory format used.
-        "state_dict": {k: v.detach().cpu().contiguous() for k, v in state_dict.items()},
-        "config": dict(config),
-        "config_hash": config_hash,
-    }
-    torch.save(checkpoint, buf)
-    atomic_write_bytes(path, buf.getvalue())
 
 
 # --- Provenance -----------------------------------------------------------------------------------

@@ -1,0 +1,219 @@
+"""The configuration of one training run, and its hash, without the learner (no torch).
+
+``DQNConfig`` holds every setting of a run, each hyperparameter with the source of its value:
+"anchor: SPEC" for the starting points SPEC.md gives (the paper gives none), "our choice" with the
+reason otherwise; the help texts are also the CLI's ``--help`` (after CleanRL's ``Args``).
+``config_hash`` is the run's identity (``shipcolav.identity``): a grid, a figure script or a test
+can name and look up a run from its configuration without importing torch or the learner
+(``shipcolav.dqn``), which trains it.
+
+This is the run's configuration, not the paper's: the paper's constants live in
+``shipcolav.config``, the simulator's hashed modules, which this module leaves untouched.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+import shipcolav
+from shipcolav import identity, readings
+from shipcolav.architecture import BASELINE_LEVEL, METHODS, TRANSFER_LEVELS
+
+PRECISIONS = ("fp32", "bf16")
+"""``DQNConfig.precision``: fp32, the reference's numerics, or bf16 on the CPU's matrix units."""
+
+
+def _f(default: Any, help: str, choices: tuple[str, ...] | None = None) -> Any:
+    """A dataclass field whose help text (its source and reason) also serves as ``--help``;
+    ``choices``, for a text field, the values it takes (the CLI offers exactly those)."""
+    metadata: dict[str, Any] = {"help": help}
+    if choices is not None:
+        metadata["choices"] = choices
+    return field(default=default, metadata=metadata)
+
+
+def check_method_level(method: str, level: str | None, checkpoint_path: object = None) -> str:
+    """Validate a (method, level) pair and return the level's canonical name.
+
+    Args:
+        method: one of ``METHODS``.
+        level: a key of ``TRANSFER_LEVELS``, or None / "0" for the baseline.
+        checkpoint_path: the base checkpoint; required by the transfer methods, refused by the
+            baseline.
+
+    Returns:
+        "0" for the baseline, else ``level``.
+
+    Raises:
+        ValueError: naming the offending value.
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; expected one of {METHODS}")
+    if method == "baseline":
+        if level not in (None, BASELINE_LEVEL):
+            raise ValueError(
+                f"the baseline transfers no layers: level must be {BASELINE_LEVEL!r} or None, "
+                f"got {level!r}"
+            )
+        if checkpoint_path is not None:
+            raise ValueError(
+                f"the baseline starts from random weights; got checkpoint {checkpoint_path}"
+            )
+        return BASELINE_LEVEL
+    if level not in TRANSFER_LEVELS:
+        raise ValueError(
+            f"unknown transfer level {level!r} for {method}; expected one of "
+            f"{tuple(TRANSFER_LEVELS)}"
+        )
+    if method == "feature_extraction" and level == "4+2fc":
+        raise ValueError(
+            "feature_extraction with level '4+2fc' would freeze every layer, leaving nothing to "
+            "train (paper §5 uses '4 conv + 2 fc' with finetuning only)"
+        )
+    if checkpoint_path is None:
+        raise ValueError(f"{method} needs a base checkpoint to transfer from")
+    return level
+
+
+
+@dataclass(frozen=True)
+class DQNConfig:
+    """Every setting of one training run. Field help texts say where each value comes from."""
+
+    # --- What is trained -------------------------------------------------------------------------
+    case: str = _f("base", "encounter to train in: base, case1 ... case4 (§4.1, Fig. 4)")
+    method: str = _f(
+        "baseline", "baseline (random init), finetune or feature_extraction (§3.3, Fig. 3)"
+    )
+    level: str = _f(
+        "0", "transfer level: 1, 2, 3, 4 (conv layers) or 4+2fc (whole network); 0 = baseline"
+    )
+    seed: int = _f(0, "seeds the initialisation, exploration and replay sampling (§5: 10 seeds)")
+    episodes: int = _f(
+        400,
+        "our choice: episodes per run (the paper profile's value): the base case learns within "
+        "them (data/base_learning.md); decisions per run and run times are in the runs' "
+        "result.json and REPORT.md's Compute line",
+    )
+    checkpoint: str | None = _f(
+        None, "base network model.pt to transfer from (transfer methods only); a path, so it is "
+        "left out of the configuration hash: base_config_hash identifies it",
+    )
+    base_config_hash: str | None = _f(
+        None, "configuration hash the base checkpoint must carry; None: the hash its own stored "
+        "configuration gives under the current code (refuses a stale base)",
+    )
+    reading: str = _f(
+        readings.REFERENCE, "the reading of the paper this run belongs to (shipcolav.readings): "
+        "reference (the frozen configuration) or a named set of changes to it; its DQN changes "
+        "must be set in the other fields, its simulator changes reach the environment",
+    )
+
+    # --- DQN (anchors: SPEC "DQN"; the paper gives no hyperparameters) ----------------------------
+    learning_rate: float = _f(1e-4, "anchor: SPEC (Adam learning rate)")
+    batch_size: int = _f(32, "anchor: SPEC (minibatch of transitions per gradient step)")
+    gamma: float = _f(
+        0.99, "anchor: SPEC (discount per decision; horizon ~100 decisions > an episode, so the "
+        "terminal +-1000 reaches the first decision)",
+    )
+    huber_delta: float = _f(
+        1.0, "anchor: SPEC (Huber loss); delta 1 = smooth L1, applied to reward-scaled targets"
+    )
+    reward_scale: float = _f(
+        0.01, "our choice: TD targets use reward * 0.01, since returns reach +-1000 and Huber/Adam "
+        "at lr 1e-4 expect O(1) targets; logged rewards stay unscaled",
+    )
+    buffer_size: int = _f(
+        10_000, "our choice: replay capacity in transitions, meant to hold a whole run; no "
+        "reference run fills it (readings.SCHEDULE_LONGEST_RUN, checked by test_readings; "
+        "bytes per transition: shipcolav.replay)",
+    )
+    learning_starts: int = _f(
+        300, "our choice: decisions of (mostly random) experience before the first gradient "
+        "step, meant as about 10 episodes; the reference runs' episodes are shorter than "
+        "assumed (the schedule reading re-derives it from readings.SCHEDULE_DECISIONS_PER_EPISODE)",
+    )
+    train_frequency: int = _f(
+        1, "our choice: one gradient step per decision; a decision is a whole manoeuvre (§3.2.2), "
+        "not an Atari frame",
+    )
+    target_sync: int = _f(
+        250, "our choice: hard copy of the Q-network to the target network every target_sync "
+        "decisions, meant as about 10 episodes (see learning_starts and the schedule reading)",
+    )
+    epsilon_start: float = _f(1.0, "anchor: SPEC (exploration rate of the first episode)")
+    epsilon_end: float = _f(0.05, "anchor: SPEC (exploration rate after the decay)")
+    exploration_fraction: float = _f(
+        0.5, "our choice: epsilon falls linearly over this fraction of the episodes, then stays; "
+        "constant within an episode, a schedule in episodes as Figs. 7-8's x axis",
+    )
+    max_grad_norm: float = _f(
+        10.0, "our choice: gradient-norm clip (Stable-Baselines3's DQN value)"
+    )
+    fused_adam: bool = _f(
+        True, "our choice: fused Adam where torch offers it on CPU (same maths, ~2 ms less per "
+        "step), plain Adam otherwise",
+    )
+    torch_threads: int = _f(
+        1, "anchor: SPEC (one run per core, one thread each: 1.5x the throughput of 2 threads)"
+    )
+    precision: str = _f(
+        "fp32", "our choice: arithmetic of the training step and the greedy action. fp32: the "
+        "reference's numerics. bf16: the conv trunk's weights and activations in bf16 on the "
+        "CPU's AMX / AVX512-BF16 units, with fp32 master weights, gradient norm, Adam state and "
+        "dueling head (network.Bf16Weights); ~3x cheaper per step, shown equivalent on the base "
+        "case (data/bf16_base.md); needs a CPU with bf16 instructions",
+        choices=PRECISIONS,
+    )
+
+    def __post_init__(self) -> None:
+        if self.case not in shipcolav.CASE_NAMES:
+            raise ValueError(f"unknown case {self.case!r}; expected one of {shipcolav.CASE_NAMES}")
+        reading = readings.get_reading(self.reading)  # a ValueError naming the known ones
+        for name, value in (reading.dqn.items() if reading is not None else ()):
+            if getattr(self, name) != value:
+                raise ValueError(f"reading {self.reading!r} sets {name} = {value!r}, the "
+                                 f"configuration has {getattr(self, name)!r}")
+        level = check_method_level(self.method, self.level, self.checkpoint)
+        object.__setattr__(self, "level", level)
+        for name in ("episodes", "batch_size", "buffer_size", "train_frequency", "target_sync",
+                     "torch_threads"):
+            if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
+                raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)!r}")
+        if not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if self.learning_starts < 0:
+            raise ValueError(f"learning_starts must be >= 0, got {self.learning_starts!r}")
+        for name in ("gamma", "epsilon_start", "epsilon_end", "exploration_fraction"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must lie in [0, 1], got {getattr(self, name)!r}")
+        for name in ("learning_rate", "huber_delta", "reward_scale", "max_grad_norm"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"unknown precision {self.precision!r}; expected one of {PRECISIONS}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """All fields as a JSON-ready dict, less the fields added after the reference runs
+        (``identity.HASH_OMITTED_AT``) while they hold the reference's value: a reference run's
+        config.json and model.pt stay byte for byte what they were (``from_dict`` restores the
+        default)."""
+        return {k: v for k, v in dataclasses.asdict(self).items()
+                if not (k in identity.HASH_OMITTED_AT and v == identity.HASH_OMITTED_AT[k])}
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> DQNConfig:
+        """The inverse of ``to_dict``; refuses unknown fields by name."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - names)
+        if unknown:
+            raise ValueError(f"unknown DQNConfig fields {unknown}")
+        return cls(**values)
+
+
+def config_hash(cfg: DQNConfig) -> str:
+    """The run identity of ``cfg``: ``identity.config_hash`` of its fields and of every simulator
+    constant (seed and checkpoint path left out), so changing either changes the hash."""
+    return identity.config_hash(cfg.to_dict())
