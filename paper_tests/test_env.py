@@ -318,3 +318,66 @@ def test_random_episodes_always_end(case: str) -> None:
         else:
             assert info["outcome"] in ("goal", "collision", "off_chart")
         env.close()
+
+
+# --- Snapshots: preview and copies share no state ------------------------------------------------
+def _attributes(env: ShipEnv) -> dict[str, object]:
+    """Every attribute of ``env`` as a comparable value: the object itself (by identity) and its
+    repr, the Gymnasium generator by its state."""
+    out: dict[str, object] = {}
+    for name, value in vars(env).items():
+        if isinstance(value, np.random.Generator):
+            out[name] = (id(value), repr(value.bit_generator.state))
+        else:
+            out[name] = (id(value), repr(value))
+    return out
+
+
+@pytest.mark.parametrize("case", CASE_NAMES)
+def test_preview_leaves_every_attribute_as_it_was(case: str) -> None:
+    env = ShipEnv(case, render_mode="rgb_array")
+    env.reset(seed=0)
+    env.render()  # a window renderer too, which a preview must neither share nor replace
+    env.step(config.KEEP_COURSE_ACTION)
+    before = _attributes(env)
+    for action in range(len(ACTIONS)):
+        _, outcome, after = env.preview(action)
+        assert _attributes(env) == before, action
+        assert after.own is not env.own and after.targets is not env.targets
+        assert after._latched is not env._latched
+        assert after._obs_renderer is None and after._window_renderer is None
+        if outcome is None:
+            after.step(config.KEEP_COURSE_ACTION)  # stepping the preview moves it, not env
+            assert _attributes(env) == before, action
+    env.close()
+
+
+def test_an_attribute_added_later_is_copied_not_shared() -> None:
+    """The snapshot copies every attribute it is not told is fixed, so a list added to the
+    environment later is not shared by a preview, a snapshot or a copy."""
+    env = ShipEnv("case1")
+    env.reset(seed=0)
+    env.later_added = [1]
+    _, _, after = env.preview(config.KEEP_COURSE_ACTION)
+    after.later_added.append(2)
+    state = env.snapshot()
+    state["later_added"].append(3)
+    import copy
+
+    copy.copy(env).later_added.append(4)
+    copy.deepcopy(env).later_added.append(5)
+    assert env.later_added == [1]
+
+
+def test_restore_returns_to_the_snapshot_again_and_again() -> None:
+    env = ShipEnv("case2")
+    env.reset(seed=0)
+    env.step(config.KEEP_COURSE_ACTION)
+    state = env.snapshot()
+    first = env.step(6)
+    for _ in range(2):
+        env.restore(state)
+        again = env.step(6)
+        assert np.array_equal(again[0], first[0]) and again[1:4] == first[1:4]
+        assert again[4] == first[4]
+    env.close()

@@ -30,7 +30,6 @@ the latched encounter and the zone at the end of the action); with ``record_trac
 from __future__ import annotations
 
 import copy
-import dataclasses
 import math
 from typing import Any
 
@@ -262,13 +261,50 @@ class ShipEnv(gym.Env):
 
     def preview(self, action: int) -> tuple[float, str | None, ShipEnv]:
         """What ``action`` would do, without changing this environment: (r_a, outcome, the
-        environment after it). Used by the scripted policies' look-ahead; nothing is drawn."""
-        clone = copy.copy(self)
-        clone.own = dataclasses.replace(self.own)
-        clone._latched = list(self._latched)
-        clone._obs_renderer = clone._window_renderer = clone._screen = None
+        environment after it). Used by the scripted policies' look-ahead; nothing is drawn. The
+        look-ahead runs on a copy (``__deepcopy__``) that shares no state with this one."""
+        clone = copy.deepcopy(self)
         terms, _, _ = clone._advance(int(action))
         return sum(terms.values()), clone.outcome, clone
+
+    # -- snapshots ---------------------------------------------------------------------------------
+    _fixed_attributes = frozenset({
+        "case", "reading", "render_mode", "observation_space", "action_space",
+        "_route_head_on", "_head_on_half_sector",
+    })
+    """Attributes set at construction that the environment never changes in place (nor draws
+    from: the spaces' own ``sample`` generators are the caller's): a snapshot shares them. Every
+    other attribute (the episode's state, the Gymnasium generator, any attribute added later) is
+    copied, so forgetting to list a new attribute costs time, never a shared state."""
+
+    _renderer_attributes = ("_obs_renderer", "_window_renderer", "_screen")
+    """What the frames are drawn with (pygame surfaces, the window): resources, not state. A
+    snapshot leaves them out; a copy draws with its own, made when first needed."""
+
+    def snapshot(self) -> dict[str, Any]:
+        """This environment's whole state (every attribute but the renderers), copied: stepping
+        the environment afterwards leaves the snapshot as it was; ``restore`` puts it back."""
+        return self._copied({k: v for k, v in vars(self).items()
+                             if k not in self._renderer_attributes})
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """Return to ``state`` (a ``snapshot`` of this environment or of one of its case); the
+        snapshot is copied again, so it can be restored more than once."""
+        vars(self).update(self._copied(state))
+
+    def _copied(self, state: dict[str, Any]) -> dict[str, Any]:
+        memo: dict[int, Any] = {id(v): v for k, v in state.items() if k in self._fixed_attributes}
+        return copy.deepcopy(state, memo)
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> ShipEnv:
+        """A copy in this environment's state that shares none of it (``snapshot``), with no
+        renderer of its own yet; ``copy.copy`` gives the same, never a shallow copy."""
+        clone = type(self).__new__(type(self))
+        vars(clone).update(dict.fromkeys(self._renderer_attributes), **self.snapshot())
+        return clone
+
+    def __copy__(self) -> ShipEnv:
+        return self.__deepcopy__({})
 
     # -- rendering (§4.2, Fig. 5) ------------------------------------------------------------------
     def _draw(self, renderer: Any) -> np.ndarray:
