@@ -73,14 +73,16 @@ COMPLETION_YAW_RATE_DEG_S = _const(
 )
 MIN_ACTION_DURATION = _const(
     "MIN_ACTION_DURATION", 60.0, "s", "our choice",
-    "keep course (0 deg) is complete at once on a steady ship; without a floor a straight run "
-    "would take ~75 decisions. 60 s (900 m) keeps episodes at tens of decisions",
+    "keep course (0 deg) is complete at once on a steady ship; without a floor the 1,482 s "
+    "straight run would take ~75 decisions (one 20 s step each). 60 s (900 m) makes it ~25 "
+    "decisions and caps an episode at TIME_LIMIT / 60 s = 60",
 )
 SIM_DT = _const(
     "SIM_DT", 20.0, "s", "our choice",
     "one simulation (reward) step. Dynamics are integrated exactly (matrix exponential) so the "
-    "step only sets how often Eq. 12 is summed: at 20 s a whole episode (~90 steps) sums to at "
-    "most ~2.5*90 = 225 of R_dev, well below R_goal = 1000 (§4.3: shaping must not dominate); "
+    "step only sets how often Eq. 12 is summed: at 20 s an episode (at most TIME_LIMIT / SIM_DT "
+    "= 180 steps) sums to at most 2.5*180 = 450 of R_dev, below R_goal = 1000 (§4.3: shaping "
+    "must not dominate); "
     "collision and goal are also checked at each of the integrator's sub-steps "
     "(dynamics.SUBSTEPS per step)",
 )
@@ -146,7 +148,7 @@ IMAZU_DISTANCE = _const(
 )
 GOAL_RADIUS = _const(
     "GOAL_RADIUS", 1.0 * 1852.0, "m", "our choice",
-    "waypoint acceptance radius. One 25 deg action lasts ~500 s (7 km) under Eq. 11, so a ship "
+    "waypoint acceptance radius. One 25 deg action lasts ~500 s (7.5 km) under Eq. 11, so a ship "
     "that avoided correctly can re-aim only coarsely; 0.5 nm made correct scripted avoidance miss",
 )
 TIME_LIMIT = _const(

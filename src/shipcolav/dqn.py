@@ -63,8 +63,8 @@ def prepare_network(q_network: nn.Module, precision: str) -> nn.Module:
     """Lay out the fp32 master weights for ``precision`` (in place; returns ``q_network``).
 
     fp32 keeps the network's channels-last layout (its convolutions read it). In bf16 the masters
-    feed no convolution (``network.Bf16Weights`` does), only Adam, whose fused kernel takes about
-    half the time on dense NCHW tensors (benchmarks/bf16.py). model.pt is contiguous either way
+    feed no convolution (``network.Bf16Weights`` does), only Adam, whose fused kernel is faster on
+    dense NCHW tensors (benchmarks/bf16.py measures it). model.pt is contiguous either way
     (``checkpoint.write_checkpoint``).
     """
     if precision == "bf16":

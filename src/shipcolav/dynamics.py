@@ -12,8 +12,8 @@ u1 = k e for |e| <= phi1 and u1 = k (e + sign(e) phi2) above. With this sign the
 Integration is exact, not numerical: in each regime of Eq. 11 the pair (x1, e + offset) obeys the
 linear system z' = A z, A = [[-1/T, K k/T], [-1, 0]], whose matrix exponential has a closed form.
 A regime switch inside a step is located by bisection on that closed form. Positions integrate
-``cos``/``sin`` of the exact heading with Simpson's rule on 5 s sub-steps (error far below a
-millimetre per action). The reference check against scipy's solve_ivp is in paper_tests.
+``cos``/``sin`` of the exact heading with Simpson's rule on pieces of at most ``MAX_PIECE`` (error
+far below a millimetre per action). The reference check against scipy's solve_ivp is in paper_tests.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ PHI2 = math.radians(config.PHI2_DEG)
 COMPLETION_HEADING = math.radians(config.COMPLETION_HEADING_DEG)
 COMPLETION_YAW_RATE = math.radians(config.COMPLETION_YAW_RATE_DEG_S)
 MAX_PIECE = 5.0  # s: longest span Steering.advance integrates before looking for a regime switch
-SUBSTEPS = 4  # sub-steps per SIM_DT (5 s each): collision and goal are checked at each of them
+SUBSTEPS = 4  # sub-steps per SIM_DT: collision and goal are checked at the end of each
 
 
 def _check_finite(**values: float) -> None:

@@ -16,7 +16,8 @@ term's sum, and they add up to r_a.
 **Episode end.** terminated: the waypoint is within GOAL_RADIUS ("goal", +1000), a target ship is
 inside the own ship's minimal domain ("collision", -1000), or the own ship leaves the chart
 ("off_chart", no terminal reward). truncated: TIME_LIMIT of simulated time ("timeout"). Goal and
-collision are checked every 5 s of simulated time (each sub-step); collision wins a tie.
+collision are checked every SIM_DT / SUBSTEPS of simulated time (each sub-step); collision wins a
+tie.
 
 **Start state.** Fixed by the case (``shipcolav.scenarios``): the environment is deterministic, so
 ``reset(seed=...)`` reproduces the episode exactly; all exploration noise belongs to the agent.

@@ -175,7 +175,7 @@ def behaviour_fingerprint(reading: str = readings.REFERENCE,
     Episodes: ``keep_course``, ``turn_right`` / ``turn_left`` (25 deg to starboard / port first,
     then the look-ahead of ``scripted.FirstTurnThenLookahead``) and ``random_{s}`` (uniform random
     actions from ``numpy.random.default_rng(s)``), in the simulator of ``reading``, for ``cases``
-    (None: all five). About 10 s for all five cases.
+    (None: all five).
     """
     import numpy as np
 

@@ -178,7 +178,7 @@ class Bf16Weights:
     * conv4 (7x7 on a 7x7 map: one output position) is the matrix product it is, which oneDNN runs
       without reordering its 627,200 weights first (the reorder alone costs more than the product
       at batch 1);
-    * the dueling head (1,608 weights, 0.1 % of the work) stays in fp32 on the master weights
+    * the dueling head (1,608 weights, a tiny share of the work) stays in fp32 on the master weights
       themselves, so Q-values, TD errors and the greedy argmax are not rounded to bf16's 8 bits
       (two actions' Q-values a rounding step apart would otherwise tie, and argmax would break
       every tie towards action 0).

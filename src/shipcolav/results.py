@@ -316,8 +316,8 @@ def load_run(directory: str | os.PathLike) -> Run:
     if not (directory / CURVE_FILE).is_file():
         raise IncompleteRunError(f"{directory}: {CURVE_FILE} is missing")
     # model.pt is optional for reading: only data/base/model.pt is committed (all 410 networks
-    # would be 1.1 GB); greedy.json keeps each final policy's behaviour. A model.pt that is
-    # present must be the one result.json names.
+    # would be 1.2 GB, checked by test_comments); greedy.json keeps each final policy's
+    # behaviour. A model.pt that is present must be the one result.json names.
     model = directory / MODEL_FILE
     recorded = result.get("model_sha256")
     if model.is_file() and recorded is not None and file_sha256(model) != recorded:

@@ -115,15 +115,16 @@ class DQNConfig:
     learning_rate: float = _f(1e-4, "anchor: SPEC (Adam learning rate)")
     batch_size: int = _f(32, "anchor: SPEC (minibatch of transitions per gradient step)")
     gamma: float = _f(
-        0.99, "anchor: SPEC (discount per decision; horizon ~100 decisions > an episode, so the "
-        "terminal +-1000 reaches the first decision)",
+        0.99, "anchor: SPEC (discount per decision; its horizon 1 / (1 - gamma) decisions is "
+        "longer than any episode, so the terminal reward reaches the first decision)",
     )
     huber_delta: float = _f(
         1.0, "anchor: SPEC (Huber loss); delta 1 = smooth L1, applied to reward-scaled targets"
     )
     reward_scale: float = _f(
-        0.01, "our choice: TD targets use reward * 0.01, since returns reach +-1000 and Huber/Adam "
-        "at lr 1e-4 expect O(1) targets; logged rewards stay unscaled",
+        0.01, "our choice: TD targets use reward * reward_scale, since returns reach the terminal "
+        "+-R_GOAL and Huber/Adam at this learning rate expect O(1) targets; logged rewards stay "
+        "unscaled",
     )
     buffer_size: int = _f(
         10_000, "our choice: replay capacity in transitions, meant to hold a whole run; no "
@@ -132,8 +133,9 @@ class DQNConfig:
     )
     learning_starts: int = _f(
         300, "our choice: decisions of (mostly random) experience before the first gradient "
-        "step, meant as about 10 episodes; the reference runs' episodes are shorter than "
-        "assumed (the schedule reading re-derives it from readings.SCHEDULE_DECISIONS_PER_EPISODE)",
+        "step, meant to span a few episodes; the reference runs' episodes turned out shorter than "
+        "assumed, so it spans many more (their measured length: "
+        "readings.SCHEDULE_DECISIONS_PER_EPISODE; the schedule reading re-derives it from that)",
     )
     train_frequency: int = _f(
         1, "our choice: one gradient step per decision; a decision is a whole manoeuvre (§3.2.2), "
@@ -141,7 +143,8 @@ class DQNConfig:
     )
     target_sync: int = _f(
         250, "our choice: hard copy of the Q-network to the target network every target_sync "
-        "decisions, meant as about 10 episodes (see learning_starts and the schedule reading)",
+        "decisions, meant as a span of episodes like learning_starts and longer in the same way "
+        "(the schedule reading re-derives both)",
     )
     epsilon_start: float = _f(1.0, "anchor: SPEC (exploration rate of the first episode)")
     epsilon_end: float = _f(0.05, "anchor: SPEC (exploration rate after the decay)")
@@ -153,7 +156,7 @@ class DQNConfig:
         10.0, "our choice: gradient-norm clip (Stable-Baselines3's DQN value)"
     )
     fused_adam: bool = _f(
-        True, "our choice: fused Adam where torch offers it on CPU (same maths, ~2 ms less per "
+        True, "our choice: fused Adam where torch offers it on CPU (same maths, less time per "
         "step), plain Adam otherwise",
     )
     torch_threads: int = _f(
@@ -163,8 +166,8 @@ class DQNConfig:
         "fp32", "our choice: arithmetic of the training step and the greedy action. fp32: the "
         "reference's numerics. bf16: the conv trunk's weights and activations in bf16 on the "
         "CPU's AMX / AVX512-BF16 units, with fp32 master weights, gradient norm, Adam state and "
-        "dueling head (network.Bf16Weights); ~3x cheaper per step, shown equivalent on the base "
-        "case (data/bf16_base.md); needs a CPU with bf16 instructions",
+        "dueling head (network.Bf16Weights); cheaper per step (benchmarks/bf16.py), shown "
+        "equivalent on the base case (data/bf16_base.md); needs a CPU with bf16 instructions",
         choices=PRECISIONS,
     )
 

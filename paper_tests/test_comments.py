@@ -1,0 +1,118 @@
+"""Numbers that comments and notes state, recomputed, so a changed value cannot leave them stale.
+
+Each test names the comment it checks (module and constant or function). A number in a comment or
+docstring is either derived where it is used (``SIM_DT / SUBSTEPS``) or checked here or by the
+test of the thing it describes; anything measured (timings, speed-ups) names its benchmark
+instead of quoting a number.
+"""
+
+from __future__ import annotations
+
+import math
+
+from shipcolav import config, dynamics, paths
+from shipcolav.run_config import DQNConfig
+
+STRAIGHT_RUN_S = 2 * config.IMAZU_DISTANCE / config.SPEED
+"""The straight run from the start to the waypoint (the notes' "1,482 s straight run")."""
+
+VIEW_SIDE = 2 * config.VIEW_HALF_WIDTH
+"""The window's side in metres."""
+
+
+def test_straight_run_and_episode_length_notes():
+    # TIME_LIMIT: "about 2.4x the 1,482 s straight run"
+    assert round(STRAIGHT_RUN_S) == 1482
+    assert round(config.TIME_LIMIT / STRAIGHT_RUN_S, 1) == 2.4
+    # MIN_ACTION_DURATION: "without a floor the 1,482 s straight run would take ~75 decisions
+    # (one 20 s step each). 60 s (900 m) makes it ~25 decisions and caps an episode at
+    # TIME_LIMIT / 60 s = 60"
+    assert config.SIM_DT == 20.0 and math.ceil(STRAIGHT_RUN_S / config.SIM_DT) == 75
+    assert config.MIN_ACTION_DURATION * config.SPEED == 900.0
+    assert math.ceil(STRAIGHT_RUN_S / config.MIN_ACTION_DURATION) == 25
+    assert config.TIME_LIMIT / config.MIN_ACTION_DURATION == 60
+
+
+def test_shaping_stays_below_the_terminal_reward():
+    # SIM_DT: "an episode (at most TIME_LIMIT / SIM_DT = 180 steps) sums to at most 2.5*180 =
+    # 450 of R_dev, below R_goal = 1000"
+    steps = config.TIME_LIMIT / config.SIM_DT
+    assert steps == 180 and config.K2_DEV == 2.5
+    assert config.K2_DEV * steps == 450 < config.R_GOAL == 1000
+    # DIST_UNIT: "a whole 12 nm run sums to 0.5*222 = 111 ... R_dev (2.5 per step)"
+    assert 2 * config.IMAZU_DISTANCE == 12 * config.NM
+    assert int(2 * config.IMAZU_DISTANCE / config.DIST_UNIT) == 222
+    assert config.K1_DIST * 222 == 111
+
+
+def test_rudder_and_action_notes():
+    # RUDDER_GAIN: "keeps the rudder under 0.3*(25+70) = 28.5 deg (inside a usual 35 deg limit)"
+    largest = max(abs(a) for a in config.ACTIONS_DEG)
+    rudder = config.RUDDER_GAIN * (largest + config.PHI2_DEG)
+    assert (config.RUDDER_GAIN, largest, config.PHI2_DEG) == (0.3, 25.0, 70.0)
+    assert math.isclose(rudder, 28.5) and rudder < 35.0
+    # GOAL_RADIUS: "One 25 deg action lasts ~500 s (7.5 km) under Eq. 11"
+    from shipcolav.env import ShipEnv
+
+    env = ShipEnv("base")
+    env.reset(seed=0)
+    env.step(len(config.ACTIONS_DEG) - 1)
+    assert round(env.time, -2) == 500
+    assert round(env.time * config.SPEED, -2) == 7500
+    env.close()
+
+
+def test_sub_steps_and_integration_pieces():
+    # dynamics: Simpson's rule on pieces of at most MAX_PIECE; a sub-step is one such piece
+    assert config.SIM_DT / dynamics.SUBSTEPS <= dynamics.MAX_PIECE
+
+
+def test_drawing_notes():
+    px84, px600 = config.OBS_SIZE / VIEW_SIDE, config.WINDOW_SIZE / VIEW_SIDE  # px per metre
+    assert (config.OBS_SIZE, config.WINDOW_SIZE) == (84, 600)
+    # VIEW_HALF_WIDTH: "the 5 nm circle R plus a 0.5 nm margin"
+    assert config.VIEW_HALF_WIDTH == config.COLREG_R + 0.5 * config.NM
+    # MIN_SHIP_LENGTH_PX: "a 300 m ship spans ~1.2 px at 84"
+    assert round(config.SHIP_LENGTH * px84, 1) == 1.2
+    # MIN_BUMPER_WIDTH_PX: "the true 480 m is 1.98 px"
+    assert config.BUMPER_WIDTH == 480.0 and round(config.BUMPER_WIDTH * px84, 2) == 1.98
+    # WAYPOINT_MARKER_RADIUS: "4 px at 600"
+    assert round(config.WAYPOINT_MARKER_RADIUS * px600) == 4
+    # SHIP_BEAM_FRACTION: "a real L/6 hull is 1.5 px at 600"
+    assert round(config.SHIP_LENGTH / 6 * px600, 1) == 1.5
+    # LINE_WIDTH_DIVISOR: "max(1, size // 250): 1 px at 84, 2 px at 600"
+    assert max(1, 84 // config.LINE_WIDTH_DIVISOR) == 1
+    assert max(1, 600 // config.LINE_WIDTH_DIVISOR) == 2
+    # Ship domain and bumper in ship lengths (§4.2): 4L, 1.6L, 6.4L, 1.6L; R = 5 nm, r = 2 nm
+    length = config.SHIP_LENGTH
+    assert (config.DOMAIN_HALF_MAJOR, config.DOMAIN_HALF_MINOR) == (4 * length, 1.6 * length)
+    assert (config.BUMPER_LENGTH, config.BUMPER_WIDTH) == (6.4 * length, 1.6 * length)
+    assert (config.COLREG_R, config.COLREG_r) == (5 * config.NM, 2 * config.NM)
+
+
+def test_network_notes():
+    # network: "the dueling head (1,608 weights, 0.1 % of the work)"; "a second 2.7 MB pass at
+    # batch 32"; "conv4 ... its 627,200 weights"
+    from shipcolav.network import QNetwork
+
+    net = QNetwork()
+    head = sum(p.numel() for n, p in net.named_parameters() if n.startswith("fc_"))
+    assert head == 1608
+    assert net.conv_trunk.conv4.weight.numel() == 627_200
+    assert round(32 * 3 * 84 * 84 * 4 / 1e6, 1) == 2.7
+
+
+def test_results_notes():
+    # results.load_run: "all 410 networks would be 1.2 GB" (model.pt is not committed)
+    runs = sorted(paths.PAPER_DATA.glob("runs/*/*/layers=*/seed=*/result.json"))
+    assert len(runs) == 410
+    size = (paths.PAPER_DATA / "base" / "model.pt").stat().st_size
+    assert round(len(runs) * size / 1e9, 1) == 1.2
+
+
+def test_dqn_help_texts():
+    cfg = DQNConfig()
+    # gamma: "its horizon 1 / (1 - gamma) decisions is longer than any episode"
+    assert 1 / (1 - cfg.gamma) > config.TIME_LIMIT / config.MIN_ACTION_DURATION
+    # reward_scale: "returns reach the terminal +-R_GOAL and Huber/Adam ... expect O(1) targets"
+    assert cfg.reward_scale * config.R_GOAL <= 10 * cfg.huber_delta
