@@ -289,8 +289,8 @@ class ShipEnv(gym.Env):
                              if k not in self._renderer_attributes})
 
     def restore(self, state: dict[str, Any]) -> None:
-        """Return to ``state`` (a ``snapshot`` of this environment or of one of its case); the
-        snapshot is copied again, so it can be restored more than once."""
+        """Return to ``state``, a ``snapshot`` of this environment; the snapshot is copied again,
+        so it can be restored more than once. The renderers stay (the next frame is drawn anew)."""
         vars(self).update(self._copied(state))
 
     def _copied(self, state: dict[str, Any]) -> dict[str, Any]:
@@ -301,6 +301,7 @@ class ShipEnv(gym.Env):
         """A copy in this environment's state that shares none of it (``snapshot``), with no
         renderer of its own yet; ``copy.copy`` gives the same, never a shallow copy."""
         clone = type(self).__new__(type(self))
+        memo[id(self)] = clone
         vars(clone).update(dict.fromkeys(self._renderer_attributes), **self.snapshot())
         return clone
 
