@@ -17,27 +17,28 @@ from shipcolav.study import StudyDataError
 
 
 def test_configurations_mirror_the_network_the_transfer_and_the_grid():
-    from shipcolav import architecture, cases, grid, network, transfer
+    from shipcolav import architecture, cases, grid, network, run_config
 
     assert architecture.LAYERS == network.LAYERS
     assert architecture.TRANSFER_LEVELS == network.TRANSFER_LEVELS
-    assert architecture.METHODS == transfer.METHODS
+    assert architecture.METHODS == run_config.METHODS
     assert architecture.CONFIGURATIONS == grid.CONFIGURATIONS
     assert cases.TARGET_CASES == grid.TARGET_CASES
     for method, level in architecture.CONFIGURATIONS:
         checkpoint = None if method == "baseline" else "base.pt"
-        assert transfer.check_method_level(method, level, checkpoint) == level
+        assert run_config.check_method_level(method, level, checkpoint) == level
 
 
 def test_layer_roles_are_what_build_network_copies_and_freezes(tmp_path):
     """Fig. 3 is drawn from ``layer_roles``: it must say what the training code does."""
     import torch
 
-    from shipcolav import network, results, transfer
+    from shipcolav import network, transfer
+    from shipcolav.checkpoint import write_checkpoint
 
     base = transfer.build_network("baseline", None, None, None, seed=1)
     path = tmp_path / "model.pt"
-    results.write_checkpoint(path, base.state_dict(), {"case": "base"}, "h")
+    write_checkpoint(path, base.state_dict(), {"case": "base"}, "h")
     for method, level in architecture.CONFIGURATIONS:
         net = transfer.build_network(method, level, None if method == "baseline" else path,
                                      None, seed=2)

@@ -22,9 +22,9 @@ import numpy as np
 import torch
 
 from shipcolav import results
+from shipcolav.checkpoint import load_checkpoint
 from shipcolav.network import QNetwork
 from shipcolav.rollout import Episode, Policy
-from shipcolav.transfer import load_checkpoint
 
 
 def load_q_network(model_path: str | os.PathLike) -> tuple[QNetwork, dict[str, Any]]:

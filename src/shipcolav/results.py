@@ -5,8 +5,8 @@ Layout: one directory per run, named by what made it, never by time (STYLE.md, 5
     {root}/runs/{case}/{method}/layers={level}/seed={seed}/
         config.json   the full DQNConfig, its hash, shipcolav version, git commit, library versions
         curve.csv     one row per episode (the stable format below)
-        model.pt      the trained Q-network (checkpoint format below); not committed for grid
-                      runs (only data/base/model.pt is), so readers never need it
+        model.pt      the trained Q-network (format: ``shipcolav.checkpoint``); not committed
+                      for grid runs (only data/base/model.pt is), so readers never need it
         result.json   summary; written LAST: its presence marks the run complete
         greedy.json   the final network's greedy episode (the format below), written by the grid
                       after the run; derived from model.pt, so it is not part of completeness
@@ -41,9 +41,8 @@ deterministic, so one episode is the policy's whole behaviour; Fig. 4), as a JSO
 
 written by ``write_greedy`` and read by ``read_greedy`` (a :class:`Greedy`) only.
 
-``model.pt`` (format ``shipcolav-qnet-v1``): ``torch.save`` of a dict ``{"format":
-"shipcolav-qnet-v1", "state_dict": QNetwork state dict, "config": DQNConfig as a dict,
-"config_hash": str}``; loaded by ``shipcolav.transfer.load_checkpoint``.
+``model.pt`` is written and read by ``shipcolav.checkpoint`` (through ``atomic_write_bytes``);
+this module knows only its name, and its sha256 in result.json.
 
 Every file is written to ``name.tmp`` in the same directory, flushed, fsynced and renamed over
 ``name`` (``os.replace`` is atomic on POSIX), so a crash never leaves a half-written file under its
@@ -70,7 +69,6 @@ from typing import Any
 
 import numpy as np
 
-CHECKPOINT_FORMAT = "shipcolav-qnet-v1"
 CURVE_FILE = "curve.csv"
 MODEL_FILE = "model.pt"
 CONFIG_FILE = "config.json"
@@ -242,25 +240,6 @@ def read_curve(path: str | os.PathLike) -> dict[str, np.ndarray]:
     return curve
 
 
-def write_checkpoint(
-    path: str | os.PathLike, state_dict: Mapping[str, Any], config: Mapping[str, Any],
-    config_hash: str,
-) -> None:
-    """Write a Q-network checkpoint in format ``shipcolav-qnet-v1``, atomically."""
-    import torch
-
-    buf = io.BytesIO()
-    checkpoint = {
-        "format": CHECKPOINT_FORMAT,
-        # Plain contiguous tensors: the checkpoint does not depend on the memory format used.
-        "state_dict": {k: v.detach().cpu().contiguous() for k, v in state_dict.items()},
-        "config": dict(config),
-        "config_hash": config_hash,
-    }
-    torch.save(checkpoint, buf)
-    atomic_write_bytes(path, buf.getvalue())
-
-
 # --- The greedy episode (greedy.json) -------------------------------------------------------------
 
 GREEDY_KEYS = ("outcome", "return", "decisions", "sim_steps", "own_path", "target_paths")
@@ -415,8 +394,8 @@ def load_run(directory: str | os.PathLike) -> Run:
     if not (directory / CURVE_FILE).is_file():
         raise IncompleteRunError(f"{directory}: {CURVE_FILE} is missing")
     # model.pt is optional for reading: only data/base/model.pt is committed (all 410 networks
-    # would be 1.1 GB); greedy.json keeps each final policy's behaviour. A model.pt that is
-    # present must be the one result.json names.
+    # would be 1.2 GB, checked by test_comments); greedy.json keeps each final policy's
+    # behaviour. A model.pt that is present must be the one result.json names.
     model = directory / MODEL_FILE
     recorded = result.get("model_sha256")
     if model.is_file() and recorded is not None and file_sha256(model) != recorded:
