@@ -58,6 +58,8 @@ def test_a_reading_s_runs_are_keyed_by_what_it_changes(monkeypatch) -> None:
     assert config_hash(DQNConfig(reading="head-on")) != reference
     early = DQNConfig(reading="exploit-early", exploration_fraction=0.1)
     assert config_hash(early) != config_hash(dataclasses.replace(early, reading="reference"))
+    template = DQNConfig(reading="template", **readings.READINGS["template"].dqn)
+    assert config_hash(template) != config_hash(dataclasses.replace(template, reading="reference"))
     # Editing a reading after its runs exist makes them stale.
     before = config_hash(DQNConfig(reading="head-on"))
     edited = dataclasses.replace(readings.READINGS["head-on"],
@@ -70,6 +72,20 @@ def test_a_configuration_must_carry_its_reading_s_settings() -> None:
     with pytest.raises(ValueError, match="exploration_fraction"):
         DQNConfig(reading="exploit-early")  # 0.5, the reference's
     assert DQNConfig(reading="exploit-early", exploration_fraction=0.1).reading == "exploit-early"
+
+
+def test_a_reading_reuses_only_the_cases_it_neither_retrains_nor_omits() -> None:
+    assert readings.READINGS["head-on"].reused_cases() == ("case1", "case3", "case4")
+    assert readings.READINGS["exploit-early"].reused_cases() == ()
+    template = readings.READINGS["template"]  # the whole learner: nothing reused, two not run
+    assert (template.cases, template.omitted, template.reused_cases()) == (
+        ("case1", "case4"), ("case2", "case3"), ())
+    assert "omitted" not in template.definition()  # it changes no run
+    with pytest.raises(ValueError, match="omitted cases"):
+        readings.Reading("x", "x", (), cases=("case1",), omitted=("case1",))
+    with pytest.raises(ValueError, match=r"sets episodes, so it cannot reuse the reference's "
+                                         r"\['case2', 'case3', 'case4'\]"):
+        readings.Reading("x", "x", (), dqn={"episodes": 10}, cases=("case1",))
 
 
 def test_the_schedule_reading_s_numbers_are_the_reference_data_s() -> None:

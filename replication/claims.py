@@ -42,7 +42,6 @@ from shipcolav import (
     study,
     study_statistics,
 )
-from shipcolav.cases import TARGET_CASES
 from shipcolav.results import GREEDY_FILE, IncompleteRunError, atomic_write_text, read_greedy
 
 MARKERS = ("<!-- claims: begin (written by replication/claims.py) -->", "<!-- claims: end -->")
@@ -255,8 +254,9 @@ def robustness_section(by_reading: dict[str, study.Study],
     def reused(name: str) -> str:
         if name == "reference":
             return ""
-        kept = [c for c in TARGET_CASES if c not in readings.READINGS[name].cases]
-        return f" ({', '.join(kept)} reused from the reference)" if kept else ""
+        kept, omitted = readings.READINGS[name].reused_cases(), readings.READINGS[name].omitted
+        return "".join([f" ({', '.join(kept)} reused from the reference)" if kept else "",
+                        f" ({', '.join(omitted)} not run)" if omitted else ""])
 
     progress = "; ".join(f"`{name}`: {loaded.n_runs} of {loaded.n_runs_expected} target-case "
                          f"runs{reused(name)}" for name, loaded in by_reading.items())

@@ -32,6 +32,11 @@ TRANSFER_LEVELS: dict[str, tuple[str, ...]] = {
 copied from the base network. §3.3: level n copies "the former n convolution layers closer to the
 input"; "4+2fc" is the whole network (§5)."""
 
+NETWORKS: tuple[str, ...] = ("paper", "template")
+"""``DQNConfig.network``: the network of §4 as the reference builds it (``network.QNetwork``), or
+the Double-Dueling-DQN tutorial's network it matches layer for layer (``network.TemplateQNetwork``,
+the ``template`` reading): the same six layer names, so the transfer levels are the same."""
+
 METHODS: tuple[str, ...] = ("baseline", "finetune", "feature_extraction")
 """Transfer methods of §3.3 and Fig. 3 (and the legend of Figs. 7-8)."""
 

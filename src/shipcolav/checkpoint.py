@@ -7,7 +7,9 @@ atomically (``results.atomic_write_bytes``) with plain contiguous tensors.
 A checkpoint carries the hash of the configuration that trained it; a transfer names the hash it
 expects (``prepare_config`` fills it in), so a base network trained under another simulator or
 configuration is refused rather than silently reused. Reading checks the architecture against
-``shipcolav.network.QNetwork``, hence this module's place: above the network, below the transfer
+the network class its configuration names (``DQNConfig.network``: ``network.network_class``),
+and a caller that names the network it loads into is refused another one (a template checkpoint
+fits only a template network); hence this module's place: above the network, below the transfer
 (``shipcolav.transfer``) and the learner (``shipcolav.dqn``) that read and write it.
 """
 
@@ -23,7 +25,7 @@ from typing import Any
 import torch
 
 from shipcolav import results, run_config
-from shipcolav.network import QNetwork
+from shipcolav.network import network_class
 
 CHECKPOINT_FORMAT = "shipcolav-qnet-v1"
 
@@ -33,7 +35,8 @@ class CheckpointError(ValueError):
 
 
 def load_checkpoint(
-    path: str | os.PathLike, expected_config_hash: str | None = None
+    path: str | os.PathLike, expected_config_hash: str | None = None,
+    network: str | None = None,
 ) -> dict[str, Any]:
     """Read and check a ``shipcolav-qnet-v1`` checkpoint.
 
@@ -41,13 +44,15 @@ def load_checkpoint(
         path: the ``model.pt`` file.
         expected_config_hash: the configuration hash the checkpoint must carry; None skips the
             check.
+        network: the network (``DQNConfig.network``) the caller loads it into; None: any.
 
     Returns:
         The checkpoint dict (``format``, ``state_dict``, ``config``, ``config_hash``).
 
     Raises:
         CheckpointError: the file is missing, truncated or not a shipcolav checkpoint, holds
-            another architecture (names which parameters differ) or another configuration hash.
+            another architecture (names which parameters differ), another network than
+            ``network`` (naming both) or another configuration hash.
     """
     path = Path(path)
     if not path.is_file():
@@ -68,7 +73,13 @@ def load_checkpoint(
     for key in ("state_dict", "config", "config_hash"):
         if key not in checkpoint:
             raise CheckpointError(f"checkpoint {path} lacks {key!r}")
-    _check_architecture(path, checkpoint["state_dict"])
+    stored_network = stored_network_of(checkpoint)
+    if network is not None and stored_network != network:
+        raise CheckpointError(
+            f"checkpoint {path} holds a {stored_network!r} network, which does not load into "
+            f"a {network!r} network (DQNConfig.network)"
+        )
+    _check_architecture(path, checkpoint["state_dict"], stored_network)
     stored = checkpoint["config_hash"]
     if expected_config_hash is not None and stored != expected_config_hash:
         raise CheckpointError(
@@ -79,10 +90,22 @@ def load_checkpoint(
     return checkpoint
 
 
-def _check_architecture(path: Path, state_dict: Any) -> None:
+def stored_network_of(checkpoint: Mapping[str, Any]) -> str:
+    """The network a checkpoint's configuration names; a configuration without the field (every
+    reference run: ``identity.HASH_OMITTED_AT``) holds the paper's."""
+    config = checkpoint.get("config")
+    default = run_config.DQNConfig.network
+    return config.get("network", default) if isinstance(config, Mapping) else default
+
+
+def _check_architecture(path: Path, state_dict: Any, network: str) -> None:
     if not isinstance(state_dict, dict):
         raise CheckpointError(f"checkpoint {path}: state_dict is a {type(state_dict).__name__}")
-    reference = {k: tuple(v.shape) for k, v in QNetwork().state_dict().items()}
+    try:
+        architecture = network_class(network)
+    except ValueError as exc:
+        raise CheckpointError(f"checkpoint {path}: {exc}") from None
+    reference = {k: tuple(v.shape) for k, v in architecture().state_dict().items()}
     stored = {k: tuple(getattr(v, "shape", ())) for k, v in state_dict.items()}
     missing = sorted(reference.keys() - stored.keys())
     unexpected = sorted(stored.keys() - reference.keys())
@@ -98,7 +121,9 @@ def _check_architecture(path: Path, state_dict: Any) -> None:
                 f"shapes {sorted(reshaped)}" if reshaped else "",
             ) if part
         )
-        raise CheckpointError(f"checkpoint {path} holds another architecture: {details}")
+        raise CheckpointError(
+            f"checkpoint {path} holds another architecture than the {network!r} network: "
+            f"{details}")
 
 
 def write_checkpoint(
@@ -123,7 +148,8 @@ def prepare_config(cfg: run_config.DQNConfig) -> run_config.DQNConfig:
 
     With ``base_config_hash`` None, the expected hash is the one the checkpoint's own stored
     configuration gives under the current code, so a base network trained before a change to the
-    simulator or the DQN settings is refused. Raises ``CheckpointError`` (a ValueError).
+    simulator or the DQN settings is refused, as is one holding another network than
+    ``cfg.network``. Raises ``CheckpointError`` (a ValueError).
     """
     if cfg.checkpoint is None:
         return cfg
@@ -137,5 +163,5 @@ def prepare_config(cfg: run_config.DQNConfig) -> run_config.DQNConfig:
                 f"checkpoint {cfg.checkpoint} holds a configuration this version cannot "
                 f"read ({exc})"
             ) from None
-    load_checkpoint(cfg.checkpoint, expected)
+    load_checkpoint(cfg.checkpoint, expected, cfg.network)
     return dataclasses.replace(cfg, base_config_hash=expected)

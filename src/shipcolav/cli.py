@@ -122,8 +122,8 @@ def _add_train(sub: Any) -> None:
         elif isinstance(f.default, str):  # e.g. --precision fp32|bf16
             hyper.add_argument(flag, choices=f.metadata.get("choices"), default=f.default,
                                help=help_of(name))
-        else:
-            kind = int if isinstance(f.default, int) else float
+        else:  # a field that may be None (e.g. exploration_decisions) by its annotation
+            kind = int if isinstance(f.default, int) or f.type == "int | None" else float
             hyper.add_argument(flag, type=kind, default=f.default, metavar=kind.__name__.upper(),
                                help=help_of(name))
 
@@ -221,6 +221,7 @@ def _train_config(args: argparse.Namespace) -> Any:
     hyper = {
         f.name: getattr(args, f.name) for f in _dqn_fields() if f.name not in _RUN_FIELDS
     }
+    hyper["episodes"] = args.episodes  # a reading may set it too (the template's)
     from shipcolav import readings
 
     reading = readings.get_reading(args.reading)
@@ -229,9 +230,8 @@ def _train_config(args: argparse.Namespace) -> Any:
         if hyper[name] == defaults[name]:  # not set on the command line: the reading's value
             hyper[name] = value
     cfg = DQNConfig(
-        case=args.case, method=method, level=level, seed=args.seed, episodes=args.episodes,
-        checkpoint=checkpoint, base_config_hash=args.base_config_hash, reading=args.reading,
-        **hyper,
+        case=args.case, method=method, level=level, seed=args.seed, checkpoint=checkpoint,
+        base_config_hash=args.base_config_hash, reading=args.reading, **hyper,
     )
     return prepare_config(cfg)
 

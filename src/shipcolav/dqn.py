@@ -3,13 +3,16 @@
 ``train`` is the whole algorithm in one function, read top to bottom (after CleanRL's
 ``dqn_atari.py``): seeding, environment, networks, then the loop of Fig. 3 - choose an action
 epsilon-greedily, let the environment run it to completion (§3.2.2), store {s, a, r_a, s'}, take
-one gradient step on a uniform minibatch, sync the target network now and then. The run's
-configuration (``DQNConfig``, every hyperparameter with the source of its value) and its hash live
-in ``shipcolav.run_config``, which imports no torch; ``shipcolav.checkpoint`` reads the base
-network and writes the trained one.
+one gradient step on a uniform minibatch, sync the target network now and then. The ``template``
+reading's learner (the Double-Dueling-DQN notebook's) runs through the same loop, switched by its
+``DQNConfig`` fields: Double DQN and the squared error in ``td_loss``, a soft target update after
+every gradient step (``soft_update``), epsilon per decision (``epsilon_at_decision``), no clip.
+The run's configuration (``DQNConfig``, every hyperparameter with the source of its value) and
+its hash live in ``shipcolav.run_config``, which imports no torch; ``shipcolav.checkpoint`` reads
+the base network and writes the trained one.
 
 One decision is one transition, one replay entry and (after ``learning_starts``) one gradient
-step. An episode is a few decisions (their measured median is
+step every ``train_frequency`` decisions. An episode is a few decisions (their measured median is
 ``readings.SCHEDULE_DECISIONS_PER_EPISODE``), so every schedule here counts decisions or episodes,
 never simulation steps.
 """
@@ -80,6 +83,27 @@ def epsilon_at(episode: int, cfg: DQNConfig) -> float:
     return (1.0 - progress) * cfg.epsilon_start + progress * cfg.epsilon_end
 
 
+def epsilon_at_decision(decision: int, cfg: DQNConfig) -> float:
+    """Exploration rate of the run's ``decision``-th decision (1-based) under the decisions
+    schedule (the Double-Dueling-DQN notebook's): ``epsilon_start`` up to ``learning_starts``
+    (the notebook's pre-training, all random at epsilon 1), then linear to ``epsilon_end`` over
+    ``exploration_decisions`` decisions, then constant. The notebook lowers e by one step after
+    each decision past its pre-training, so decision ``learning_starts + 1 + n`` sees n steps."""
+    progress = min(1.0, max(0, decision - 1 - cfg.learning_starts) / cfg.exploration_decisions)
+    return (1.0 - progress) * cfg.epsilon_start + progress * cfg.epsilon_end
+
+
+def soft_update(target_network: nn.Module, q_network: nn.Module, tau: float) -> None:
+    """theta_target <- tau * theta + (1 - tau) * theta_target for every parameter (the notebook's
+    ``updateTargetGraph``), as ``lerp`` (theta_target + tau * (theta - theta_target)), which
+    keeps a parameter the two networks share (a frozen layer) bit for bit. The in-place update
+    bumps the targets' version counters, so their bf16 copies (``network.Bf16Weights``) are
+    re-cast at their next use."""
+    with torch.no_grad():
+        torch._foreach_lerp_(list(target_network.parameters()), list(q_network.parameters()),
+                             tau)
+
+
 def make_optimizer(params: list[nn.Parameter], cfg: DQNConfig) -> torch.optim.Optimizer:
     """Adam over ``params`` only (frozen layers get no state); fused when torch allows it."""
     if cfg.fused_adam:
@@ -124,16 +148,28 @@ def choose_action(q_network: nn.Module, obs: np.ndarray, epsilon: float,
 def td_loss(q_forward: Any, target_forward: Any, batch: Batch, cfg: DQNConfig) -> torch.Tensor:
     """The Huber loss of DQN on ``batch``, both precisions: Q(s, a) from ``q_forward`` against
     r_a * reward_scale + gamma * max_a' Q_target(s', a') from ``target_forward``, with no
-    bootstrap through a terminal transition (Mnih et al. 2015)."""
+    bootstrap through a terminal transition (Mnih et al. 2015).
+
+    ``cfg.double_dqn``: the target is Q_target(s', argmax_a' Q(s', a')) instead, the online
+    network choosing a' and the target network valuing it (van Hasselt et al. 2016; the
+    notebook's ``doubleQ``). ``cfg.loss`` "mse": the mean squared TD error (the notebook's
+    ``tf.reduce_mean(tf.square(targetQ - Q))``) instead of Huber."""
     # Only the TD target sees scaled rewards (reward_scale's help says why).
     scaled_rewards = torch.from_numpy(batch.rewards) * cfg.reward_scale
     not_terminated = 1.0 - torch.from_numpy(batch.terminated).to(torch.float32)
     with torch.no_grad():
-        next_q_values = target_forward(torch.from_numpy(batch.next_obs)).amax(dim=1)
+        if not cfg.double_dqn:
+            next_q_values = target_forward(torch.from_numpy(batch.next_obs)).amax(dim=1)
+        else:
+            next_obs = torch.from_numpy(batch.next_obs)
+            best_actions = q_forward(next_obs).argmax(dim=1, keepdim=True)
+            next_q_values = target_forward(next_obs).gather(1, best_actions).squeeze(1)
         td_targets = scaled_rewards + cfg.gamma * next_q_values * not_terminated
     q_values = q_forward(torch.from_numpy(batch.obs))
     actions = torch.from_numpy(batch.actions).unsqueeze(1)
     current_q_values = q_values.gather(1, actions).squeeze(1)
+    if cfg.loss == "mse":
+        return F.mse_loss(current_q_values, td_targets)
     return F.huber_loss(current_q_values, td_targets, delta=cfg.huber_delta)
 
 
@@ -147,7 +183,8 @@ def td_update(
 ) -> float:
     """One gradient step of DQN on ``batch`` (Mnih et al. 2015): the Huber loss between
     Q(s, a) and the target r_a * reward_scale + gamma * max_a' Q_target(s', a') (no bootstrap
-    when terminated), then Adam on ``trainable`` after clipping their gradient norm.
+    when terminated), then Adam on ``trainable`` after clipping their gradient norm (no clip
+    when ``max_grad_norm`` is None). ``td_loss`` says what the template's fields change.
 
     ``train`` calls it once per decision after ``learning_starts``; the benchmarks time it bare.
     With ``cfg.precision`` "bf16" the same step runs through ``network.Bf16Weights``
@@ -161,7 +198,8 @@ def td_update(
     loss = td_loss(q_network, target_network, batch, cfg)
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
-    nn.utils.clip_grad_norm_(trainable, cfg.max_grad_norm)
+    if cfg.max_grad_norm is not None:
+        nn.utils.clip_grad_norm_(trainable, cfg.max_grad_norm)
     optimizer.step()
     return loss.item()
 
@@ -184,7 +222,8 @@ def _td_update_bf16(
         if p.grad is None:
             p.grad = torch.empty_like(p)
     torch._foreach_copy_([p.grad for p in trainable], list(gradients))
-    nn.utils.clip_grad_norm_(trainable, cfg.max_grad_norm)
+    if cfg.max_grad_norm is not None:
+        nn.utils.clip_grad_norm_(trainable, cfg.max_grad_norm)
     optimizer.step()
     online.mark_stale()  # the fused Adam kernel bumps no version counter
     return loss.item()
@@ -221,7 +260,7 @@ def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True) -> 
 
     env = ShipEnv(case=cfg.case, reading=cfg.reading)
     q_network = transfer.build_network(
-        cfg.method, cfg.level, cfg.checkpoint, cfg.base_config_hash, cfg.seed
+        cfg.method, cfg.level, cfg.checkpoint, cfg.base_config_hash, cfg.seed, cfg.network
     )
     prepare_network(q_network, cfg.precision)
     target_network = copy.deepcopy(q_network).requires_grad_(False)
@@ -242,14 +281,20 @@ def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True) -> 
 
     # --- Training loop (Fig. 3).
     rows: list[dict[str, Any]] = []
-    decision = 0
+    episode = decision = 0
     start = time.perf_counter()
-    for episode in range(cfg.episodes):
-        epsilon = epsilon_at(episode, cfg)
 
-        def policy(obs: np.ndarray, epsilon: float = epsilon) -> int:
-            return choose_action(q_network, obs, epsilon, action_rng, obs_tensor, cfg.precision)
+    def exploration_rate() -> float:  # of the next decision: `decision` counts those taken
+        if cfg.epsilon_schedule == "decisions":
+            return epsilon_at_decision(decision + 1, cfg)
+        return epsilon_at(episode, cfg)
 
+    def policy(obs: np.ndarray) -> int:
+        return choose_action(q_network, obs, exploration_rate(), action_rng, obs_tensor,
+                             cfg.precision)
+
+    for episode in range(cfg.episodes):  # exploration_rate reads `episode` and `decision`
+        epsilon = exploration_rate()  # of the episode's first decision: what curve.csv logs
         played = rollout.Episode(env, policy, seed=cfg.seed if episode == 0 else None)
         colreg_penalties = 0
         for step in played:
@@ -261,8 +306,10 @@ def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True) -> 
             if decision > cfg.learning_starts and decision % cfg.train_frequency == 0:
                 td_update(q_network, target_network, optimizer, trainable,
                           replay.sample(cfg.batch_size), cfg)
+                if cfg.target_update_tau is not None:  # the template's soft update, every step
+                    soft_update(target_network, q_network, cfg.target_update_tau)
 
-            if decision % cfg.target_sync == 0:
+            if cfg.target_update_tau is None and decision % cfg.target_sync == 0:
                 target_network.load_state_dict(q_network.state_dict())
 
         rows.append({

@@ -22,15 +22,16 @@ import numpy as np
 import torch
 
 from shipcolav import results
-from shipcolav.checkpoint import load_checkpoint
-from shipcolav.network import QNetwork
+from shipcolav.checkpoint import load_checkpoint, stored_network_of
+from shipcolav.network import QNetwork, network_class
 from shipcolav.rollout import Episode, Policy
 
 
 def load_q_network(model_path: str | os.PathLike) -> tuple[QNetwork, dict[str, Any]]:
-    """The Q-network of a ``shipcolav-qnet-v1`` checkpoint, in eval mode, and the checkpoint."""
+    """The Q-network of a ``shipcolav-qnet-v1`` checkpoint (the class its configuration names),
+    in eval mode, and the checkpoint."""
     checkpoint = load_checkpoint(model_path)
-    q_network = QNetwork()
+    q_network = network_class(stored_network_of(checkpoint))()
     q_network.load_state_dict(checkpoint["state_dict"])
     q_network.eval()
     return q_network, checkpoint

@@ -129,17 +129,17 @@ def make_config(spec: RunSpec, profile: Profile, base: Path) -> Any:
     schedule = {} if profile.learning_starts is None else {
         "learning_starts": profile.learning_starts}
     schedule["precision"] = profile.precision  # every run of a grid in one arithmetic
+    schedule["episodes"] = profile.base_episodes if spec.case == BASE_CASE else profile.episodes
     reading = readings.get_reading(profile.reading)
-    if reading is not None:
+    if reading is not None:  # its settings over the profile's, episodes included (template)
         schedule = {**schedule, **reading.dqn, "reading": profile.reading}
     if spec.case == BASE_CASE:
-        return DQNConfig(case=BASE_CASE, seed=spec.seed, episodes=profile.base_episodes, **schedule)
+        return DQNConfig(case=BASE_CASE, seed=spec.seed, **schedule)
     transfer_run = spec.method != "baseline"
     if transfer_run and reading is not None and reading.base == "per-seed":
         base = per_seed_base(base.parent.parent, spec.seed)  # base is {out}/base/model.pt
     return DQNConfig(
         case=spec.case, method=spec.method, level=spec.level, seed=spec.seed,
-        episodes=profile.episodes,
         checkpoint=str(base) if transfer_run else None, **schedule,
     )
 
@@ -343,6 +343,9 @@ def run_grid(
     """
     profile = dataclasses.replace(get_profile(profile_name), reading=reading)
     definition = readings.get_reading(reading)  # a ValueError naming the known ones
+    if definition is not None and "episodes" in definition.dqn:  # grid.json says the runs' length
+        profile = dataclasses.replace(profile, episodes=definition.dqn["episodes"],
+                                      base_episodes=definition.dqn["episodes"])
     if precision is not None:
         profile = dataclasses.replace(profile, precision=precision)
     from shipcolav.dqn import check_precision

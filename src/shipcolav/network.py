@@ -13,6 +13,10 @@ which makes a batch-32 training step on one CPU core about 30 % cheaper than NCH
 "What the machines give"). The environment already yields NHWC frames, so converting them is a
 free stride permutation.
 
+The ``template`` reading's network (``TemplateQNetwork``, ``DQNConfig.network``) is the same
+trunk without biases and a dueling head that reads conv4's two halves, as the Double-Dueling-DQN
+tutorial the paper's network matches builds it; ``network_class`` names the class of each.
+
 bf16 (``DQNConfig.precision``): ``Bf16Weights`` holds bf16 copies of a network's fp32 weights
 (refreshed whenever those change) and runs the same network on them, arranged for the CPU's bf16
 matrix units (oneDNN's AMX / AVX512-BF16 kernels); see its docstring. The fp32 path above is the
@@ -27,7 +31,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from shipcolav.architecture import LAYERS, N_ACTIONS, OBS_SHAPE, TRANSFER_LEVELS
+from shipcolav.architecture import LAYERS, N_ACTIONS, NETWORKS, OBS_SHAPE, TRANSFER_LEVELS
 
 CONV_FEATURES = 200
 """conv4's 200 filters on a 1 x 1 map: the flattened feature vector the dueling head reads."""
@@ -52,7 +56,8 @@ def _init_like_keras(module: nn.Module) -> None:
     for layer in module.modules():
         if isinstance(layer, (nn.Conv2d, nn.Linear)):
             nn.init.xavier_uniform_(layer.weight)
-            nn.init.zeros_(layer.bias)
+            if layer.bias is not None:  # the template network's layers have none
+                nn.init.zeros_(layer.bias)
 
 
 class ConvTrunk(nn.Module):
@@ -60,14 +65,15 @@ class ConvTrunk(nn.Module):
 
     Input: float images in [0, 1], shape (batch, 3, 84, 84) (NCHW, any memory format).
     Output: (batch, 200). Usable on its own, e.g. as a Stable-Baselines3 features extractor.
+    ``bias=False``: convolutions without biases (the template network's).
     """
 
-    def __init__(self, in_channels: int = OBS_SHAPE[2]) -> None:
+    def __init__(self, in_channels: int = OBS_SHAPE[2], bias: bool = True) -> None:
         super().__init__()
-        self.conv1 = nn.Conv2d(in_channels, 32, kernel_size=8, stride=4)
-        self.conv2 = nn.Conv2d(32, 64, kernel_size=4, stride=2)
-        self.conv3 = nn.Conv2d(64, 64, kernel_size=3, stride=1)
-        self.conv4 = nn.Conv2d(64, CONV_FEATURES, kernel_size=7, stride=1)
+        self.conv1 = nn.Conv2d(in_channels, 32, kernel_size=8, stride=4, bias=bias)
+        self.conv2 = nn.Conv2d(32, 64, kernel_size=4, stride=2, bias=bias)
+        self.conv3 = nn.Conv2d(64, 64, kernel_size=3, stride=1, bias=bias)
+        self.conv4 = nn.Conv2d(64, CONV_FEATURES, kernel_size=7, stride=1, bias=bias)
         self.relu = nn.ReLU()
         _init_like_keras(self)
 
@@ -104,13 +110,19 @@ class QNetwork(nn.Module):
     Output: Q-values (batch, 7), one per action of Table 1.
     """
 
+    kind = "paper"
+    """Its ``DQNConfig.network`` (``architecture.NETWORKS``)."""
+
     def __init__(self) -> None:
         super().__init__()
+        self._build_layers()
+        self.to(memory_format=torch.channels_last)
+
+    def _build_layers(self) -> None:
         self.conv_trunk = ConvTrunk()
         self.fc_value = nn.Linear(CONV_FEATURES, 1)
         self.fc_advantage = nn.Linear(CONV_FEATURES, N_ACTIONS)
         _init_like_keras(self)
-        self.to(memory_format=torch.channels_last)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         features = self.conv_trunk(to_network_input(obs))
@@ -118,6 +130,52 @@ class QNetwork(nn.Module):
         advantage = self.fc_advantage(features)
         # Subtracting the mean advantage makes V and A identifiable (Wang et al. 2016, Eq. 9).
         return value + advantage - advantage.mean(dim=1, keepdim=True)
+
+
+TEMPLATE_HALF = CONV_FEATURES // 2
+"""The template network's conv4 halves: 100 features feed the advantage stream, 100 the value."""
+
+
+class TemplateQNetwork(QNetwork):
+    """The ``template`` reading's network: the Double-Dueling-DQN tutorial's Qnetwork
+    (A. Juliani, ``awjuliani/DeepRL-Agents``, ``Double-Dueling-DQN.ipynb``) with h = 200.
+
+    The notebook builds conv1 ... conv4 with ``slim.conv2d(..., biases_initializer=None)``: no
+    biases, ReLU after each, Glorot-uniform weights (slim's default), the paper's sizes. Its
+    dueling head is ``streamAC, streamVC = tf.split(conv4, 2, 3)``: the *first* half of conv4's
+    channels (0 ... 99 here) feeds the advantage stream, the *second* (100 ... 199) the value
+    stream, each through one bias-free linear layer whose weights start ``tf.random_normal``
+    (N(0, 1)): ``AW`` (100 x 7) is ``fc_advantage``, ``VW`` (100 x 1) is ``fc_value``. Q = V +
+    (A - mean_a A), as the paper's. Same layer names as ``QNetwork``, so every transfer level
+    selects the same layers; its checkpoints fit only a template network
+    (``checkpoint.load_checkpoint``).
+    """
+
+    kind = "template"
+
+    def _build_layers(self) -> None:
+        self.conv_trunk = ConvTrunk(bias=False)  # Glorot uniform, as slim.conv2d's default
+        self.fc_value = nn.Linear(TEMPLATE_HALF, 1, bias=False)
+        self.fc_advantage = nn.Linear(TEMPLATE_HALF, N_ACTIONS, bias=False)
+        with torch.no_grad():  # AW then VW, the notebook's order
+            nn.init.normal_(self.fc_advantage.weight)
+            nn.init.normal_(self.fc_value.weight)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        features = self.conv_trunk(to_network_input(obs))
+        advantage = self.fc_advantage(features[:, :TEMPLATE_HALF])
+        value = self.fc_value(features[:, TEMPLATE_HALF:])
+        return value + advantage - advantage.mean(dim=1, keepdim=True)
+
+
+NETWORK_CLASSES: dict[str, type[QNetwork]] = {"paper": QNetwork, "template": TemplateQNetwork}
+
+
+def network_class(kind: str) -> type[QNetwork]:
+    """The class of ``DQNConfig.network`` ``kind``; a ValueError naming the known ones."""
+    if kind not in NETWORK_CLASSES:
+        raise ValueError(f"unknown network {kind!r}; expected one of {NETWORKS}")
+    return NETWORK_CLASSES[kind]
 
 
 def layer_module(net: QNetwork, layer: str) -> nn.Module:
@@ -176,11 +234,16 @@ class Bf16Weights:
       themselves, so Q-values, TD errors and the greedy argmax are not rounded to bf16's 8 bits
       (two actions' Q-values a rounding step apart would otherwise tie, and argmax would break
       every tie towards action 0).
+
+    A ``TemplateQNetwork`` runs the same way, without biases, its head reading conv4's halves.
     """
 
     def __init__(self, net: QNetwork) -> None:
         self.names = [name for name, _ in net.named_parameters()]
         self._masters = [p for _, p in net.named_parameters()]
+        # where forward's weights and biases sit in tensors(); None: the network has none
+        self._slots = [self.names.index(n) if n in self.names else None for n in _FORWARD_ORDER]
+        self._split_head = isinstance(net, TemplateQNetwork)
         self._trunk = sum(not name.startswith(_HEAD) for name in self.names)  # conv1 ... conv4
         self._copies: list[torch.Tensor] = []
         self._stamp: tuple | None = None
@@ -228,7 +291,9 @@ class Bf16Weights:
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """Q-values (batch, 7), float32, of uint8 frames (batch, 84, 84, 3), as QNetwork.forward."""
-        (w1, b1, w2, b2, w3, b3, w4, b4, w_value, b_value, w_adv, b_adv) = self.tensors()
+        copies = self.tensors()
+        (w1, b1, w2, b2, w3, b3, w4, b4, w_value, b_value, w_adv, b_adv) = (
+            None if i is None else copies[i] for i in self._slots)
         batch = obs.shape[0]
         # (batch, 84, 84, 3) -> (batch, 12, 84, 21): channel 3 * j + c is pixel 4 * x + j's c.
         images = obs.to(torch.bfloat16).view(batch, 84, 21, 12).permute(0, 3, 1, 2)
@@ -244,16 +309,21 @@ class Bf16Weights:
         x = x.contiguous().view(batch, -1)
         w4 = w4.view(w4.shape[0], -1)
         if batch == 1 and not torch.is_grad_enabled():
-            features = F.relu(torch.mv(w4, x[0]) + b4).unsqueeze(0)
+            product = torch.mv(w4, x[0])
+            features = F.relu(product if b4 is None else product + b4).unsqueeze(0)
         else:
             features = F.relu(F.linear(x, w4, b4))
         features = features.to(torch.float32)
-        value = F.linear(features, w_value, b_value)
-        advantage = F.linear(features, w_adv, b_adv)
+        if self._split_head:  # TemplateQNetwork: conv4's first half -> A, second half -> V
+            advantage = F.linear(features[:, :TEMPLATE_HALF], w_adv)
+            value = F.linear(features[:, TEMPLATE_HALF:], w_value)
+        else:
+            value = F.linear(features, w_value, b_value)
+            advantage = F.linear(features, w_adv, b_adv)
         return value + advantage - advantage.mean(dim=1, keepdim=True)
 
 
-def _conv_relu(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor,
+def _conv_relu(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None,
                stride: tuple[int, int]) -> torch.Tensor:
     """relu(conv2d(x)) (no padding); without autograd (the target network, the greedy action)
     as one oneDNN primitive with the ReLU fused, which gives the same bits (ReLU commutes with
@@ -269,6 +339,10 @@ _FUSED_CONV_RELU = getattr(torch.ops.mkldnn, "_convolution_pointwise", None)
 _HEAD = ("fc_value.", "fc_advantage.")
 """Parameter name prefixes of the dueling head: computed in fp32 by ``Bf16Weights``."""
 _CHANNELS_LAST = ("conv_trunk.conv2.weight", "conv_trunk.conv3.weight")
+_FORWARD_ORDER = tuple(f"{_MODULE_PATHS[layer]}.{kind}" for layer in LAYERS
+                       for kind in ("weight", "bias"))
+"""The parameters ``Bf16Weights.forward`` computes with, in its order (conv1.weight, conv1.bias,
+..., fc_advantage.bias)."""
 
 _BF16_WEIGHTS: weakref.WeakKeyDictionary[nn.Module, Bf16Weights] = weakref.WeakKeyDictionary()
 

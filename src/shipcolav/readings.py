@@ -9,11 +9,15 @@ so editing it afterwards makes those runs stale). Its runs live under
 
 What a reading may change:
 
-* ``dqn``: ``DQNConfig`` fields (the exploration schedule, the replay schedule, the precision);
+* ``dqn``: ``DQNConfig`` fields (the exploration schedule, the replay schedule, the precision,
+  the learner; ``episodes`` too, which then overrides the grid profile's run length, so such a
+  reading reuses no reference case);
 * ``simulator``: switches the environment reads through ``ShipEnv(reading=...)`` (so far only
   ``head_on``: how the scenario's head-on ship is judged);
 * ``cases``: the target cases it retrains; the others cannot change under it (shown by
-  identical rollouts, ``paper_tests/test_readings.py``) and are reused from the reference;
+  identical rollouts, ``paper_tests/test_readings.py``) and are reused from the reference,
+  except those in ``omitted``: cases it changes but does not run (for cost), neither retrained
+  nor reused;
 * ``base``: where its transfers start: ``"reference"`` (``data/base/model.pt``; the base case
   cannot change under it), ``"retrain"`` (its own base network, trained under it, seed 0
   published as ``data/readings/<name>/base/model.pt``) or ``"per-seed"`` (target seed s starts
@@ -67,6 +71,9 @@ class Reading:
     cases: tuple[str, ...] = TARGET_CASES
     base: str = "reference"
     compare_with: str = REFERENCE
+    omitted: tuple[str, ...] = ()
+    """Target cases the reading changes but does not run (``template``: the issue's cost rule).
+    Not in ``definition()``: it changes no run."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "dqn", MappingProxyType(dict(self.dqn)))
@@ -76,6 +83,16 @@ class Reading:
         unknown = sorted(set(self.cases) - set(TARGET_CASES))
         if unknown:
             raise ValueError(f"reading {self.name}: unknown cases {unknown}")
+        if set(self.omitted) & set(self.cases) or set(self.omitted) - set(TARGET_CASES):
+            raise ValueError(f"reading {self.name}: omitted cases {list(self.omitted)} must be "
+                             "target cases it does not run")
+        if "episodes" in self.dqn and self.reused_cases():
+            raise ValueError(f"reading {self.name} sets episodes, so it cannot reuse the "
+                             f"reference's {list(self.reused_cases())} (runs of another length)")
+
+    def reused_cases(self) -> tuple[str, ...]:
+        """The target cases whose runs are the reference's: neither retrained nor omitted."""
+        return tuple(c for c in TARGET_CASES if c not in self.cases and c not in self.omitted)
 
     def definition(self) -> dict[str, Any]:
         """What the reading changes, as JSON-ready data (it enters the configuration hash; the
@@ -177,6 +194,181 @@ _register(Reading(
         "starts from seed 0, a starboard-turning one, so the transferred features may depend "
         "on which base network was picked"),),
     base="per-seed",
+))
+
+
+# --- template: the learner the paper most probably ran -------------------------------------------
+
+TEMPLATE_EPISODES = 7000
+"""Episodes per run of the ``template`` reading: enough for its schedule (10,000 random decisions,
+then 10,000 of annealing) to finish and for at least as many decisions as the annealing took to
+follow at epsilon 0.1 in every case it runs (``template_schedule``; checked by
+``paper_tests/test_template.py``)."""
+
+TEMPLATE_RANDOM_EPISODE_DECISIONS = {"base": 6.2, "case1": 9.07, "case2": 6.2, "case3": 3.92,
+                                     "case4": 3.61}
+"""Mean decisions per episode of 200 uniform random episodes per case (numpy default_rng(0), the
+first reset seeded 0): the template's first 10,000 decisions are all random. Checked by
+``paper_tests/test_template.py``."""
+
+TEMPLATE_LEARNED_EPISODE_DECISIONS = {"base": 4.54, "case1": 7.6, "case2": 6.15, "case3": 5.54,
+                                      "case4": 5.64}
+"""Mean decisions per episode over the last fifth of the reference runs of each case (their
+epsilon 0.05): the episode length of a learned policy. Checked against data/ by
+``paper_tests/test_template.py``."""
+
+TEMPLATE_COST_MS = {"decision": 1.15, "greedy_action": 1.16, "gradient_step": 17.27}
+"""The template learner's cost in bf16, measured (2026-12-16) by ``python -m
+benchmarks.template_cost`` (a scratch configuration: 300 episodes of the base case,
+learning_starts 300): per decision the environment and the replay (1.15 ms), per greedy action the
+batch-1 forward (1.16 ms), per gradient step the Double-DQN step and the soft update (16.44 +
+0.83 ms). Under load (a running 2-job grid and a test suite on the 2 cores, load average about
+4.4); two more measurements gave 0.98, 0.96, 14.84 ms and 1.05, 0.80, 13.42 ms (9.4 h for the
+whole grid, 5.2 h for cases 1 and 4): the slowest is kept."""
+
+TEMPLATE_CORES = 2
+
+
+def template_schedule(case: str, episodes: int = TEMPLATE_EPISODES) -> dict[str, float]:
+    """The expected course of one ``template`` run of ``case``: episodes of the random phase
+    (10,000 decisions at the random episode length) and of the annealing (10,000 decisions at the
+    mean of the random and learned lengths), decisions left at epsilon 0.1 (at the learned
+    length), decisions, greedy actions and gradient steps in all, and the seconds they cost at
+    ``TEMPLATE_COST_MS``."""
+    random_length = TEMPLATE_RANDOM_EPISODE_DECISIONS[case]
+    learned_length = TEMPLATE_LEARNED_EPISODE_DECISIONS[case]
+    start, span, end = _TEMPLATE_DQN["learning_starts"], _TEMPLATE_DQN["exploration_decisions"], \
+        _TEMPLATE_DQN["epsilon_end"]
+    random_episodes = start / random_length
+    anneal_episodes = span / ((random_length + learned_length) / 2)
+    settled = max(0.0, episodes - random_episodes - anneal_episodes) * learned_length
+    decisions = start + span + settled
+    greedy = span * (1.0 - (1.0 + end) / 2) + settled * (1.0 - end)
+    steps = (decisions - start) / _TEMPLATE_DQN["train_frequency"]
+    seconds = (decisions * TEMPLATE_COST_MS["decision"] + greedy * TEMPLATE_COST_MS["greedy_action"]
+               + steps * TEMPLATE_COST_MS["gradient_step"]) / 1000.0
+    return {"random_episodes": random_episodes, "anneal_episodes": anneal_episodes,
+            "settled_decisions": settled, "decisions": decisions, "greedy_actions": greedy,
+            "gradient_steps": steps, "seconds": seconds}
+
+
+def template_grid_hours(cases: tuple[str, ...], seeds: int = 10, configurations: int = 10,
+                        episodes: int = TEMPLATE_EPISODES) -> float:
+    """Projected wall hours of the ``template`` grid on ``cases``: 10 base runs, then 10 seeds x
+    10 configurations per case, on ``TEMPLATE_CORES`` cores (one run per core)."""
+    seconds = seeds * template_schedule("base", episodes)["seconds"] + sum(
+        seeds * configurations * template_schedule(case, episodes)["seconds"] for case in cases)
+    return seconds / TEMPLATE_CORES / 3600.0
+
+
+_TEMPLATE_DQN = {
+    "network": "template", "double_dqn": True, "loss": "mse", "target_update_tau": 0.001,
+    "train_frequency": 4, "learning_starts": 10_000, "epsilon_schedule": "decisions",
+    "exploration_decisions": 10_000, "epsilon_end": 0.1, "buffer_size": 50_000,
+    "max_grad_norm": None, "precision": "bf16", "episodes": TEMPLATE_EPISODES,
+}
+_TEMPLATE_CASES = ("case1", "case4")
+_ALL_HOURS = template_grid_hours(TARGET_CASES)
+_RUN_HOURS = template_grid_hours(_TEMPLATE_CASES)
+_CASE4 = template_schedule("case4")
+_CASE4_AT_6000 = template_schedule("case4", 6000)
+
+_register(Reading(
+    "template",
+    "the learner of the Double-Dueling-DQN notebook the paper's network matches (issue 11)",
+    (Change(
+        "network paper -> template (network.TemplateQNetwork): conv1 ... conv4 as the paper's "
+        "but without biases; the dueling head reads conv4's halves, channels 0-99 the advantage "
+        "stream (7 outputs), 100-199 the value stream (1), each one bias-free linear layer "
+        "initialised N(0, 1); Q = V + (A - mean A)",
+        "A. Juliani, 'Simple Reinforcement Learning with Tensorflow Part 4', awjuliani/"
+        "DeepRL-Agents, Double-Dueling-DQN.ipynb: 'self.conv1 = slim.conv2d(inputs=self.imageIn,"
+        "num_outputs=32,kernel_size=[8,8],stride=[4,4],padding=VALID, biases_initializer=None)' "
+        "and likewise 64@4x4/2, 64@3x3/1, h_size@7x7/1 (slim's defaults: ReLU, Glorot-uniform "
+        "weights); 'self.streamAC,self.streamVC = tf.split(self.conv4,2,3)'; 'self.AW = "
+        "tf.Variable(tf.random_normal([h_size//2,env.actions]))', 'self.VW = tf.Variable("
+        "tf.random_normal([h_size//2,1]))' (the revision read by the lead; a later revision "
+        "initialises AW and VW with xavier_init); h_size = 512 there, 200 in the paper (§4), "
+        "whose '4 conv + 2 fc' this head is"),
+     Change(
+        "double_dqn False -> True: the online network picks a' = argmax Q(s', .), the target "
+        "network values it",
+        "the notebook: 'Below we perform the Double-DQN update to the target Q-values': 'Q1 = "
+        "sess.run(mainQN.predict, ... trainBatch[:,3])', 'Q2 = sess.run(targetQN.Qout, ...)', "
+        "'doubleQ = Q2[range(batch_size),Q1]', 'targetQ = trainBatch[:,2] + (y*doubleQ * "
+        "end_multiplier)' with y = .99 (the reference's gamma)"),
+     Change(
+        "loss huber -> mse (the mean squared TD error); Adam 1e-4 and batch 32 as the reference",
+        "the notebook: 'self.td_error = tf.square(self.targetQ - self.Q)', 'self.loss = "
+        "tf.reduce_mean(self.td_error)', 'tf.train.AdamOptimizer(learning_rate=0.0001)', "
+        "'batch_size = 32'"),
+     Change(
+        "max_grad_norm 10 -> None: no gradient clipping",
+        "the notebook: 'self.updateModel = self.trainer.minimize(self.loss)', Adam on the raw "
+        "gradient"),
+     Change(
+        "target_update_tau None -> 0.001: after every gradient step theta_target <- 0.001 * "
+        "theta + 0.999 * theta_target (target_sync unused); the target starts equal to the "
+        "online network",
+        "the notebook: 'tau = 0.001 #Rate to update target network toward primary network', "
+        "'updateTarget(targetOps,sess) #Update the target network toward the primary network.' "
+        "after each 'mainQN.updateModel', with 'assign((var.value()*tau) + ((1-tau)*...))'. Its "
+        "comment says the target starts equal to the primary, while its code gives the target "
+        "its own initialisation; we start it equal, as every reading does"),
+     Change(
+        "train_frequency 1 -> 4: one gradient step every 4 decisions",
+        "the notebook: 'update_freq = 4 #How often to perform a training step.', 'if total_steps "
+        "% (update_freq) == 0'"),
+     Change(
+        "learning_starts 300 -> 10,000; epsilon_schedule episodes -> decisions with "
+        "exploration_decisions 10,000 and epsilon_end 0.05 -> 0.1: uniform random actions for "
+        "the first 10,000 decisions and no training, then epsilon from 1 to 0.1 linearly over "
+        "10,000 decisions, evaluated per decision",
+        "the notebook: 'pre_train_steps = 10000 #How many steps of random actions before "
+        "training begins.', 'startE = 1', 'endE = 0.1', 'annealing_steps = 10000.', 'if "
+        "np.random.rand(1) < e or total_steps < pre_train_steps', 'if total_steps > "
+        "pre_train_steps: if e > endE: e -= stepDrop'"),
+     Change(
+        "buffer_size 10,000 -> 50,000 transitions (about 2.1 GB per run when full)",
+        "the notebook: 'def __init__(self, buffer_size = 50000)'"),
+     Change(
+        f"episodes 400 -> {TEMPLATE_EPISODES:,} per run, for the base network and every run",
+        "the notebook runs 10,000 episodes of at most 50 steps; ours are the simulator's "
+        f"(median {SCHEDULE_DECISIONS_PER_EPISODE} decisions). The schedule needs 20,000 "
+        "decisions to finish, and learning should then settle at epsilon 0.1 over at least as "
+        "many decisions as the annealing took (10,000). Uniform random episodes are shortest in "
+        f"case 4 ({TEMPLATE_RANDOM_EPISODE_DECISIONS['case4']} decisions; "
+        f"{TEMPLATE_LEARNED_EPISODE_DECISIONS['case4']} in the last fifth of its reference runs), "
+        f"so there the random phase takes ~{_CASE4['random_episodes']:,.0f} episodes and the "
+        f"annealing ~{_CASE4['anneal_episodes']:,.0f}: {TEMPLATE_EPISODES:,} episodes leave "
+        f"~{_CASE4['settled_decisions']:,.0f} decisions at epsilon 0.1, 6,000 would leave "
+        f"~{_CASE4_AT_6000['settled_decisions']:,.0f}. A case-4 run then takes "
+        f"~{_CASE4['gradient_steps']:,.0f} gradient steps, against a median of 1,814 (1,232 to "
+        "4,213) in the 410 reference runs (the reviewer's question whether ~2,000 are enough)"),
+     Change(
+        "precision bf16, compared with the bf16 reading; base network retrained under this "
+        "reading",
+        "issue 11: 'Run it in bf16 once that is shown harmless' (the bf16 reading, issue 12); "
+        "'base network retrained under it'"),
+     Change(
+        "cases case1 and case4 only (case2, case3 omitted: neither run nor reused)",
+        "issue 11: 'if its measured cost would pass 8 h, run cases 1 and 4 only (the most and "
+        "the least similar to the base case)'. At the measured cost (TEMPLATE_COST_MS, under "
+        f"load) the whole grid would take ~{_ALL_HOURS:.1f} h on {TEMPLATE_CORES} cores, cases "
+        f"1 and 4 ~{_RUN_HOURS:.1f} h"),
+     Change(
+        "not taken from the notebook: its replay (an episode's transitions added at the "
+        "episode's end, minibatches drawn without replacement), its raw 0-255 pixels, its +-1 "
+        "rewards, its 50-step episodes",
+        "ours store every transition at once and sample with replacement (shipcolav.replay), "
+        "feed pixels / 255 (the environment-network interface of every reading), scale rewards "
+        "by reward_scale 0.01 (O(1) targets, as the reference), and end episodes at the "
+        "simulator's TIME_LIMIT: the learner changes, the task does not")),
+    dqn=_TEMPLATE_DQN,
+    cases=_TEMPLATE_CASES,
+    omitted=tuple(c for c in TARGET_CASES if c not in _TEMPLATE_CASES),
+    base="retrain",
+    compare_with="bf16",
 ))
 
 

@@ -18,10 +18,17 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from shipcolav import cases, identity, readings
-from shipcolav.architecture import BASELINE_LEVEL, METHODS, TRANSFER_LEVELS
+from shipcolav.architecture import BASELINE_LEVEL, METHODS, NETWORKS, TRANSFER_LEVELS
 
 PRECISIONS = ("fp32", "bf16")
 """``DQNConfig.precision``: fp32, the reference's numerics, or bf16 on the CPU's matrix units."""
+
+LOSSES = ("huber", "mse")
+"""``DQNConfig.loss``: the Huber loss of the reference, or the squared error of the template."""
+
+EPSILON_SCHEDULES = ("episodes", "decisions")
+"""``DQNConfig.epsilon_schedule``: epsilon per episode (the reference) or per decision (the
+template's, after the Double-Dueling-DQN notebook)."""
 
 
 def _f(default: Any, help: str, choices: tuple[str, ...] | None = None) -> Any:
@@ -111,6 +118,23 @@ class DQNConfig:
     )
 
     # --- DQN (anchors: SPEC "DQN"; the paper gives no hyperparameters) ----------------------------
+    network: str = _f(
+        "paper", "our choice: the Q-network, paper (network.QNetwork: §4's layers with biases, "
+        "both dueling streams reading all 200 features) or template (network.TemplateQNetwork: the "
+        "Double-Dueling-DQN notebook's, no biases, conv4's halves feeding the two streams; the "
+        "template reading)",
+        choices=NETWORKS,
+    )
+    double_dqn: bool = _f(
+        False, "our choice: False, the target bootstraps from max_a' Q_target(s', a'); "
+        "True: Double DQN (van Hasselt et al. 2016), Q_target(s', argmax_a' Q(s', a')), the "
+        "Double-Dueling-DQN notebook's (template reading)",
+    )
+    loss: str = _f(
+        "huber", "anchor: SPEC (Huber, huber_delta); mse: the mean squared TD error, the "
+        "Double-Dueling-DQN notebook's (template reading)",
+        choices=LOSSES,
+    )
     learning_rate: float = _f(1e-4, "anchor: SPEC (Adam learning rate)")
     batch_size: int = _f(32, "anchor: SPEC (minibatch of transitions per gradient step)")
     gamma: float = _f(
@@ -143,16 +167,35 @@ class DQNConfig:
     target_sync: int = _f(
         250, "our choice: hard copy of the Q-network to the target network every target_sync "
         "decisions, meant as a span of episodes like learning_starts and longer in the same way "
-        "(the schedule reading re-derives both)",
+        "(the schedule reading re-derives both); unused with target_update_tau",
+    )
+    target_update_tau: float | None = _f(
+        None, "our choice: None, the hard copy every target_sync decisions; a "
+        "float tau: after every gradient step theta_target <- tau * theta + (1 - tau) * "
+        "theta_target (the Double-Dueling-DQN notebook's soft update, tau 0.001; template "
+        "reading). The target network starts equal to the online network either way",
     )
     epsilon_start: float = _f(1.0, "anchor: SPEC (exploration rate of the first episode)")
     epsilon_end: float = _f(0.05, "anchor: SPEC (exploration rate after the decay)")
     exploration_fraction: float = _f(
         0.5, "our choice: epsilon falls linearly over this fraction of the episodes, then stays; "
-        "constant within an episode, a schedule in episodes as Figs. 7-8's x axis",
+        "constant within an episode, a schedule in episodes as Figs. 7-8's x axis (the episodes "
+        "epsilon_schedule)",
     )
-    max_grad_norm: float = _f(
-        10.0, "our choice: gradient-norm clip (Stable-Baselines3's DQN value)"
+    epsilon_schedule: str = _f(
+        "episodes", "our choice: episodes, epsilon per episode over "
+        "exploration_fraction of them; decisions, the Double-Dueling-DQN notebook's: epsilon_start "
+        "for every decision up to learning_starts, then linear to epsilon_end over "
+        "exploration_decisions decisions, evaluated per decision (template reading)",
+        choices=EPSILON_SCHEDULES,
+    )
+    exploration_decisions: int | None = _f(
+        None, "our choice: None; with the decisions epsilon_schedule only, the decisions over "
+        "which epsilon falls after learning_starts (the notebook's annealing_steps, 10,000)",
+    )
+    max_grad_norm: float | None = _f(
+        10.0, "our choice: gradient-norm clip (Stable-Baselines3's DQN value); None: no clipping "
+        "(the Double-Dueling-DQN notebook's, template reading)"
     )
     fused_adam: bool = _f(
         True, "our choice: fused Adam where torch offers it on CPU (same maths, less time per "
@@ -191,11 +234,38 @@ class DQNConfig:
         for name in ("gamma", "epsilon_start", "epsilon_end", "exploration_fraction"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must lie in [0, 1], got {getattr(self, name)!r}")
-        for name in ("learning_rate", "huber_delta", "reward_scale", "max_grad_norm"):
+        for name in ("learning_rate", "huber_delta", "reward_scale"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
+        if self.max_grad_norm is not None and not self.max_grad_norm > 0.0:
+            raise ValueError(f"max_grad_norm must be positive or None, got {self.max_grad_norm!r}")
         if self.precision not in PRECISIONS:
             raise ValueError(f"unknown precision {self.precision!r}; expected one of {PRECISIONS}")
+        self._check_learner()
+
+    def _check_learner(self) -> None:
+        """The fields the template reading added (network, target, loss, schedule), each refused
+        in one line naming its value."""
+        if self.network not in NETWORKS:
+            raise ValueError(f"unknown network {self.network!r}; expected one of {NETWORKS}")
+        if not isinstance(self.double_dqn, bool):
+            raise ValueError(f"double_dqn must be True or False, got {self.double_dqn!r}")
+        if self.loss not in LOSSES:
+            raise ValueError(f"unknown loss {self.loss!r}; expected one of {LOSSES}")
+        tau = self.target_update_tau
+        if tau is not None and (isinstance(tau, bool) or not 0.0 < tau <= 1.0):
+            raise ValueError(f"target_update_tau must lie in (0, 1] or be None, got {tau!r}")
+        if self.epsilon_schedule not in EPSILON_SCHEDULES:
+            raise ValueError(f"unknown epsilon_schedule {self.epsilon_schedule!r}; expected one "
+                             f"of {EPSILON_SCHEDULES}")
+        span = self.exploration_decisions
+        if self.epsilon_schedule == "decisions":
+            if isinstance(span, bool) or not isinstance(span, int) or span < 1:
+                raise ValueError("the decisions epsilon_schedule needs exploration_decisions, a "
+                                 f"positive integer, got {span!r}")
+        elif span is not None:
+            raise ValueError(f"exploration_decisions {span!r} needs epsilon_schedule "
+                             "'decisions' (the episodes schedule uses exploration_fraction)")
 
     def to_dict(self) -> dict[str, Any]:
         """All fields as a JSON-ready dict, less the fields added after the reference runs

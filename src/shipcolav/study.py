@@ -37,6 +37,7 @@ is read by ``results.read_greedy``.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 from collections import Counter
@@ -396,9 +397,12 @@ def load_reading(name: str, partial: bool = False,
         return load_study(reference, partial=partial)
     root = reference / "readings" / name
     kept_base = reference / "base" / CONFIG_FILE if definition.base == "reference" else None
+    grid = None if (root / GRID_FILE).exists() else read_grid(reference)
+    if grid is not None and "episodes" in definition.dqn:  # a reading with its own run length
+        grid = dataclasses.replace(grid, episodes=definition.dqn["episodes"])
     own = load_study(root, cases=definition.cases, partial=partial, base_config_path=kept_base,
-                     grid=None if (root / GRID_FILE).exists() else read_grid(reference))
-    reused = tuple(c for c in TARGET_CASES if c not in definition.cases)
+                     grid=grid)
+    reused = definition.reused_cases()  # not the omitted ones: a reading may skip a case
     if not reused:
         return own
     kept = load_study(reference, cases=reused, grid=own.grid, partial=partial)

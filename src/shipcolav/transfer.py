@@ -23,13 +23,13 @@ import torch
 from torch import nn
 
 from shipcolav.checkpoint import load_checkpoint
-from shipcolav.network import QNetwork, layer_parameters
+from shipcolav.network import QNetwork, layer_parameters, network_class
 from shipcolav.run_config import check_method_level
 
 
 def build_network(
     method: str, level: str | None, checkpoint_path: str | os.PathLike | None,
-    expected_config_hash: str | None, seed: int,
+    expected_config_hash: str | None, seed: int, network: str = "paper",
 ) -> QNetwork:
     """A target network for one configuration of Fig. 3.
 
@@ -43,18 +43,22 @@ def build_network(
         checkpoint_path: base network checkpoint (None for the baseline).
         expected_config_hash: configuration hash the checkpoint must carry (None: not checked).
         seed: seed of the fresh initialisation.
+        network: ``DQNConfig.network``: the class built (``network.network_class``); the base
+            checkpoint must hold the same network.
 
     Raises:
-        ValueError: an invalid method/level combination (naming it).
-        CheckpointError: an unusable checkpoint (see ``checkpoint.load_checkpoint``).
+        ValueError: an invalid method/level combination, or an unknown network (naming it).
+        CheckpointError: an unusable checkpoint, or one holding another network (see
+            ``checkpoint.load_checkpoint``).
     """
     level = check_method_level(method, level, checkpoint_path)
+    architecture = network_class(network)
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
-        net = QNetwork()
+        net = architecture()
     if method == "baseline":
         return net
-    state_dict = load_checkpoint(checkpoint_path, expected_config_hash)["state_dict"]
+    state_dict = load_checkpoint(checkpoint_path, expected_config_hash, network)["state_dict"]
     params = dict(net.named_parameters())
     with torch.no_grad():
         for name in layer_parameters(net, level):
