@@ -418,3 +418,46 @@ def test_the_study_expects_the_reading_s_episodes_and_reuses_no_case(tmp_path,
     assert loaded.grid.episodes == 3 and loaded.grid.seeds == (0, 1)
     assert {case for case, _, _ in loaded.runs} == set(TEMPLATE.cases)
     assert all(curves.shape == (2, 3) for curves in loaded.curves.values())
+
+
+def test_with_runs_of_its_two_cases_the_claims_and_robustness_tables_still_work(
+        tmp_path, monkeypatch) -> None:
+    """A claim reading an omitted case is pending for the reading, not an error; the reading's
+    Figs. 7-8 rows are its own cases."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from _fake_study import write_study
+    from shipcolav import claims, paper_claims, plotting, robustness
+
+    short = dataclasses.replace(TEMPLATE, dqn={**TEMPLATE.dqn, "episodes": 6})
+    monkeypatch.setitem(readings.READINGS, "template", short)
+    reference = write_study(tmp_path / "data", seeds=(0, 1), episodes=5, profile="quick")
+    write_study(tmp_path / "data" / "readings" / "template", seeds=(0, 1), episodes=6,
+                cases=TEMPLATE.cases, profile="paper")
+    names = robustness.readings_with_runs(reference)
+    assert names == ["reference", "template"]
+    by_reading = robustness.load_readings(names, reference)
+    assert (by_reading["template"].n_runs, by_reading["template"].grid.episodes) == (40, 6)
+    results = {name: claims.evaluate(loaded, paper_claims.CLAIMS_V2)
+               for name, loaded in by_reading.items()}
+    for result in results["template"]:
+        if robustness.claim_cases(result.claim) & {"case2", "case3"}:
+            assert result.verdict == "pending", result.claim.id
+    rows = robustness.classify(results)
+    assert len(rows) == len(paper_claims.CLAIMS_V2)
+    for case in TEMPLATE.cases:
+        plotting.learning_curves(by_reading["template"], (case,), "template")
+
+
+def test_train_with_reading_template_takes_every_setting_of_the_reading(tmp_path) -> None:
+    from shipcolav import cli
+
+    args = cli.build_parser().parse_args(["train", "--reading", "template", "--out",
+                                          str(tmp_path)])
+    cfg = cli._train_config(args)
+    assert {name: getattr(cfg, name) for name in TEMPLATE.dqn} == dict(TEMPLATE.dqn)
+    assert cfg.episodes == readings.TEMPLATE_EPISODES and cfg.reading == "template"
+    args = cli.build_parser().parse_args(["train", "--out", str(tmp_path), "--epsilon-schedule",
+                                          "decisions", "--exploration-decisions", "50"])
+    assert cli._train_config(args).exploration_decisions == 50

@@ -1,7 +1,8 @@
 """Figs. 7-8 for every reading with runs, into figures/readings/<name>/ (as ``fig7.py --reading``).
 
 A reading still training is drawn ``--partial`` (only its complete lines; the caption says so);
-a complete one strictly. The reference's own Figs. 7-8 are ``fig7.py`` and ``fig8.py``.
+a complete one strictly. A case the reading omits (``Reading.omitted``) has no row. The
+reference's own Figs. 7-8 are ``fig7.py`` and ``fig8.py``.
 
     python replication/reading_figures.py [--figures DIR]
 """
@@ -10,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 
-from shipcolav import plotting, robustness, study
+from shipcolav import plotting, readings, robustness, study
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -19,7 +20,9 @@ def main(argv: list[str] | None = None) -> None:
         complete = study.load_reading(name, partial=True).complete
         curves = argparse.Namespace(data=None, figures=args.figures, reading=name,
                                     partial=not complete)
-        for figure, cases in plotting.CURVE_FIGURES.items():
+        for figure, shown in plotting.CURVE_FIGURES.items():
+            # a case the reading does not run (template: case2, case3) has no row
+            cases = tuple(c for c in shown if c not in readings.READINGS[name].omitted)
             loaded = plotting.load_curves(figure, cases, curves)
             written = plotting.save(plotting.learning_curves(loaded, cases, name), figure,
                                     plotting.curve_figures(curves))

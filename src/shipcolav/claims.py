@@ -236,7 +236,7 @@ def evaluate(loaded: study.Study, claims: Sequence[Claim]) -> list[ClaimResult]:
         lines = list(dict.fromkeys(check.lines))
         present = sum(loaded.runs_present(*_key(ln)) for ln in lines)
         needed = len(lines) * len(loaded.grid.seeds)
-        incomplete = sum(_key(ln) in loaded.missing for ln in lines)
+        incomplete = sum(_key(ln) not in loaded.curves for ln in lines)  # or Reading.omitted
         if incomplete:
             return CheckResult(check, (), None, study_statistics.PENDING, present, needed,
                                incomplete)
