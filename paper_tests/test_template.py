@@ -79,7 +79,7 @@ def test_the_first_half_of_conv4_feeds_the_advantage_the_second_the_value() -> N
     assert torch.allclose(q - q_no_value, value.expand(-1, N_ACTIONS), atol=1e-5)
 
 
-def test_the_template_initialisation_is_glorot_uniform_convs_and_standard_normal_heads() -> None:
+def test_the_template_initialisation_is_glorot_uniform_everywhere() -> None:
     net = _template(3)
     for layer in ("conv1", "conv2", "conv3", "conv4"):
         w = getattr(net.conv_trunk, layer).weight.detach()
@@ -87,11 +87,11 @@ def test_the_template_initialisation_is_glorot_uniform_convs_and_standard_normal
         bound = math.sqrt(6.0 / (fan_in + fan_out))
         assert w.abs().max() <= bound and w.abs().max() > 0.95 * bound, layer
         assert w.std().item() == pytest.approx(bound / math.sqrt(3.0), rel=0.1), layer
-    head = torch.cat([net.fc_advantage.weight.detach().flatten(),
-                      net.fc_value.weight.detach().flatten()])
-    assert head.numel() == 800
-    assert abs(head.mean().item()) < 4 / math.sqrt(800)  # N(0, 1): mean within 4 SE of 0
-    assert head.std().item() == pytest.approx(1.0, abs=0.1)
+    for layer, (fan_out, fan_in) in (("fc_advantage", (7, 100)), ("fc_value", (1, 100))):
+        w = getattr(net, layer).weight.detach()  # xavier_init: U(-b, b), b = sqrt(6 / (in + out))
+        assert tuple(w.shape) == (fan_out, fan_in), layer
+        bound = math.sqrt(6.0 / (fan_in + fan_out))
+        assert w.abs().max() <= bound and w.abs().max() > 0.9 * bound, layer
     assert not torch.equal(_template(3).fc_value.weight, _template(4).fc_value.weight)
 
 
@@ -328,7 +328,8 @@ def test_the_reading_sets_every_setting_of_the_notebook() -> None:
         DQNConfig(reading="template", **{**TEMPLATE.dqn, "loss": "huber"})
     text = " ".join(f"{c.what} {c.why}" for c in TEMPLATE.changes)
     for words in ("Double-Dueling-DQN.ipynb", "biases_initializer=None", "tf.split(self.conv4,2,3)",
-                  "tf.random_normal", "doubleQ", "tf.square", "tau = 0.001", "update_freq = 4",
+                  "xavier_init", "8e72b7e", "doubleQ", "tf.square", "tau = 0.001",
+                  "update_freq = 4",
                   "pre_train_steps = 10000", "endE = 0.1", "annealing_steps", "buffer_size = 50000",
                   "not taken", "without replacement", "0-255", "TIME_LIMIT", "cases 1 and 4"):
         assert words in text, words

@@ -144,8 +144,9 @@ class TemplateQNetwork(QNetwork):
     biases, ReLU after each, Glorot-uniform weights (slim's default), the paper's sizes. Its
     dueling head is ``streamAC, streamVC = tf.split(conv4, 2, 3)``: the *first* half of conv4's
     channels (0 ... 99 here) feeds the advantage stream, the *second* (100 ... 199) the value
-    stream, each through one bias-free linear layer whose weights start ``tf.random_normal``
-    (N(0, 1)): ``AW`` (100 x 7) is ``fc_advantage``, ``VW`` (100 x 1) is ``fc_value``. Q = V +
+    stream, each through one bias-free linear layer whose weights start ``xavier_init``
+    (Glorot uniform; the notebook's later revision, 8e72b7e: its first used ``tf.random_normal``):
+    ``AW`` (100 x 7) is ``fc_advantage``, ``VW`` (100 x 1) is ``fc_value``. Q = V +
     (A - mean_a A), as the paper's. Same layer names as ``QNetwork``, so every transfer level
     selects the same layers; its checkpoints fit only a template network
     (``checkpoint.load_checkpoint``).
@@ -158,8 +159,8 @@ class TemplateQNetwork(QNetwork):
         self.fc_value = nn.Linear(TEMPLATE_HALF, 1, bias=False)
         self.fc_advantage = nn.Linear(TEMPLATE_HALF, N_ACTIONS, bias=False)
         with torch.no_grad():  # AW then VW, the notebook's order
-            nn.init.normal_(self.fc_advantage.weight)
-            nn.init.normal_(self.fc_value.weight)
+            nn.init.xavier_uniform_(self.fc_advantage.weight)
+            nn.init.xavier_uniform_(self.fc_value.weight)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         features = self.conv_trunk(to_network_input(obs))

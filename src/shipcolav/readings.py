@@ -280,15 +280,17 @@ _register(Reading(
         "network paper -> template (network.TemplateQNetwork): conv1 ... conv4 as the paper's "
         "but without biases; the dueling head reads conv4's halves, channels 0-99 the advantage "
         "stream (7 outputs), 100-199 the value stream (1), each one bias-free linear layer "
-        "initialised N(0, 1); Q = V + (A - mean A)",
+        "initialised Glorot uniform; Q = V + (A - mean A)",
         "A. Juliani, 'Simple Reinforcement Learning with Tensorflow Part 4', awjuliani/"
         "DeepRL-Agents, Double-Dueling-DQN.ipynb: 'self.conv1 = slim.conv2d(inputs=self.imageIn,"
         "num_outputs=32,kernel_size=[8,8],stride=[4,4],padding=VALID, biases_initializer=None)' "
         "and likewise 64@4x4/2, 64@3x3/1, h_size@7x7/1 (slim's defaults: ReLU, Glorot-uniform "
         "weights); 'self.streamAC,self.streamVC = tf.split(self.conv4,2,3)'; 'self.AW = "
-        "tf.Variable(tf.random_normal([h_size//2,env.actions]))', 'self.VW = tf.Variable("
-        "tf.random_normal([h_size//2,1]))' (the revision read by the lead; a later revision "
-        "initialises AW and VW with xavier_init); h_size = 512 there, 200 in the paper (§4), "
+        "tf.Variable(xavier_init([h_size//2,env.actions]))', 'self.VW = tf.Variable("
+        "xavier_init([h_size//2,1]))' with 'xavier_init = tf.contrib.layers.xavier_initializer()' "
+        "(uniform by default), as in the notebook's later revision (8e72b7e, which also sizes "
+        "conv4 by h_size; its earlier revision 0685c12 drew AW and VW from tf.random_normal): a "
+        "2024 paper would have copied the later one; h_size = 512 there, 200 in the paper (§4), "
         "whose '4 conv + 2 fc' this head is"),
      Change(
         "double_dqn False -> True: the online network picks a' = argmax Q(s', .), the target "
@@ -313,8 +315,10 @@ _register(Reading(
         "the notebook: 'tau = 0.001 #Rate to update target network toward primary network', "
         "'updateTarget(targetOps,sess) #Update the target network toward the primary network.' "
         "after each 'mainQN.updateModel', with 'assign((var.value()*tau) + ((1-tau)*...))'. Its "
-        "comment says the target starts equal to the primary, while its code gives the target "
-        "its own initialisation; we start it equal, as every reading does"),
+        "target network starts from its own initialisation (8e72b7e makes no initial update; "
+        "0685c12's comment 'Set the target network to be equal to the primary network' runs "
+        "one tau step); we start it equal, as every reading does, so a transferred network's "
+        "target holds the transferred layers too"),
      Change(
         "train_frequency 1 -> 4: one gradient step every 4 decisions",
         "the notebook: 'update_freq = 4 #How often to perform a training step.', 'if total_steps "
