@@ -55,8 +55,9 @@ STYLE_ORDER = (
 # that exists but is not listed here fails the test. The two places where the code departs from
 # STYLE's list (results.py, and the run's configuration) are explained in the module docstring.
 STEPS: list[tuple[str, tuple[str, ...]]] = [
-    # labels and study_statistics: pure, on names and arrays
-    ("configuration", ("config", "paths", "architecture", "results", "labels", "study_statistics")),
+    # labels, study_statistics and cka: pure, on names and arrays
+    ("configuration", ("config", "paths", "architecture", "results", "labels", "study_statistics",
+                       "cka")),
     ("dynamics", ("dynamics",)),
     ("COLREG and reward", ("colregs", "reward")),
     # cases: the names derived from scenarios.CASES, which readings, the package's environment
@@ -73,7 +74,7 @@ STEPS: list[tuple[str, tuple[str, ...]]] = [
     ("transfer", ("transfer",)),
     ("agent and training loop", ("replay", "dqn")),
     ("results", ("evaluate", "plotting", "study", "claims", "paper_claims", "prose", "robustness",
-                 "similarity")),
+                 "similarity_measures", "similarity")),
     ("grid", ("grid", "probing", "rekey")),
     ("figure scripts", ("cli", "__main__")),  # the command line; replication/ is checked below
 ]

@@ -17,7 +17,7 @@ import pytest
 import torch
 
 from _fake_study import write_study
-from shipcolav import paths, similarity, study
+from shipcolav import cka, paths, similarity, similarity_measures, study
 from shipcolav.cases import TARGET_CASES
 
 REPO = paths.REPO_ROOT
@@ -37,8 +37,8 @@ def load_script(name: str):
 
 def test_cka_of_a_representation_with_itself_is_one():
     x = np.random.default_rng(0).normal(size=(20, 5))
-    assert similarity.linear_cka(x, x) == pytest.approx(1.0, abs=1e-12)
-    assert similarity.linear_cka(np.eye(4), np.eye(4)) == pytest.approx(1.0, abs=1e-12)
+    assert cka.linear_cka(x, x) == pytest.approx(1.0, abs=1e-12)
+    assert cka.linear_cka(np.eye(4), np.eye(4)) == pytest.approx(1.0, abs=1e-12)
 
 
 def test_cka_is_invariant_to_rotation_and_isotropic_scaling():
@@ -46,25 +46,25 @@ def test_cka_is_invariant_to_rotation_and_isotropic_scaling():
     x = rng.normal(size=(30, 6))
     y = rng.normal(size=(30, 4))
     q, _ = np.linalg.qr(rng.normal(size=(6, 6)))  # an orthogonal matrix
-    base = similarity.linear_cka(x, y)
-    assert similarity.linear_cka(x @ q, y) == pytest.approx(base, abs=1e-12)
-    assert similarity.linear_cka(3.7 * x, 0.01 * y) == pytest.approx(base, abs=1e-12)
-    assert similarity.linear_cka(x + 5.0, y - 2.0) == pytest.approx(base, abs=1e-12)  # centred
+    base = cka.linear_cka(x, y)
+    assert cka.linear_cka(x @ q, y) == pytest.approx(base, abs=1e-12)
+    assert cka.linear_cka(3.7 * x, 0.01 * y) == pytest.approx(base, abs=1e-12)
+    assert cka.linear_cka(x + 5.0, y - 2.0) == pytest.approx(base, abs=1e-12)  # centred
     # An anisotropic scaling is not an orthogonal map: CKA moves.
     stretched = x * np.array([10.0, 1, 1, 1, 1, 1])
-    assert abs(similarity.linear_cka(stretched, y) - base) > 1e-3
+    assert abs(cka.linear_cka(stretched, y) - base) > 1e-3
 
 
 def test_cka_values_worked_by_hand():
     # x = (1, 2, 3, 4) centred is (-1.5, -0.5, 0.5, 1.5); y a linear function of x: CKA 1.
     x = np.array([[1.0], [2.0], [3.0], [4.0]])
-    assert similarity.linear_cka(x, 2 * x + 1) == pytest.approx(1.0)
+    assert cka.linear_cka(x, 2 * x + 1) == pytest.approx(1.0)
     # y = (1, -1, -1, 1) centred is itself and orthogonal to centred x: CKA 0.
     y = np.array([[1.0], [-1.0], [-1.0], [1.0]])
-    assert similarity.linear_cka(x, y) == pytest.approx(0.0, abs=1e-15)
+    assert cka.linear_cka(x, y) == pytest.approx(0.0, abs=1e-15)
     # x against [x, y]: ||[x,y]^T x||^2 = (x.x)^2 = 25; ||x^T x|| = 5; ||[x,y]^T[x,y]|| = sqrt(
     # 5^2 + 4^2) (x.x = 5, y.y = 4, x.y = 0) = sqrt(41); CKA = 25 / (5 sqrt 41) = 5 / sqrt 41.
-    assert similarity.linear_cka(x, np.hstack([x, y])) == pytest.approx(5 / math.sqrt(41))
+    assert cka.linear_cka(x, np.hstack([x, y])) == pytest.approx(5 / math.sqrt(41))
 
 
 def test_cka_from_grams_equals_the_feature_space_formula():
@@ -73,8 +73,8 @@ def test_cka_from_grams_equals_the_feature_space_formula():
     xc, yc = x - x.mean(0), y - y.mean(0)
     direct = (np.linalg.norm(yc.T @ xc) ** 2
               / (np.linalg.norm(xc.T @ xc) * np.linalg.norm(yc.T @ yc)))
-    assert similarity.linear_cka(x, y) == pytest.approx(direct, rel=1e-12)
-    assert math.isnan(similarity.linear_cka(np.ones((5, 2)), y[:5]))  # constant: undefined
+    assert cka.linear_cka(x, y) == pytest.approx(direct, rel=1e-12)
+    assert math.isnan(cka.linear_cka(np.ones((5, 2)), y[:5]))  # constant: undefined
 
 
 # --- A network against itself -------------------------------------------------------------------
@@ -90,8 +90,8 @@ def test_a_network_against_itself_and_against_its_filters_permuted():
     net = probing.load_network(paths.BASE_CHECKPOINT)
     frames = _frames()
     acts = probing.activations(net, frames)
-    for layer in similarity.MEASURE_LAYERS:
-        assert similarity.linear_cka(acts[layer], acts[layer]) == pytest.approx(1.0, abs=1e-9)
+    for layer in similarity_measures.MEASURE_LAYERS:
+        assert cka.linear_cka(acts[layer], acts[layer]) == pytest.approx(1.0, abs=1e-9)
     # Permuting conv1's filters (and conv2's input channels to match) leaves the network's
     # function as it is and permutes conv1's channels: an orthogonal map, so CKA stays 1.
     permuted = probing.load_network(paths.BASE_CHECKPOINT)
@@ -103,47 +103,48 @@ def test_a_network_against_itself_and_against_its_filters_permuted():
         trunk.conv2.weight.copy_(trunk.conv2.weight[:, order])
     moved = probing.activations(permuted, frames)
     assert not np.allclose(moved["conv1"], acts["conv1"])
-    for layer in similarity.MEASURE_LAYERS:
-        assert similarity.linear_cka(acts[layer], moved[layer]) == pytest.approx(1.0, abs=1e-6)
+    for layer in similarity_measures.MEASURE_LAYERS:
+        assert cka.linear_cka(acts[layer], moved[layer]) == pytest.approx(1.0, abs=1e-6)
     np.testing.assert_allclose(moved["q"], acts["q"], rtol=1e-4, atol=1e-4)
 
 
 def test_agreement_and_normalisation():
-    assert similarity.agreement(np.array([1, 2, 3, 4]), np.array([1, 0, 3, 0])) == 0.5
-    assert similarity.agreement(np.array([1, 2, 3, 4]), np.array([1, 0, 3, 0]),
+    assert similarity_measures.agreement(np.array([1, 2, 3, 4]), np.array([1, 0, 3, 0])) == 0.5
+    assert similarity_measures.agreement(np.array([1, 2, 3, 4]), np.array([1, 0, 3, 0]),
                                 np.array([True, True, False, False])) == 0.5
-    assert float(similarity.normalised(50.0, 0.0, 100.0)) == 0.5
-    assert float(similarity.normalised(-100.0, -100.0, 900.0)) == 0.0
+    assert float(similarity_measures.normalised(50.0, 0.0, 100.0)) == 0.5
+    assert float(similarity_measures.normalised(-100.0, -100.0, 900.0)) == 0.0
 
 
 def test_the_shared_initialisation_seed_is_the_base_seed():
     from shipcolav import grid
 
-    assert similarity.SHARED_INIT_SEED == grid.BASE_SEED
+    assert similarity_measures.SHARED_INIT_SEED == grid.BASE_SEED
 
 
 # --- Similarity against gain, on planted data -----------------------------------------------------
 
 
-def _planted_measures(cka_by_case: dict[str, float], seeds=(0, 1, 2)) -> similarity.Measures:
+def _planted_measures(cka_by_case: dict[str, float],
+                      seeds=(0, 1, 2)) -> similarity_measures.Measures:
     """Measures whose CKA(base, baseline s) is ``cka_by_case[case]`` at every layer and seed."""
     cases = {}
     for case in TARGET_CASES:
-        ids = [similarity.BASE_ID, similarity.CEILING_ID,
-               *(similarity.baseline_id(case, s) for s in seeds),
-               *(similarity.init_id(s) for s in seeds)]
+        ids = [similarity_measures.BASE_ID, similarity_measures.CEILING_ID,
+               *(similarity_measures.baseline_id(case, s) for s in seeds),
+               *(similarity_measures.init_id(s) for s in seeds)]
         matrix = np.full((len(ids), len(ids)), 0.5)
         np.fill_diagonal(matrix, 1.0)
         for s in seeds:
-            i, j = 0, ids.index(similarity.baseline_id(case, s))
+            i, j = 0, ids.index(similarity_measures.baseline_id(case, s))
             matrix[i, j] = matrix[j, i] = cka_by_case[case]
-        cases[case] = similarity.CaseMeasures(
+        cases[case] = similarity_measures.CaseMeasures(
             case=case, n_frames=3, sources=("random 0",) * 3,
             actions={k: np.zeros(3, dtype=int) for k in ids}, networks=tuple(ids),
-            cka={layer: matrix for layer in similarity.MEASURE_LAYERS},
+            cka={layer: matrix for layer in similarity_measures.MEASURE_LAYERS},
             zero_shot={"outcome": "goal", "return": 1.0}, random_return=0.0,
             scripted_return=1.0, scripted_policy="x", scripted={})
-    return similarity.Measures(
+    return similarity_measures.Measures(
         cases=cases, seeds=dict.fromkeys(TARGET_CASES, tuple(seeds)),
         missing=dict.fromkeys(TARGET_CASES, ()), expected_seeds=tuple(seeds), ceiling_seed=1,
         floor_pairs=((0, 1),), probe={}, regenerated={})
@@ -169,10 +170,10 @@ def test_similarity_gain_finds_a_planted_relation(tmp_path, sign, verdict):
 # --- The stored measures --------------------------------------------------------------------------
 
 
-def _measures() -> similarity.Measures:
+def _measures() -> similarity_measures.Measures:
     if not MEASURES.is_file():
         pytest.fail(f"{MEASURES} is missing: python -m shipcolav.probing measure writes it")
-    return similarity.read_measures(MEASURES)
+    return similarity_measures.read_measures(MEASURES)
 
 
 def test_the_stored_measures_are_whole_and_say_which_seeds_are_in():
@@ -183,11 +184,11 @@ def test_the_stored_measures_are_whole_and_say_which_seeds_are_in():
         assert c.n_frames == m.probe["size"] == len(c.sources)
         assert set(m.seeds[case]) | set(m.missing[case]) == set(m.expected_seeds)
         assert not set(m.seeds[case]) & set(m.missing[case])
-        ids = {similarity.BASE_ID, similarity.CEILING_ID,
-               *(similarity.baseline_id(case, s) for s in m.seeds[case]),
-               *(similarity.init_id(s) for s in m.expected_seeds)}
+        ids = {similarity_measures.BASE_ID, similarity_measures.CEILING_ID,
+               *(similarity_measures.baseline_id(case, s) for s in m.seeds[case]),
+               *(similarity_measures.init_id(s) for s in m.expected_seeds)}
         assert set(c.networks) == ids and set(c.actions) == ids
-        for layer in similarity.MEASURE_LAYERS:
+        for layer in similarity_measures.MEASURE_LAYERS:
             matrix = c.cka[layer]
             np.testing.assert_allclose(np.diag(matrix), 1.0, atol=1e-8)
             np.testing.assert_allclose(matrix, matrix.T, atol=1e-12)
@@ -204,8 +205,8 @@ def test_strict_reading_names_every_missing_seed(tmp_path):
     data["missing"] = {**data["missing"], "case3": [7]}
     path = tmp_path / "measures.json"
     path.write_text(json.dumps(data))
-    with pytest.raises(similarity.MeasuresError, match="case3/baseline/layers=0/seed=7"):
-        similarity.read_measures(path, strict=True)
+    with pytest.raises(similarity_measures.MeasuresError, match="case3/baseline/layers=0/seed=7"):
+        similarity_measures.read_measures(path, strict=True)
 
 
 @pytest.mark.slow
@@ -219,17 +220,17 @@ def test_the_stored_probe_set_and_untrained_cka_recompute():
     frames, sources = probing.probe_frames(case)
     assert probing._frames_sha256(frames) == m.probe["frames_sha256"][case]
     assert tuple(sources) == m.cases[case].sources
-    nets = {similarity.BASE_ID: probing.load_network(paths.BASE_CHECKPOINT),
-            similarity.init_id(0): probing.load_network(None, 0),
-            similarity.init_id(1): probing.load_network(None, 1)}
+    nets = {similarity_measures.BASE_ID: probing.load_network(paths.BASE_CHECKPOINT),
+            similarity_measures.init_id(0): probing.load_network(None, 0),
+            similarity_measures.init_id(1): probing.load_network(None, 1)}
     grams = {}
     for name, net in nets.items():
         grams[name], actions, _ = probing.network_grams(net, frames)
         assert actions == list(m.cases[case].actions[name])
-    for layer in similarity.MEASURE_LAYERS:
-        for a, b in ((similarity.BASE_ID, similarity.init_id(0)),
-                     (similarity.init_id(0), similarity.init_id(1))):
-            assert similarity.cka_from_grams(grams[a][layer], grams[b][layer]) == pytest.approx(
+    for layer in similarity_measures.MEASURE_LAYERS:
+        for a, b in ((similarity_measures.BASE_ID, similarity_measures.init_id(0)),
+                     (similarity_measures.init_id(0), similarity_measures.init_id(1))):
+            assert cka.cka_from_grams(grams[a][layer], grams[b][layer]) == pytest.approx(
                 m.cases[case].pair(layer, a, b), abs=1e-8)
 
 
@@ -247,11 +248,11 @@ def test_the_similarity_section_is_what_the_data_give():
     from shipcolav import robustness
 
     script = load_script("similarity")
-    m = similarity.read_measures(MEASURES)
+    m = similarity_measures.read_measures(MEASURES)
     loaded = study.load_study(paths.PAPER_DATA, partial=True)
     names = [n for n in robustness.readings_with_runs() if n != "reference"]
-    subsets = {name: similarity.read_measures(MEASURES, subset=name)
-               for name in similarity.PROBE_SUBSETS}
+    subsets = {name: similarity_measures.read_measures(MEASURES, subset=name)
+               for name in similarity_measures.PROBE_SUBSETS}
     text, sgs = script.section(m, loaded, robustness.load_readings(names), subsets)
     assert _block(script.MARKERS) == text, (
         "REPORT.md's Similarity section differs from the data: rerun replication/similarity.py")
@@ -263,6 +264,6 @@ def test_the_similarity_section_is_what_the_data_give():
 def test_the_summary_section_is_what_the_data_give():
     script = load_script("summary")
     text, _, _ = script.section(study.load_study(paths.PAPER_DATA, partial=True),
-                                similarity.read_measures(MEASURES))
+                                similarity_measures.read_measures(MEASURES))
     assert _block(script.MARKERS) == text, (
         "REPORT.md's summary section differs from the data: rerun replication/summary.py")

@@ -29,9 +29,20 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
-from shipcolav import architecture, labels, paths, plotting, results, robustness, similarity, study
+from shipcolav import (
+    architecture,
+    labels,
+    paths,
+    plotting,
+    results,
+    robustness,
+    similarity,
+    similarity_measures,
+    study,
+)
 from shipcolav.architecture import BASELINE_LEVEL
 from shipcolav.cases import BASE_CASE, TARGET_CASES
+from shipcolav.similarity_measures import MEASURE_LAYERS, SHARED_INIT_SEED
 
 MARKERS = ("<!-- similarity: begin (written by replication/similarity.py) -->",
            "<!-- similarity: end -->")
@@ -56,7 +67,7 @@ def fmt(x: float, digits: int = 2) -> str:
     return text[1:] if text.startswith("-") and float(text) == 0 else text  # no "-0.00"
 
 
-def fmt_ci(i: similarity.Interval, digits: int = 2) -> str:
+def fmt_ci(i: similarity_measures.Interval, digits: int = 2) -> str:
     """"mean [low, high]" for an interval, "mean (min-max)" for a range."""
     if not math.isfinite(i.low):
         return fmt(i.mean, digits)
@@ -72,18 +83,18 @@ def case_name(case: str) -> str:
 # --- The figures -----------------------------------------------------------------------------
 
 
-def figure_cka(m: similarity.Measures, figures: Path) -> list[Path]:
+def figure_cka(m: similarity_measures.Measures, figures: Path) -> list[Path]:
     fig, axes = plt.subplots(1, len(TARGET_CASES), sharey=True,
                              figsize=(plotting.WIDTH_DOUBLE, 2.9))
-    x = np.arange(len(similarity.MEASURE_LAYERS))
+    x = np.arange(len(MEASURE_LAYERS))
     for ax, case in zip(axes, TARGET_CASES, strict=True):
-        rows = [similarity.layer_cka(m, case, layer) for layer in similarity.MEASURE_LAYERS]
+        rows = [similarity_measures.layer_cka(m, case, layer) for layer in MEASURE_LAYERS]
         for k, r in enumerate(rows):
-            others = [v for s, v in r.per_seed.items() if s != similarity.SHARED_INIT_SEED]
+            others = [v for s, v in r.per_seed.items() if s != SHARED_INIT_SEED]
             ax.scatter(np.full(len(others), k) + np.linspace(-0.12, 0.12, len(others)), others,
                        s=5, color="0.6", zorder=1)
         ax.plot(x, [r.shared_init for r in rows], "x", color="0.3", ms=4, lw=0,
-                label=f"base vs baseline seed {similarity.SHARED_INIT_SEED} (same "
+                label=f"base vs baseline seed {SHARED_INIT_SEED} (same "
                       "initialisation)")
         ax.plot(x, [r.base.mean for r in rows], "o-", color="k", ms=3.5,
                 label="base vs case baselines (mean; grey: each seed)")
@@ -93,7 +104,7 @@ def figure_cka(m: similarity.Measures, figures: Path) -> list[Path]:
                 label="ceiling: base seed 0 vs base seed 1")
         ax.plot(x, [r.floor.mean for r in rows], "v:", color="#D55E00", ms=3.5, lw=1,
                 label="floor: initialisation vs initialisation")
-        ax.set_xticks(x, [LAYER_LABELS[lay].split(" ")[0] for lay in similarity.MEASURE_LAYERS],
+        ax.set_xticks(x, [LAYER_LABELS[lay].split(" ")[0] for lay in MEASURE_LAYERS],
                       fontsize=6, rotation=45)
         ax.set_title(case_name(case).capitalize())
         ax.set_ylim(0, 1.02)
@@ -150,7 +161,7 @@ def figure_gain(sg: similarity.SimilarityGain, name: str, title: str,
 # --- The section ------------------------------------------------------------------------------
 
 
-def provenance(m: similarity.Measures) -> str:
+def provenance(m: similarity_measures.Measures) -> str:
     ceiling = m.regenerated.get(
         results.run_label(BASE_CASE, "baseline", BASELINE_LEVEL, m.ceiling_seed), {})
     per_case = ", ".join(f"{case}: {len(m.seeds[case])} of {len(m.expected_seeds)}"
@@ -171,10 +182,10 @@ def provenance(m: similarity.Measures) -> str:
         + (" - verified" if ceiling.get("verified") else " - NOT verified") + "). "
         f"Baseline seeds measured per case: {per_case}.",
         f"- **Shared initialisation**: base seed 0 and every case's baseline seed "
-        f"{similarity.SHARED_INIT_SEED} start from the same untrained weights (a run's seed seeds "
+        f"{SHARED_INIT_SEED} start from the same untrained weights (a run's seed seeds "
         "its initialisation), so their similarity is partly that common start. The base network "
         "is compared with the other nine baseline seeds; seed "
-        f"{similarity.SHARED_INIT_SEED} is shown apart. Every other pair here (ceiling, floor, "
+        f"{SHARED_INIT_SEED} is shown apart. Every other pair here (ceiling, floor, "
         "baseline vs baseline) starts from two different initialisations.",
     ]
     if not m.complete:
@@ -192,7 +203,7 @@ def provenance(m: similarity.Measures) -> str:
     return "\n".join(lines)
 
 
-def _source_counts(m: similarity.Measures, case: str) -> dict[str, int]:
+def _source_counts(m: similarity_measures.Measures, case: str) -> dict[str, int]:
     counts: dict[str, int] = {}
     for s in m.cases[case].sources:
         key = s.split(" ")[0]
@@ -200,8 +211,9 @@ def _source_counts(m: similarity.Measures, case: str) -> dict[str, int]:
     return counts
 
 
-def behaviour_table(m: similarity.Measures) -> tuple[str, dict[str, similarity.Behaviour]]:
-    rows = {case: similarity.behaviour(m, case) for case in TARGET_CASES}
+def behaviour_table(m: similarity_measures.Measures
+                    ) -> tuple[str, dict[str, similarity_measures.Behaviour]]:
+    rows = {case: similarity_measures.behaviour(m, case) for case in TARGET_CASES}
     out = ["| case | base network zero-shot | random policy | scripted policy | zero-shot, "
            "normalised | agreement with baselines: all frames | greedy frames | baseline vs "
            "baseline | untrained vs baseline |", "|---|---|---|---|---|---|---|---|---|"]
@@ -215,10 +227,11 @@ def behaviour_table(m: similarity.Measures) -> tuple[str, dict[str, similarity.B
     return "\n".join(out), rows
 
 
-def cka_table(m: similarity.Measures) -> tuple[str, dict[tuple[str, str], similarity.LayerCKA]]:
-    rows = {(case, layer): similarity.layer_cka(m, case, layer)
-            for case in TARGET_CASES for layer in similarity.MEASURE_LAYERS}
-    shared = similarity.SHARED_INIT_SEED
+def cka_table(m: similarity_measures.Measures
+              ) -> tuple[str, dict[tuple[str, str], similarity_measures.LayerCKA]]:
+    rows = {(case, layer): similarity_measures.layer_cka(m, case, layer)
+            for case in TARGET_CASES for layer in MEASURE_LAYERS}
+    shared = SHARED_INIT_SEED
     out = ["| case | layer | base vs baselines [95 % CI] | ceiling: base s0 vs s1 | floor: "
            "init vs init [95 % CI] | baseline vs baseline (range) | base vs init [95 % CI] | "
            "(base - floor) / (ceiling - "
@@ -231,13 +244,13 @@ def cka_table(m: similarity.Measures) -> tuple[str, dict[tuple[str, str], simila
     return "\n".join(out), rows
 
 
-def ordering(behaviours: dict[str, similarity.Behaviour],
-             ckas: dict[tuple[str, str], similarity.LayerCKA]) -> str:
+def ordering(behaviours: dict[str, similarity_measures.Behaviour],
+             ckas: dict[tuple[str, str], similarity_measures.LayerCKA]) -> str:
     measures = {"zero-shot normalised return": {c: b.zero_shot_normalised
                                                 for c, b in behaviours.items()},
                 "action agreement (all frames)": {c: b.agreement_base.mean
                                                   for c, b in behaviours.items()}}
-    for layer in similarity.MEASURE_LAYERS:
+    for layer in MEASURE_LAYERS:
         measures[f"CKA at {LAYER_LABELS[layer]}"] = {c: ckas[(c, layer)].base.mean
                                                       for c in TARGET_CASES}
     out = ["| measure | most to least similar | rho with the paper's order |", "|---|---|---|"]
@@ -247,7 +260,7 @@ def ordering(behaviours: dict[str, similarity.Behaviour],
             continue
         ranked = " > ".join(c.replace("case", "") for c in
                             sorted(values, key=lambda c: -values[c]))
-        out.append(f"| {name} | {ranked} | {fmt(similarity.rank_against_paper(values))} |")
+        out.append(f"| {name} | {ranked} | {fmt(similarity_measures.rank_against_paper(values))} |")
     return "\n".join(out)
 
 
@@ -281,7 +294,7 @@ def verdict_lines(sg: similarity.SimilarityGain) -> str:
             "the measures existed, `shipcolav.similarity.similarity_gain`).")
 
 
-def sensitivity(subsets: dict[str, similarity.Measures], loaded: study.Study) -> str:
+def sensitivity(subsets: dict[str, similarity_measures.Measures], loaded: study.Study) -> str:
     """The verdict again with CKA measured on one part of the probe sets only."""
     out = []
     for name, measures in subsets.items():
@@ -293,15 +306,16 @@ def sensitivity(subsets: dict[str, similarity.Measures], loaded: study.Study) ->
             + "; on ".join(out) + ".")
 
 
-def headroom(m: similarity.Measures, loaded: study.Study,
-             ckas: dict[tuple[str, str], similarity.LayerCKA]) -> str:
+def headroom(m: similarity_measures.Measures, loaded: study.Study,
+             ckas: dict[tuple[str, str], similarity_measures.LayerCKA]) -> str:
     """Post hoc: the baselines' own level per case against the measured similarity."""
     if any((c, "baseline", "0") not in loaded.curves for c in TARGET_CASES):
         return ""
     level = {c: similarity.baseline_level(m, loaded, c) for c in TARGET_CASES}
     levels = [level[c] for c in TARGET_CASES]
-    rho = {lay: similarity.spearman([ckas[(c, lay)].base.mean for c in TARGET_CASES], levels)
-           for lay in similarity.MEASURE_LAYERS}
+    rho = {lay: similarity_measures.spearman([ckas[(c, lay)].base.mean for c in TARGET_CASES],
+                                             levels)
+           for lay in MEASURE_LAYERS}
     rhos = ", ".join(f"{lay} {fmt(r)}" for lay, r in rho.items())
     return ("- **Post hoc, not part of the rule**: a gain is measured against the case's own "
             "baseline, and the baselines' mean normalised AUC is "
@@ -312,8 +326,9 @@ def headroom(m: similarity.Measures, loaded: study.Study,
             "reading of a negative similarity-gain rho, not tested here.")
 
 
-def section(m: similarity.Measures, loaded: study.Study, by_reading: dict[str, study.Study],
-            subsets: dict[str, similarity.Measures] | None = None
+def section(m: similarity_measures.Measures, loaded: study.Study,
+            by_reading: dict[str, study.Study],
+            subsets: dict[str, similarity_measures.Measures] | None = None
             ) -> tuple[str, dict[str, similarity.SimilarityGain]]:
     """The Similarity section of REPORT.md and the similarity-gain results per reading;
     ``subsets``: the measures with CKA on parts of the probe sets (``PROBE_SUBSETS``)."""
@@ -416,8 +431,8 @@ def main(argv: list[str] | None = None) -> None:
                              "listing the missing ones, instead of failing")
     args = parser.parse_args(argv)
     try:
-        m = similarity.read_measures(strict=not args.partial)
-    except similarity.MeasuresError as exc:
+        m = similarity_measures.read_measures(strict=not args.partial)
+    except similarity_measures.MeasuresError as exc:
         sys.exit(f"similarity: {exc}")
     try:
         loaded = study.load_study(paths.PAPER_DATA, partial=True)
@@ -425,8 +440,8 @@ def main(argv: list[str] | None = None) -> None:
         by_reading = robustness.load_readings(names)
     except (study.StudyDataError, ValueError) as exc:
         sys.exit(f"similarity: cannot load the runs:\n{exc}")
-    subsets = {name: similarity.read_measures(subset=name, strict=not args.partial)
-               for name in similarity.PROBE_SUBSETS}
+    subsets = {name: similarity_measures.read_measures(subset=name, strict=not args.partial)
+               for name in similarity_measures.PROBE_SUBSETS}
     text, sgs = section(m, loaded, by_reading, subsets)
     written = figure_cka(m, args.figures)
     written += figure_gain(sgs["reference"], "similarity_gain",

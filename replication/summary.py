@@ -31,7 +31,15 @@ import numpy as np
 from rliable import library as rly
 from rliable import metrics
 
-from shipcolav import architecture, labels, paths, plotting, similarity, study, study_statistics
+from shipcolav import (
+    architecture,
+    labels,
+    paths,
+    plotting,
+    similarity_measures,
+    study,
+    study_statistics,
+)
 from shipcolav.cases import TARGET_CASES
 
 MARKERS = ("<!-- summary: begin (written by replication/summary.py) -->",
@@ -53,7 +61,7 @@ def _update_report():
     return module.update_report
 
 
-def scores(loaded: study.Study, m: similarity.Measures, statistic: str
+def scores(loaded: study.Study, m: similarity_measures.Measures, statistic: str
            ) -> dict[tuple[str, str, str], np.ndarray]:
     """(case, method, level) -> normalised per-seed scores, shape ``(n_seeds,)``, for every
     complete line."""
@@ -61,7 +69,7 @@ def scores(loaded: study.Study, m: similarity.Measures, statistic: str
     out = {}
     for case, method, level in loaded.curves:
         c = m.cases[case]
-        out[(case, method, level)] = similarity.normalised(
+        out[(case, method, level)] = similarity_measures.normalised(
             fn(loaded.rewards(case, method, level)), c.random_return, c.scripted_return)
     return out
 
@@ -181,7 +189,7 @@ def figure(iqm: dict, poi: dict, figures: Path) -> list[Path]:
     return plotting.save(fig, "summary", figures)
 
 
-def section(loaded: study.Study, m: similarity.Measures) -> tuple[str, dict, dict]:
+def section(loaded: study.Study, m: similarity_measures.Measures) -> tuple[str, dict, dict]:
     auc = scores(loaded, m, "auc")
     iqm, poi = estimates(auc)
     final_iqm, _ = estimates(scores(loaded, m, "final_mean"), improvement=False)
@@ -224,9 +232,9 @@ def section(loaded: study.Study, m: similarity.Measures) -> tuple[str, dict, dic
 def main(argv: list[str] | None = None) -> None:
     args = plotting.arguments(__doc__, data=False).parse_args(argv)  # the paper's data/
     try:
-        m = similarity.read_measures()
+        m = similarity_measures.read_measures()
         loaded = study.load_study(paths.PAPER_DATA, partial=True)
-    except (similarity.MeasuresError, study.StudyDataError) as exc:
+    except (similarity_measures.MeasuresError, study.StudyDataError) as exc:
         sys.exit(f"summary: {exc}")
     text, iqm, poi = section(loaded, m)
     written = figure(iqm, poi, args.figures)

@@ -1,4 +1,5 @@
-"""What the similarity measures (``shipcolav.similarity``, issue 15) read, made from the runs.
+"""What the similarity measures (``shipcolav.similarity_measures``, issue 15) read, made from
+the runs.
 
 Only the base network (``data/base/model.pt``, base seed 0) is committed; the target cases'
 from-scratch baselines and base seed 1 (the ceiling of the representational measure) are not.
@@ -17,7 +18,7 @@ Two steps, both resumable, both writing under ``data/similarity/``:
 * ``measure`` (a minute or two): builds the probe set of every target case, runs every network
   on it, and writes ``measures.json`` (committed, small): the base network's zero-shot episode,
   the scripted and random reference returns, the greedy actions of every network on every probe
-  frame, and the linear CKA per layer (``similarity.linear_cka``) of every pair the measures use.
+  frame, and the linear CKA per layer (``cka.linear_cka``) of every pair the measures use.
 
 The probe set of a case (``probe_frames``): the frames the network sees at every decision of the
 stored greedy episodes of that case's ten baseline runs (replayed, ``rollout.recover_actions``),
@@ -305,7 +306,7 @@ def probe_frames(case: str, data: Path = paths.PAPER_DATA, base_model: Path | No
 
 
 def activations(q_network: Any, frames: np.ndarray) -> dict[str, np.ndarray]:
-    """Per layer of ``similarity.MEASURE_LAYERS``, the network's activations on ``frames``
+    """Per layer of ``similarity_measures.MEASURE_LAYERS``, the network's activations on ``frames``
     ``(n, 84, 84, 3)``: each conv layer's output after its ReLU, flattened ``(n, C * H * W)``, and
     the head's value and advantage outputs ``(n, 8)``; plus ``"q"``, the Q-values ``(n, 7)``."""
     import torch
@@ -328,15 +329,15 @@ def activations(q_network: Any, frames: np.ndarray) -> dict[str, np.ndarray]:
 def network_grams(q_network: Any, frames: np.ndarray,
                   masks: dict[str, np.ndarray] | None = None
                   ) -> tuple[dict[str, np.ndarray], list[int], dict[str, dict[str, np.ndarray]]]:
-    """Centred Gram matrices per measured layer (``similarity.centered_gram``) on ``frames``,
+    """Centred Gram matrices per measured layer (``cka.centered_gram``) on ``frames``,
     the greedy actions of ``q_network`` on them, and the Gram matrices on each subset of
     ``masks`` (name -> boolean ``(n_frames,)``; centred on the subset)."""
-    from shipcolav import similarity
+    from shipcolav import cka, similarity_measures
 
     acts = activations(q_network, frames)
-    grams = {layer: similarity.centered_gram(acts[layer]) for layer in similarity.MEASURE_LAYERS}
-    subsets = {name: {layer: similarity.centered_gram(acts[layer][mask])
-                      for layer in similarity.MEASURE_LAYERS}
+    layers = similarity_measures.MEASURE_LAYERS
+    grams = {layer: cka.centered_gram(acts[layer]) for layer in layers}
+    subsets = {name: {layer: cka.centered_gram(acts[layer][mask]) for layer in layers}
                for name, mask in (masks or {}).items()}
     return grams, [int(a) for a in acts["q"].argmax(axis=1)], subsets
 
@@ -344,30 +345,31 @@ def network_grams(q_network: Any, frames: np.ndarray,
 def case_networks(case: str, root: Path = SIMILARITY) -> tuple[dict[str, Any], list[int]]:
     """Network id -> (model path or None, init seed or None) of every network measured in
     ``case``, and the baseline seeds missing (no verified regenerated network)."""
-    from shipcolav import similarity
+    from shipcolav import similarity_measures
 
-    nets: dict[str, Any] = {similarity.BASE_ID: (paths.BASE_CHECKPOINT, None)}
+    nets: dict[str, Any] = {similarity_measures.BASE_ID: (paths.BASE_CHECKPOINT, None)}
     ceiling = verified_model(BASE_CASE, CEILING_SEED, root)
     if ceiling is None:
         raise RuntimeError(f"base seed {CEILING_SEED} has no verified network under {root}: "
                            "run `python -m shipcolav.probing regenerate` first")
-    nets[similarity.CEILING_ID] = (ceiling, None)
+    nets[similarity_measures.CEILING_ID] = (ceiling, None)
     missing = []
     for seed in BASELINE_SEEDS:
         model = verified_model(case, seed, root)
         if model is None:
             missing.append(seed)
         else:
-            nets[similarity.baseline_id(case, seed)] = (model, None)
+            nets[similarity_measures.baseline_id(case, seed)] = (model, None)
     for seed in BASELINE_SEEDS:
-        nets[similarity.init_id(seed)] = (None, seed)
+        nets[similarity_measures.init_id(seed)] = (None, seed)
     return nets, missing
 
 
 def measure_case(case: str, data: Path = paths.PAPER_DATA,
                  root: Path = SIMILARITY) -> tuple[dict[str, Any], list[int]]:
     """Everything ``measures.json`` holds for one case, and its missing baseline seeds."""
-    from shipcolav import scripted, similarity
+    from shipcolav import scripted, similarity_measures
+    from shipcolav.cka import cka_from_grams
     from shipcolav.evaluate import evaluate
 
     frames, sources = probe_frames(case, data)
@@ -383,8 +385,9 @@ def measure_case(case: str, data: Path = paths.PAPER_DATA,
     ids = list(nets)
 
     def matrices(g: dict[str, dict[str, np.ndarray]]) -> dict[str, list[list[float]]]:
-        return {layer: [[round(similarity.cka_from_grams(g[a][layer], g[b][layer]), 10)
-                         for b in ids] for a in ids] for layer in similarity.MEASURE_LAYERS}
+        return {layer: [[round(cka_from_grams(g[a][layer], g[b][layer]), 10)
+                         for b in ids] for a in ids]
+                for layer in similarity_measures.MEASURE_LAYERS}
 
     cka = matrices(grams)
     cka_subsets = {subset: matrices({n: subset_grams[n][subset] for n in ids})
