@@ -58,10 +58,10 @@ def _run_one_args(spec: Any, profile: Any, out: Path) -> tuple[Any, ...]:
     checkpoint; a base run never reads it)."""
     import inspect
 
-    from shipcolav import grid
+    from shipcolav import grid, grid_plan
 
     if "base" in inspect.signature(grid.run_one).parameters:
-        return spec, profile, out, grid.base_checkpoint(out)
+        return spec, profile, out, grid_plan.base_checkpoint(out)
     return spec, profile, out
 
 
@@ -112,12 +112,12 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
     """Grid figures as rows: rates, scaling, per-run sizes and the paper projection."""
     from joblib.externals.loky import get_reusable_executor
 
-    from shipcolav import grid, results
+    from shipcolav import grid_plan, results
 
     sizes = QUICK if quick else FULL
-    profile = grid.Profile("bench", seeds=sizes["runs"], episodes=sizes["episodes"],
+    profile = grid_plan.Profile("bench", seeds=sizes["runs"], episodes=sizes["episodes"],
                            base_episodes=sizes["episodes"], description="benchmark")
-    specs = grid.base_runs(profile)
+    specs = grid_plan.base_runs(profile)
     warm_up()
     walls: dict[int, list[float]] = {1: [], 2: []}
     run_seconds: list[float] = []
@@ -150,9 +150,9 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
     else:
         train_ms = _bare_training_decision_ms()
         train_note = "bare td_update + env step (the tiny runs never reached learning_starts)"
-    paper = grid.PROFILES["paper"]
-    paper_runs = [(s, paper.base_episodes) for s in grid.base_runs(paper)]
-    paper_runs += [(s, paper.episodes) for s in grid.expected_runs(paper)]
+    paper = grid_plan.PROFILES["paper"]
+    paper_runs = [(s, paper.base_episodes) for s in grid_plan.base_runs(paper)]
+    paper_runs += [(s, paper.episodes) for s in grid_plan.expected_runs(paper)]
 
     def projected_hours(decisions_per_episode: float) -> float:
         run_s = [tiny_seconds + max(0.0, episodes * decisions_per_episode - tiny_decisions)

@@ -16,7 +16,7 @@ from pathlib import Path
 import torch
 
 import shipcolav
-from shipcolav import grid, results
+from shipcolav import grid, grid_plan, results
 
 SRC = Path(shipcolav.__file__).resolve().parents[1]
 
@@ -31,14 +31,14 @@ def subprocess_env() -> dict[str, str]:
 def grid_argv(out: Path, *extra: str, profile: str = "smoke", jobs: int = 2) -> list[str]:
     """``python -m shipcolav grid`` on ``out`` with the grid's own base network."""
     return [sys.executable, "-m", "shipcolav", "grid", "--profile", profile, "--out", str(out),
-            "--jobs", str(jobs), "--base", str(grid.base_checkpoint(out).resolve()), *extra]
+            "--jobs", str(jobs), "--base", str(grid_plan.base_checkpoint(out).resolve()), *extra]
 
 
 def expected_dirs(out: Path, profile: str = "smoke",
                   cases: tuple[str, ...] = grid.TARGET_CASES) -> list[Path]:
     """Every run directory the grid of ``profile`` over ``cases`` writes, base runs included."""
-    prof = grid.get_profile(profile)
-    specs = grid.base_runs(prof) + grid.expected_runs(prof, cases)
+    prof = grid_plan.get_profile(profile)
+    specs = grid_plan.base_runs(prof) + grid_plan.expected_runs(prof, cases)
     return [results.run_dir(out, s.case, s.method, s.level, s.seed) for s in specs]
 
 

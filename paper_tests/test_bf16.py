@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 import torch
 
-from shipcolav import cli, dqn, grid, identity, network, paths, results, transfer
+from shipcolav import cli, dqn, grid, grid_plan, identity, network, paths, results, transfer
 from shipcolav.checkpoint import load_checkpoint, write_checkpoint
 from shipcolav.network import QNetwork, bf16_weights
 from shipcolav.replay import Batch
@@ -93,12 +93,12 @@ def test_the_cli_and_the_grid_take_the_precision():
     assert fields["precision"].metadata["choices"] == PRECISIONS
     args = cli.build_parser().parse_args(["train", "--out", "x", "--precision", "bf16"])
     assert args.precision == "bf16"
-    profile = grid.get_profile("smoke")
-    spec = grid.RunSpec("case2", "finetune", "3", 0)
-    assert grid.make_config(spec, profile, Path("base.pt")).precision == "fp32"
+    profile = grid_plan.get_profile("smoke")
+    spec = grid_plan.RunSpec("case2", "finetune", "3", 0)
+    assert grid_plan.make_config(spec, profile, Path("base.pt")).precision == "fp32"
     bf16 = dataclasses.replace(profile, precision="bf16")
-    assert grid.make_config(spec, bf16, Path("base.pt")).precision == "bf16"
-    assert grid.make_config(grid.RunSpec("base", "baseline", "0", 1), bf16,
+    assert grid_plan.make_config(spec, bf16, Path("base.pt")).precision == "bf16"
+    assert grid_plan.make_config(grid_plan.RunSpec("base", "baseline", "0", 1), bf16,
                             Path("base.pt")).precision == "bf16"
 
 

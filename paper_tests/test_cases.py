@@ -12,7 +12,7 @@ import gymnasium
 import pytest
 
 import shipcolav
-from shipcolav import cases, cli, grid, readings, scenarios
+from shipcolav import cases, cli, grid, grid_plan, readings, scenarios
 from shipcolav.dqn import DQNConfig
 from shipcolav.env import ShipEnv
 
@@ -46,9 +46,9 @@ def test_the_configuration_and_the_readings_know_no_other_case() -> None:
 
 
 def test_the_grid_runs_the_registry_s_cases() -> None:
-    profile = grid.get_profile("smoke")
-    assert {spec.case for spec in grid.base_runs(profile)} == {cases.BASE_CASE}
-    assert tuple(dict.fromkeys(spec.case for spec in grid.expected_runs(profile))) \
+    profile = grid_plan.get_profile("smoke")
+    assert {spec.case for spec in grid_plan.base_runs(profile)} == {cases.BASE_CASE}
+    assert tuple(dict.fromkeys(spec.case for spec in grid_plan.expected_runs(profile))) \
         == cases.TARGET_CASES
     with pytest.raises(ValueError, match="choose from base, case1, case2, case3, case4"):
         grid.run_grid("smoke", REPO / "unused", cases=("case9",))

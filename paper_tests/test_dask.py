@@ -17,14 +17,14 @@ import subprocess
 import pytest
 
 from _grid_runs import differences, expected_dirs, grid_argv, subprocess_env
-from shipcolav import grid, results
+from shipcolav import grid, grid_plan, results
 
 CASES = ("base", "case1")
 
 
 def _run_in_process(out, **kwargs) -> dict:
     summary = grid.run_grid("smoke", out, jobs=2, cases=CASES, progress=False,
-                            base=grid.base_checkpoint(out), **kwargs)
+                            base=grid_plan.base_checkpoint(out), **kwargs)
     assert summary["counts"] == {"done": 11, "skipped": 0, "failed": 0}, summary
     return summary
 

@@ -17,18 +17,18 @@ import json
 
 import pytest
 
-from shipcolav import grid, identity, paths, results
+from shipcolav import grid_plan, identity, paths, results
 from shipcolav.checkpoint import prepare_config
 from shipcolav.run_config import config_hash
 
 FREEZE = paths.PAPER_DATA / "base" / "FREEZE.json"
 
 
-def _stored_runs() -> list[grid.RunSpec]:
+def _stored_runs() -> list[grid_plan.RunSpec]:
     specs = []
     for result in sorted(paths.PAPER_DATA.glob("runs/*/*/layers=*/seed=*/result.json")):
         seed_dir = result.parent
-        specs.append(grid.RunSpec(seed_dir.parents[2].name, seed_dir.parents[1].name,
+        specs.append(grid_plan.RunSpec(seed_dir.parents[2].name, seed_dir.parents[1].name,
                                   seed_dir.parent.name.split("=", 1)[1],
                                   int(seed_dir.name.split("=", 1)[1])))
     return specs
@@ -60,12 +60,12 @@ def test_the_simulator_behaves_as_at_the_freeze() -> None:
 def test_every_stored_run_is_what_the_current_code_would_make() -> None:
     if not paths.BASE_CHECKPOINT.exists():
         pytest.fail(f"{paths.BASE_CHECKPOINT} is missing: the base network is committed")
-    profile = grid.PROFILES["paper"]
+    profile = grid_plan.PROFILES["paper"]
     stale = []
     specs = _stored_runs()
     assert specs, "the paper's base runs are committed, so there must be stored runs"
     for spec in specs:
-        cfg = prepare_config(grid.make_config(spec, profile, paths.BASE_CHECKPOINT))
+        cfg = prepare_config(grid_plan.make_config(spec, profile, paths.BASE_CHECKPOINT))
         directory = results.run_dir(paths.PAPER_DATA, spec.case, spec.method, spec.level,
                                     spec.seed)
         reason = results.incomplete_reason(directory, config_hash(cfg))

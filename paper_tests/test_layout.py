@@ -75,6 +75,7 @@ STEPS: list[tuple[str, tuple[str, ...]]] = [
     ("agent and training loop", ("replay", "dqn")),
     ("results", ("evaluate", "plotting", "study", "claims", "paper_claims", "prose", "robustness",
                  "similarity_measures", "similarity")),
+    ("grid", ("grid_plan",)),  # what the grid runs: profiles, runs, their configurations
     ("grid", ("grid", "probing", "rekey")),
     ("figure scripts", ("cli", "__main__")),  # the command line; replication/ is checked below
 ]

@@ -190,25 +190,25 @@ def test_base_per_seed_transfers_each_seed_from_its_own_base_run(tmp_path) -> No
     it; its base runs must repeat the reference's curves, and target seed s start from base s."""
     import hashlib
 
-    from shipcolav import grid, results
+    from shipcolav import grid, grid_plan, results
 
-    profile = dataclasses.replace(grid.PROFILES["smoke"], name="smoke2", seeds=2)
+    profile = dataclasses.replace(grid_plan.PROFILES["smoke"], name="smoke2", seeds=2)
     with pytest.MonkeyPatch.context() as mp:
-        mp.setitem(grid.PROFILES, "smoke2", profile)
-        mp.setattr(grid, "CONFIGURATIONS", (("baseline", "0"), ("finetune", "2")))
+        mp.setitem(grid_plan.PROFILES, "smoke2", profile)
+        mp.setattr(grid_plan, "CONFIGURATIONS", (("baseline", "0"), ("finetune", "2")))
         reference, out = tmp_path / "reference", tmp_path / "per-seed"
         grid.run_grid("smoke2", reference, jobs=1, cases=("base",), progress=False,
-                      base=grid.base_checkpoint(reference))
+                      base=grid_plan.base_checkpoint(reference))
         summary = grid.run_grid("smoke2", out, jobs=1, cases=("base", "case1"), progress=False,
                                 reading="base-per-seed", reference_root=reference)
     assert summary["counts"]["failed"] == 0, summary
     for seed in (0, 1):
         run = results.run_dir(out, "case1", "finetune", "2", seed)
         config = json.loads((run / "config.json").read_text())["config"]
-        assert config["checkpoint"] == str(grid.per_seed_base(out, seed))
-        base_model = grid.per_seed_base(out, seed).read_bytes()
+        assert config["checkpoint"] == str(grid_plan.per_seed_base(out, seed))
+        base_model = grid_plan.per_seed_base(out, seed).read_bytes()
         assert hashlib.sha256(base_model).hexdigest() == json.loads(
-            (grid.per_seed_base(out, seed).parent / "result.json").read_text())["model_sha256"]
+            (grid_plan.per_seed_base(out, seed).parent / "result.json").read_text())["model_sha256"]
     # a base run that differs from the reference's is refused before any transfer
     victim = results.run_dir(reference, "base", "baseline", "0", 1) / "curve.csv"
     victim.write_text(victim.read_text() + "\n")

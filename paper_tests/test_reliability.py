@@ -28,7 +28,7 @@ from pathlib import Path
 import pytest
 
 from _grid_runs import differences, expected_dirs, grid_argv, state_dict, subprocess_env
-from shipcolav import grid, results
+from shipcolav import grid, grid_plan, results
 from shipcolav.checkpoint import prepare_config
 from shipcolav.dqn import train
 from shipcolav.network import layer_parameters
@@ -101,7 +101,7 @@ def _wait_for(process: subprocess.Popen, moment: str, root: Path, rng: random.Ra
     old_tmp = set(_tmp_files(root))  # left by an earlier kill
     old_files = _files(root)
     new_files = rng.randint(1, 12)
-    base = grid.base_checkpoint(root).parent
+    base = grid_plan.base_checkpoint(root).parent
     while process.poll() is None:
         if moment == "publish" and base.is_dir():  # mid-copy if it has no result.json yet
             return True
@@ -167,7 +167,7 @@ def test_the_grid_resumes_after_repeated_sigkill_and_matches_an_uninterrupted_ru
         tmp_left = sorted(set(_tmp_files(killed)) - old_tmp)
         unfinished = [d for d in expected_dirs(killed)
                       if d.is_dir() and not (d / results.RESULT_FILE).exists()]
-        base = grid.base_checkpoint(killed).parent
+        base = grid_plan.base_checkpoint(killed).parent
         kills.append({"moment": moment, "tmp": tmp_left, "unfinished": unfinished,
                       "base_half_published": base.is_dir()
                       and not (base / results.RESULT_FILE).exists()})
@@ -205,7 +205,7 @@ def test_the_grid_resumes_after_repeated_sigkill_and_matches_an_uninterrupted_ru
 
 # Every run takes gradient steps (learning from the 9th decision on); the transfer runs start from
 # the base run's trained layers, and feature extraction must keep them through its own steps.
-DETERMINISM = grid.Profile("determinism", seeds=1, episodes=4, base_episodes=12,
+DETERMINISM = grid_plan.Profile("determinism", seeds=1, episodes=4, base_episodes=12,
                            learning_starts=8,
                            description="test only: three configurations, gradient steps included")
 DETERMINISM_CONFIGURATIONS = (("baseline", "0"), ("finetune", "2"), ("feature_extraction", "3"))
@@ -215,8 +215,8 @@ DETERMINISM_CONFIGURATIONS = (("baseline", "0"), ("finetune", "2"), ("feature_ex
 def small_grid(monkeypatch):
     """The grid restricted to DETERMINISM's profile and configurations (worker processes get the
     specs and the profile as arguments, so the restriction reaches them)."""
-    monkeypatch.setitem(grid.PROFILES, DETERMINISM.name, DETERMINISM)
-    monkeypatch.setattr(grid, "CONFIGURATIONS", DETERMINISM_CONFIGURATIONS)
+    monkeypatch.setitem(grid_plan.PROFILES, DETERMINISM.name, DETERMINISM)
+    monkeypatch.setattr(grid_plan, "CONFIGURATIONS", DETERMINISM_CONFIGURATIONS)
     return DETERMINISM
 
 
@@ -226,14 +226,15 @@ def test_one_configuration_and_seed_give_one_result_alone_or_in_the_grid(tmp_pat
     for jobs in (1, 2):
         out = tmp_path / f"jobs{jobs}"
         summary = grid.run_grid(small_grid.name, out, jobs=jobs, cases=cases, progress=False,
-                                base=grid.base_checkpoint(out))
+                                base=grid_plan.base_checkpoint(out))
         assert summary["counts"] == {"done": 4, "skipped": 0, "failed": 0}, summary
 
     alone = tmp_path / "alone"
-    base_spec = grid.base_runs(small_grid)[0]
-    specs = [base_spec, *grid.expected_runs(small_grid, ("case1",))]
+    base_spec = grid_plan.base_runs(small_grid)[0]
+    specs = [base_spec, *grid_plan.expected_runs(small_grid, ("case1",))]
     for spec in specs:
-        cfg = prepare_config(grid.make_config(spec, small_grid, grid.base_checkpoint(alone)))
+        base = grid_plan.base_checkpoint(alone)
+        cfg = prepare_config(grid_plan.make_config(spec, small_grid, base))
         directory = train(cfg, alone, progress=False)
         grid.write_greedy(directory, spec.case)
         if spec == base_spec:

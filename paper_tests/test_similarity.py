@@ -117,9 +117,9 @@ def test_agreement_and_normalisation():
 
 
 def test_the_shared_initialisation_seed_is_the_base_seed():
-    from shipcolav import grid
+    from shipcolav import grid_plan
 
-    assert similarity_measures.SHARED_INIT_SEED == grid.BASE_SEED
+    assert similarity_measures.SHARED_INIT_SEED == grid_plan.BASE_SEED
 
 
 # --- Similarity against gain, on planted data -----------------------------------------------------

@@ -1,5 +1,8 @@
 """The study's grid (§3.3, §5): every (case, method, layers, seed) plus the base, on joblib.
 
+What it runs (the profiles, the runs, each run's configuration) is ``shipcolav.grid_plan``; this
+module trains it: resumably, in parallel, publishing the base network between the two stages.
+
 Per target case (case1 ... case4) ten configurations: the baseline, finetuning with 1, 2, 3, 4 conv
 and 4 conv + 2 fc transferred, feature extraction with 1, 2, 3, 4 conv transferred and frozen;
 each for every seed of the profile. The base runs (the baseline in the base case, one per seed)
@@ -27,127 +30,26 @@ import sys
 import time
 import traceback
 from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from shipcolav import readings, results
-from shipcolav.architecture import BASELINE_LEVEL, CONFIGURATIONS
+from shipcolav.architecture import BASELINE_LEVEL
 from shipcolav.cases import BASE_CASE, CASE_NAMES, TARGET_CASES
+from shipcolav.grid_plan import (
+    BASE_SEED,
+    PROFILES,
+    Profile,
+    RunSpec,
+    base_checkpoint,
+    base_runs,
+    default_base,
+    expected_runs,
+    get_profile,
+    make_config,
+)
 
-BASE_SEED = 0  # the base network is the base run of this seed (chosen before any run, not best)
 BACKENDS = ("loky", "dask")
-
-
-@dataclass(frozen=True)
-class Profile:
-    """How much of the study to run: seeds per configuration and episodes per run."""
-
-    name: str
-    seeds: int
-    episodes: int
-    base_episodes: int
-    description: str
-    learning_starts: int | None = None
-    """Decisions before the first gradient step; None keeps ``DQNConfig``'s (the paper's 300). A
-    profile whose runs are too short to reach 300 sets a smaller one, so that it still trains."""
-    precision: str = "fp32"
-    """``DQNConfig.precision`` of every run (``--precision``): fp32 is the reference; a bf16 grid
-    is another set of runs, compared only with bf16 runs."""
-    reading: str = "reference"
-    """The reading of the paper the grid runs (``shipcolav.readings``): its DQN changes are set in
-    every run's configuration, its simulator changes reach the environment."""
-
-
-PROFILES: dict[str, Profile] = {
-    "paper": Profile(
-        "paper", seeds=10, episodes=400, base_episodes=400,
-        description="the whole grid: 10 seeds x 10 configurations x 4 cases + 10 base runs",
-    ),
-    "quick": Profile(
-        "quick", seeds=2, episodes=100, base_episodes=100,
-        description="the same pipeline, 2 seeds and 100 episodes (~600 decisions, so about "
-        "300 gradient steps after learning_starts): minutes",
-    ),
-    "smoke": Profile(
-        "smoke", seeds=1, episodes=2, base_episodes=2, learning_starts=4,
-        description="CI's end-to-end check: 1 seed, 2 episodes per run (about 10 decisions), "
-        "learning from the 5th decision on so that every run takes gradient steps",
-    ),
-}
-
-
-@dataclass(frozen=True, order=True)
-class RunSpec:
-    """One run of the grid, named as its directory is."""
-
-    case: str
-    method: str
-    level: str
-    seed: int
-
-    @property
-    def label(self) -> str:
-        return results.run_label(self.case, self.method, self.level, self.seed)
-
-
-def get_profile(name: str) -> Profile:
-    """The profile called ``name``; a clear error naming it when there is none."""
-    if name not in PROFILES:
-        raise ValueError(f"unknown profile {name!r}; choose one of {', '.join(PROFILES)}")
-    return PROFILES[name]
-
-
-def base_runs(profile: Profile) -> list[RunSpec]:
-    """The baseline in the base case, one run per seed (issue: "the base case learns")."""
-    return [RunSpec(BASE_CASE, "baseline", BASELINE_LEVEL, seed) for seed in range(profile.seeds)]
-
-
-def expected_runs(profile: Profile, cases: tuple[str, ...] = TARGET_CASES) -> list[RunSpec]:
-    """Every transfer-study run of ``profile`` in ``cases``, in a fixed order."""
-    return [RunSpec(case, method, level, seed) for case in cases
-            for method, level in CONFIGURATIONS for seed in range(profile.seeds)]
-
-
-def base_checkpoint(out: Path) -> Path:
-    """Where the grid publishes its own base network: ``{out}/base/model.pt``."""
-    return out / "base" / results.MODEL_FILE
-
-
-def default_base(out: Path) -> Path:
-    """The base network transfers start from: the committed data/base/model.pt when it exists
-    (so quick and smoke profiles transfer from the paper's base network), else the grid's own."""
-    from shipcolav import paths
-
-    return paths.BASE_CHECKPOINT if paths.BASE_CHECKPOINT.exists() else base_checkpoint(out)
-
-
-def make_config(spec: RunSpec, profile: Profile, base: Path) -> Any:
-    """The DQNConfig of ``spec``; transfer runs start from the base network at ``base``."""
-    from shipcolav.run_config import DQNConfig
-
-    schedule = {} if profile.learning_starts is None else {
-        "learning_starts": profile.learning_starts}
-    schedule["precision"] = profile.precision  # every run of a grid in one arithmetic
-    reading = readings.get_reading(profile.reading)
-    if reading is not None:
-        schedule = {**schedule, **reading.dqn, "reading": profile.reading}
-    if spec.case == BASE_CASE:
-        return DQNConfig(case=BASE_CASE, seed=spec.seed, episodes=profile.base_episodes, **schedule)
-    transfer_run = spec.method != "baseline"
-    if transfer_run and reading is not None and reading.base == "per-seed":
-        base = per_seed_base(base.parent.parent, spec.seed)  # base is {out}/base/model.pt
-    return DQNConfig(
-        case=spec.case, method=spec.method, level=spec.level, seed=spec.seed,
-        episodes=profile.episodes,
-        checkpoint=str(base) if transfer_run else None, **schedule,
-    )
-
-
-def per_seed_base(out: Path, seed: int) -> Path:
-    """The base network a ``per-seed`` reading's target seed ``seed`` transfers from: the grid's
-    own base run of that seed."""
-    return results.run_dir(out, BASE_CASE, "baseline", BASELINE_LEVEL, seed) / results.MODEL_FILE
 
 
 def check_base_curves(profile: Profile, out: Path, reference: Path) -> None:

@@ -47,7 +47,7 @@ cases 1 and 2 "approximately equivalent" and high, case 3 lower, case 4 lowest."
 
 SHARED_INIT_SEED = 0
 """The baseline seed whose untrained initialisation is the base network's own: base seed 0 (=
-``shipcolav.grid.BASE_SEED``) and every case's baseline seed 0 start from the same weights
+``shipcolav.grid_plan.BASE_SEED``) and every case's baseline seed 0 start from the same weights
 (``transfer.build_network`` seeds the initialisation with the run's seed). Their similarity is
 partly that shared start, so the measures compare the base network with the other nine seeds
 only (every pair here then starts from two different initialisations, as the ceiling and the
