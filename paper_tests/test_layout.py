@@ -76,14 +76,16 @@ STEPS: list[tuple[str, tuple[str, ...]]] = [
     ("results", ("evaluate", "plotting", "study", "claims", "paper_claims", "prose", "robustness",
                  "similarity_measures", "similarity")),
     ("grid", ("grid_plan",)),  # what the grid runs: profiles, runs, their configurations
-    ("grid", ("grid", "probing", "rekey")),
+    ("grid", ("grid", "regeneration", "rekey")),
+    ("grid", ("probing",)),  # measures the networks regeneration made
     ("figure scripts", ("cli", "__main__")),  # the command line; replication/ is checked below
 ]
 LEVELS: list[tuple[str, ...]] = [modules for _, modules in STEPS]
 RANK = {name: rank for rank, names in enumerate(LEVELS) for name in names}
 
 # replication/ reads results; it never trains (STYLE.md, 1).
-TRAINING_MODULES = {"replay", "dqn", "transfer", "checkpoint", "grid", "rekey", "cli", "__main__"}
+TRAINING_MODULES = {"replay", "dqn", "transfer", "checkpoint", "grid", "regeneration", "rekey",
+                    "cli", "__main__"}
 
 
 def _imported_modules(path: Path, package_relative: bool) -> set[str]:
