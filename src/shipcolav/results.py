@@ -1,5 +1,9 @@
 """Where a training run's files live, what they hold, and how they are written (atomically).
 
+Longer than the package's other modules, and kept whole: it is the one home of every run file's
+name, format, writer and reader (the formats' manual below included), so that a writer and its
+reader never drift apart.
+
 Layout: one directory per run, named by what made it, never by time (STYLE.md, 5)::
 
     {root}/runs/{case}/{method}/layers={level}/seed={seed}/

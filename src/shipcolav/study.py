@@ -3,7 +3,8 @@
 This module reads files and nothing else: the statistics computed from what it loads and the
 verdict rule are ``shipcolav.study_statistics`` (pure, on arrays), the names of the configurations
 ``shipcolav.labels``, the claims ``shipcolav.paper_claims``. It imports no torch: figure scripts
-and the claims report use it.
+and the claims report use it. Longer than most modules, and kept whole: each refusal listed
+below is checked here, where the runs are loaded, so that no reader loads a run unchecked.
 
 **The grid** (SPEC "The study"): per target case (``TARGET_CASES``) ten configurations
 (``CONFIGURATIONS``): the baseline, finetuning with 1-4 conv and 4 conv + 2 fc transferred,
@@ -31,8 +32,8 @@ hyperparameters or another base network is not the grid's run, and no amount of 
 one.
 
 **Readings** (``load_reading``): a reading's own runs for the cases it retrains, the reference's
-for the others. The greedy episode stored beside each run (Fig. 4)
-is read by ``results.read_greedy``.
+for the others. The greedy episode stored beside each run (Fig. 4) is read by
+``results.read_greedy``.
 """
 
 from __future__ import annotations
