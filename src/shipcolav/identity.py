@@ -138,26 +138,23 @@ FINGERPRINT_DIGITS = 6
 machine, and safe against a last-bit difference of libm on another."""
 
 
-def _episode(env: Any, choose: Any) -> dict[str, Any]:
-    """One episode of ``choose(env) -> action`` from ``env`` just reset: return, its COLREG part
-    (Eq. 13), outcome, decisions, actions, and a digest of every observation the network sees."""
-    obs = env._observation()
-    frames = hashlib.sha256(obs.tobytes())
-    total, colregs, decisions, actions = 0.0, 0.0, 0, []
-    while True:
-        action = int(choose(env))
-        obs, reward, terminated, truncated, info = env.step(action)
-        frames.update(obs.tobytes())
-        actions.append(action)
-        total += float(reward)
-        colregs += float(info["reward_terms"]["colregs"])
-        decisions += 1
-        if terminated or truncated:
-            return {"return": round(total, FINGERPRINT_DIGITS),
-                    "colregs_reward": round(colregs, FINGERPRINT_DIGITS),
-                    "outcome": info["outcome"], "decisions": decisions,
-                    "actions": "".join(map(str, actions)),
-                    "frames_sha256": frames.hexdigest()[:16]}
+def _episode(env: Any, choose: Any, seed: int) -> dict[str, Any]:
+    """One episode of ``choose(env) -> action`` from ``env.reset(seed=seed)`` (``rollout.Episode``):
+    return, its COLREG part (Eq. 13), outcome, decisions, actions, and a digest of every
+    observation the network sees."""
+    from shipcolav.rollout import Episode
+
+    episode = Episode(env, lambda _obs: choose(env), seed=seed)
+    frames = hashlib.sha256(episode.obs.tobytes())
+    actions = []
+    for step in episode:
+        frames.update(step.next_obs.tobytes())
+        actions.append(step.action)
+    return {"return": round(episode.episode_return, FINGERPRINT_DIGITS),
+            "colregs_reward": round(float(episode.reward_terms["colregs"]), FINGERPRINT_DIGITS),
+            "outcome": episode.outcome, "decisions": episode.decisions,
+            "actions": "".join(map(str, actions)),
+            "frames_sha256": frames.hexdigest()[:16]}
 
 
 def _uniform(rng: Any) -> Any:
@@ -193,11 +190,9 @@ def behaviour_fingerprint(reading: str = readings.REFERENCE,
         env = ShipEnv(case, reading=reading)
         episodes = {}
         for name, policy in policies.items():
-            env.reset(seed=0)
-            episodes[name] = _episode(env, policy)
+            episodes[name] = _episode(env, policy, seed=0)
         for seed in FINGERPRINT_RANDOM_SEEDS:
-            env.reset(seed=seed)
-            episodes[f"random_{seed}"] = _episode(env, _uniform(np.random.default_rng(seed)))
+            episodes[f"random_{seed}"] = _episode(env, _uniform(np.random.default_rng(seed)), seed)
         env.close()
         fingerprint[case] = episodes
     return fingerprint

@@ -2,7 +2,8 @@
 
 :class:`Episode` is the loop every episode of the package runs through, whoever acts: training
 (``dqn.train``), the greedy policy (``shipcolav.evaluate``), the scripted and random policies
-(``shipcolav.scripted``), the probe frames (``shipcolav.probing``) and the benchmarks' replay.
+(``shipcolav.scripted``), the probe frames (``shipcolav.probing``), the behavioural fingerprint
+(``shipcolav.identity``) and the benchmarks' replay.
 
 A run's ``greedy.json`` (``shipcolav.results.write_greedy``) keeps the outcome, the return and the
 ships' positions at the start and after every decision, but not the actions, and only the base
