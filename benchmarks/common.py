@@ -62,6 +62,35 @@ def run_child(module: str, args: list[str], timeout: float = 300.0, **extra_env:
     return proc.stdout
 
 
+def random_env_steps(case: str, decisions: int, seed: int = 0) -> tuple[float, int]:
+    """Wall seconds and simulation steps of ``decisions`` ``env.step`` calls in ``case`` under a
+    uniform random policy over Table 1's actions (numpy ``default_rng(seed)``), from
+    ``reset(seed=seed)`` and reset whenever an episode ends.
+
+    One step (keep course) before the clock starts keeps pygame's first render out of the timing.
+    The loop calls ``env.step`` bare, not through ``rollout.Episode``, whose bookkeeping (paths,
+    reward terms) would be timed with the simulator.
+    """
+    from shipcolav.architecture import N_ACTIONS
+    from shipcolav.config import KEEP_COURSE_ACTION
+    from shipcolav.env import ShipEnv
+
+    env, rng = ShipEnv(case), np.random.default_rng(seed)
+    env.reset(seed=seed)
+    env.step(KEEP_COURSE_ACTION)
+    env.reset(seed=seed)
+    steps = 0
+    t0 = time.perf_counter()
+    for _ in range(decisions):
+        _, _, terminated, truncated, info = env.step(int(rng.integers(N_ACTIONS)))
+        steps += info["sim_steps"]
+        if terminated or truncated:
+            env.reset()
+    wall = time.perf_counter() - t0
+    env.close()
+    return wall, steps
+
+
 @dataclass
 class LearnerState:
     """The pieces ``dqn.train`` steps, built the same way (baseline network)."""

@@ -34,6 +34,7 @@ from benchmarks.common import (
     filled_replay,
     learner_state,
     median,
+    random_env_steps,
     row,
     run_decisions,
     warm_up,
@@ -88,24 +89,14 @@ def _timed_grid(jobs: int, specs: list[Any], profile: Any, out: Path) -> tuple[f
 
 def _bare_training_decision_ms() -> float:
     """A training decision estimated as one bare td_update plus one env step (--quick)."""
-    import numpy as np
-
-    from shipcolav.env import ShipEnv
-
     replay = filled_replay(40)
     batches = [replay.sample(32) for _ in range(4)]
     state = learner_state()
     bare_step_ms(state, batches, 2)
     step = bare_step_ms(state, batches, 6)
-    env, rng = ShipEnv("base"), np.random.default_rng(0)
-    env.reset(seed=0)
-    t0 = time.perf_counter()
-    for _ in range(30):
-        _, _, terminated, truncated, _ = env.step(int(rng.integers(7)))
-        if terminated or truncated:
-            env.reset()
-    env.close()
-    return step + 1e3 * (time.perf_counter() - t0) / 30
+    decisions = 30
+    wall, _ = random_env_steps("base", decisions)
+    return step + 1e3 * wall / decisions
 
 
 def run(quick: bool = False) -> list[dict[str, Any]]:

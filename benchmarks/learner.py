@@ -21,7 +21,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 
 from benchmarks.common import (
@@ -30,6 +29,7 @@ from benchmarks.common import (
     filled_replay,
     learner_state,
     median,
+    random_env_steps,
     row,
     run_decisions,
     train_quietly,
@@ -44,8 +44,6 @@ RATIO_TARGET = 1.1
 
 def _time_parts(replay: Any, n: int) -> dict[str, float]:
     """Milliseconds of one batch-1 greedy forward, one env step, one replay.sample(32)."""
-    from shipcolav.env import ShipEnv
-
     state = learner_state(seed=0)
     obs_tensor = torch.from_numpy(replay.obs[:1].copy())
     with torch.no_grad():
@@ -61,17 +59,7 @@ def _time_parts(replay: Any, n: int) -> dict[str, float]:
         replay.sample(BATCH_SIZE)
     sample = (time.perf_counter() - t0) / n
 
-    env, rng = ShipEnv("base"), np.random.default_rng(0)
-    env.reset(seed=0)
-    env.step(3)  # pygame's first render initialises it: keep it out of the timing
-    env.reset(seed=0)
-    t0 = time.perf_counter()
-    for _ in range(n):
-        _, _, terminated, truncated, _ = env.step(int(rng.integers(7)))
-        if terminated or truncated:
-            env.reset()
-    env_step = (time.perf_counter() - t0) / n
-    env.close()
+    env_step = random_env_steps("base", n)[0] / n
     return {"forward": 1e3 * forward, "sample": 1e3 * sample, "env": 1e3 * env_step}
 
 

@@ -12,12 +12,10 @@ import math
 import statistics
 import time
 
-import numpy as np
-
+from benchmarks.common import random_env_steps
 from shipcolav import config
 from shipcolav.cases import CASE_NAMES
 from shipcolav.dynamics import BASE_SHIP, nomoto_rhs, rudder_command
-from shipcolav.env import ShipEnv
 
 REPEATS = 5
 QUICK = {"repeats": 3, "decisions": 100, "ivp_steps": 100}  # --quick: about a second in all
@@ -25,20 +23,7 @@ QUICK = {"repeats": 3, "decisions": 100, "ivp_steps": 100}  # --quick: about a s
 
 def random_policy_rate(case: str, decisions: int = 400, seed: int = 0) -> dict[str, float]:
     """Decisions/s and simulation steps/s of ``case`` under a uniform random policy."""
-    env = ShipEnv(case)
-    rng = np.random.default_rng(seed)
-    env.reset(seed=seed)
-    env.step(3)  # first render initialises pygame; keep it out of the timing
-    env.reset(seed=seed)
-    steps = 0
-    t0 = time.perf_counter()
-    for _ in range(decisions):
-        _, _, terminated, truncated, info = env.step(int(rng.integers(7)))
-        steps += info["sim_steps"]
-        if terminated or truncated:
-            env.reset()
-    wall = time.perf_counter() - t0
-    env.close()
+    wall, steps = random_env_steps(case, decisions, seed)
     return {"decisions_per_s": decisions / wall, "sim_steps_per_s": steps / wall,
             "ms_per_decision": 1e3 * wall / decisions, "sim_steps_per_decision": steps / decisions}
 
