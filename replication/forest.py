@@ -15,7 +15,7 @@ import sys
 import matplotlib.pyplot as plt
 
 from shipcolav import architecture, labels, plotting, readings, robustness, study
-from shipcolav.cases import TARGET_CASES
+from shipcolav.cases import TARGET_CASES, case_label
 
 MARKERS = "osD^vP*X"
 
@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None) -> None:
                             fmt=MARKERS[k % len(MARKERS)], color=f"C{k}", ms=3.5, lw=0.9,
                             label=None if name in labelled else name)
                 labelled.add(name)
-        ax.set_title(case.replace("case", "Case "))
+        ax.set_title(case_label(case))
         ax.set_xlabel("AUC gain", fontsize=8)
     axes[0].set_yticks(range(len(lines)),
                        [labels.label(m, lv) for m, lv in lines], fontsize=7)

@@ -41,7 +41,7 @@ from shipcolav import (
     study,
 )
 from shipcolav.architecture import BASELINE_LEVEL
-from shipcolav.cases import BASE_CASE, TARGET_CASES
+from shipcolav.cases import BASE_CASE, TARGET_CASES, case_in_text, case_label
 from shipcolav.similarity_measures import MEASURE_LAYERS, SHARED_INIT_SEED
 
 MARKERS = ("<!-- similarity: begin (written by replication/similarity.py) -->",
@@ -76,10 +76,6 @@ def fmt_ci(i: similarity_measures.Interval, digits: int = 2) -> str:
     return f"{fmt(i.mean, digits)} [{fmt(i.low, digits)}, {fmt(i.high, digits)}]"
 
 
-def case_name(case: str) -> str:
-    return case.replace("case", "case ")
-
-
 # --- The figures -----------------------------------------------------------------------------
 
 
@@ -106,7 +102,7 @@ def figure_cka(m: similarity_measures.Measures, figures: Path) -> list[Path]:
                 label="floor: initialisation vs initialisation")
         ax.set_xticks(x, [LAYER_LABELS[lay].split(" ")[0] for lay in MEASURE_LAYERS],
                       fontsize=6, rotation=45)
-        ax.set_title(case_name(case).capitalize())
+        ax.set_title(case_label(case))
         ax.set_ylim(0, 1.02)
     axes[0].set_ylabel("linear CKA on the case's probe frames")
     handles, legend_labels = axes[0].get_legend_handles_labels()
@@ -134,7 +130,7 @@ def figure_gain(sg: similarity.SimilarityGain, name: str, title: str,
                 ax.errorbar(p.similarity, p.gain, yerr=[[p.gain - p.gain_low],
                                                         [p.gain_high - p.gain]],
                             fmt="o", ms=4, color=CASE_COLOURS[p.case], lw=0.9,
-                            label=case_name(p.case))
+                            label=case_in_text(p.case))
             r = rho[(m_, level)]
             ax.set_title(f"{labels.label(m_, level)}\nrho = {fmt(r.rho)} "
                          f"[{fmt(r.low)}, {fmt(r.high)}]", fontsize=7)
@@ -219,7 +215,7 @@ def behaviour_table(m: similarity_measures.Measures
            "baseline | untrained vs baseline |", "|---|---|---|---|---|---|---|---|---|"]
     for case, b in rows.items():
         out.append(
-            f"| {case_name(case)} | {b.zero_shot_outcome}, {b.zero_shot_return:.0f} | "
+            f"| {case_in_text(case)} | {b.zero_shot_outcome}, {b.zero_shot_return:.0f} | "
             f"{b.random_return:.0f} | {b.scripted_return:.0f} ({b.scripted_policy}) | "
             f"{b.zero_shot_normalised:.2f} | {fmt_ci(b.agreement_base)} | "
             f"{fmt_ci(b.agreement_base_greedy)} | {fmt_ci(b.agreement_within)} | "
@@ -238,7 +234,7 @@ def cka_table(m: similarity_measures.Measures
            f"floor) | base vs baseline s{shared} (same init) |",
            "|---|---|---|---|---|---|---|---|---|"]
     for (case, layer), r in rows.items():
-        out.append(f"| {case_name(case)} | {LAYER_LABELS[layer]} | {fmt_ci(r.base, 3)} | "
+        out.append(f"| {case_in_text(case)} | {LAYER_LABELS[layer]} | {fmt_ci(r.base, 3)} | "
                    f"{fmt(r.ceiling, 3)} | {fmt_ci(r.floor, 3)} | {fmt_ci(r.within, 3)} | "
                    f"{fmt_ci(r.base_init, 3)} | {fmt(r.relative)} | {fmt(r.shared_init, 3)} |")
     return "\n".join(out), rows
@@ -266,7 +262,7 @@ def ordering(behaviours: dict[str, similarity_measures.Behaviour],
 
 def gain_table(sg: similarity.SimilarityGain) -> str:
     points = {(p.case, p.method, p.level): p for p in sg.points}
-    out = ["| line | layer | " + " | ".join(f"{case_name(c)}: CKA, gain [95 % CI]"
+    out = ["| line | layer | " + " | ".join(f"{case_in_text(c)}: CKA, gain [95 % CI]"
                                            for c in TARGET_CASES)
            + " | rho [95 % bootstrap CI] |", "|---|---|" + "---|" * len(TARGET_CASES) + "---|"]
     for r in sg.levels:
@@ -319,7 +315,7 @@ def headroom(m: similarity_measures.Measures, loaded: study.Study,
     rhos = ", ".join(f"{lay} {fmt(r)}" for lay, r in rho.items())
     return ("- **Post hoc, not part of the rule**: a gain is measured against the case's own "
             "baseline, and the baselines' mean normalised AUC is "
-            + ", ".join(f"{case_name(c)} {level[c]:.2f}" for c in TARGET_CASES)
+            + ", ".join(f"{case_in_text(c)} {level[c]:.2f}" for c in TARGET_CASES)
             + f"; Spearman's rho of that level with the CKA, over the cases: {rhos}. A positive "
             "rho here says the cases most similar to the base case are those where learning "
             "from scratch goes best, which leaves a transfer less room to gain: a possible "

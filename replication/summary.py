@@ -40,7 +40,7 @@ from shipcolav import (
     study,
     study_statistics,
 )
-from shipcolav.cases import TARGET_CASES
+from shipcolav.cases import TARGET_CASES, case_in_text, case_label
 
 MARKERS = ("<!-- summary: begin (written by replication/summary.py) -->",
            "<!-- summary: end -->")
@@ -140,7 +140,7 @@ def fmt(e: tuple[float, float, float] | None) -> str:
 
 
 def table(values: dict[tuple[str, str, str], tuple[float, float, float]], baseline: bool) -> str:
-    out = ["| line | " + " | ".join(t if t == ALL else t.replace("case", "case ") for t in TASKS)
+    out = ["| line | " + " | ".join(t if t == ALL else case_in_text(t) for t in TASKS)
            + " |",
            "|---|" + "---|" * len(TASKS)]
     for method, level in architecture.CONFIGURATIONS:
@@ -175,7 +175,7 @@ def figure(iqm: dict, poi: dict, figures: Path) -> list[Path]:
                 ax.set_xlim(-0.03, 1.03)
             ax.tick_params(labelsize=6)
             if row == 0:
-                ax.set_title(task.replace("case", "Case ") if task != ALL else "All cases",
+                ax.set_title(case_label(task) if task != ALL else "All cases",
                              fontsize=8)
     for row in range(2):
         axes[row, 0].set_yticks(range(len(lines)), [labels.label(m, lv) for m, lv in lines],
@@ -193,7 +193,7 @@ def section(loaded: study.Study, m: similarity_measures.Measures) -> tuple[str, 
     auc = scores(loaded, m, "auc")
     iqm, poi = estimates(auc)
     final_iqm, _ = estimates(scores(loaded, m, "final_mean"), improvement=False)
-    norm = "; ".join(f"{c.replace('case', 'case ')}: random {m.cases[c].random_return:.0f}, "
+    norm = "; ".join(f"{case_in_text(c)}: random {m.cases[c].random_return:.0f}, "
                      f"scripted {m.cases[c].scripted_return:.0f} ({m.cases[c].scripted_policy})"
                      for c in TARGET_CASES)
     missing = [f"{c}/{mt}/layers={lv}" for c, mt, lv in loaded.missing]

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from shipcolav import labels, study, study_statistics
+from shipcolav.cases import case_in_text
 from shipcolav.study_statistics import (
     DIFFERENCE_RELATIONS,
     RELATION_SYMBOLS,
@@ -46,7 +47,7 @@ class Line:
 
     @property
     def label(self) -> str:
-        return f"{labels.label(self.method, self.level)} ({labels.case_label(self.case)})"
+        return f"{labels.label(self.method, self.level)} ({case_in_text(self.case)})"
 
 
 Term = tuple[tuple[float, Line], ...]
@@ -60,7 +61,7 @@ def term_label(term: Term) -> str:
     if (len(term) == 2 and term[0][0] == 1.0 and term[1][0] == -1.0
             and term[0][1].case == term[1][1].case):
         a, b = term[0][1], term[1][1]
-        return (f"{labels.case_label(a.case)}: {labels.label(a.method, a.level)} − "
+        return (f"{case_in_text(a.case)}: {labels.label(a.method, a.level)} − "
                 f"{labels.label(b.method, b.level)}")
     return " ".join(f"{w:+g}·{line.label}" for w, line in term)
 
@@ -95,7 +96,7 @@ class Check:
         if self.relation in TREND_RELATIONS:
             first = self.terms[0][0][1]
             levels = ", ".join(labels.LEVEL_LABELS[t[0][1].level] for t in self.terms)
-            return (f"{labels.METHOD_LABELS[first.method]} ({labels.case_label(first.case)}) "
+            return (f"{labels.METHOD_LABELS[first.method]} ({case_in_text(first.case)}) "
                     f"{self.relation} over {levels}")
         a, b = (term_label(t) for t in self.terms)
         return f"{a} {RELATION_SYMBOLS[self.relation]} {b}"

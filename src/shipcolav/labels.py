@@ -1,4 +1,5 @@
-"""What the study's configurations and cases are called in the figures, tables and prose.
+"""What the study's configurations are called in the figures, tables and prose (the cases' names:
+``shipcolav.cases``).
 
 A configuration is a (method, level) pair of ``shipcolav.architecture.CONFIGURATIONS``; its words
 are the legends of Figs. 7-8 (``METHOD_LABELS``, ``LEVEL_LABELS``, ``label``) and, for what it does
@@ -40,7 +41,3 @@ def label(method: str, level: str) -> str:
     """Human name of a configuration: "baseline", "finetuning 3 conv", ..."""
     return "baseline" if method == "baseline" else f"{METHOD_LABELS[method]} {LEVEL_LABELS[level]}"
 
-
-def case_label(case: str) -> str:
-    """ "case1" -> "case 1"."""
-    return case.replace("case", "case ") if case.startswith("case") else case

@@ -64,6 +64,7 @@ from collections.abc import Sequence
 
 from shipcolav import labels
 from shipcolav.architecture import BASELINE_LEVEL, METHOD_LEVELS
+from shipcolav.cases import case_in_text
 from shipcolav.claims import Check, Claim, Line, Term
 
 SECTIONS = ("5.1", "5.1.1", "5.1.2", "5.2", "5.2.1", "5.2.2")
@@ -176,7 +177,7 @@ def _version_1() -> list[Claim]:
             "The finetuning method enhances the training efficiency compared to the baseline.",
             each_level_against("auc", case, "finetune", FINETUNE_LEVELS, "greater",
                                baseline_of(case)),
-            f"{labels.case_label(case)}: every finetuning level above the baseline",
+            f"{case_in_text(case)}: every finetuning level above the baseline",
         ))
     for case, levels in (("case1", CONV_LEVELS), ("case2", FINETUNE_LEVELS)):
         add(Claim(
@@ -184,7 +185,7 @@ def _version_1() -> list[Claim]:
             "Higher layer-level transfer converges faster than lower layer-level transfer, "
             "except for a slight performance drop for whole network transfer in case 1.",
             (trend_over_levels("auc", case, "finetune", levels, "increasing"),),
-            f"{labels.case_label(case)}: AUC rises with the level"
+            f"{case_in_text(case)}: AUC rises with the level"
             + (" (4 conv + 2 fc excepted, as the sentence says)" if case == "case1" else ""),
         ))
     add(Claim(
@@ -202,7 +203,7 @@ def _version_1() -> list[Claim]:
             "convergence.",
             against_each_level("auc", line_of(case, "finetune", "3"), "greater", case, "finetune",
                                ("1", "2", "4", "4+2fc")),
-            f"{labels.case_label(case)}: finetuning 3 conv above every other finetuning level",
+            f"{case_in_text(case)}: finetuning 3 conv above every other finetuning level",
         ))
     for case in ("case1", "case2"):
         add(Claim(
@@ -211,7 +212,7 @@ def _version_1() -> list[Claim]:
             "transfer due to some base case-specific features.",
             (difference("auc", line_of(case, "finetune", "4"), "less",
                         line_of(case, "finetune", "3")),),
-            f"{labels.case_label(case)}",
+            f"{case_in_text(case)}",
         ))
     add(Claim(
         "5.1.1-f", "5.1.1",
@@ -381,7 +382,7 @@ def _version_1() -> list[Claim]:
             "transfer shows significant performance drops compared to other lines.",
             each_level_against("auc", case, "feature_extraction", FEATURE_EXTRACTION_LEVELS, "less",
                                baseline_of(case)),
-            f"{labels.case_label(case)}: every feature extraction level below the baseline (the "
+            f"{case_in_text(case)}: every feature extraction level below the baseline (the "
             "other line of its panel). Another reading, 3 conv below the other feature extraction "
             "levels, would contradict 5.2.2-e's 4 conv lowest in case 4; its weaker form is "
             "5.2.2-b",
@@ -393,7 +394,7 @@ def _version_1() -> list[Claim]:
             "not work better than the one and two convolution layers' transfer anymore.",
             against_each_level("auc", line_of(case, "feature_extraction", "3"), "not_greater", case,
                                "feature_extraction", ("1", "2")),
-            f"{labels.case_label(case)}",
+            f"{case_in_text(case)}",
         ))
     add(Claim(
         "5.2.2-c", "5.2.2",
@@ -481,7 +482,7 @@ def _version_2() -> list[Claim]:
             each_level_against("auc", case, "feature_extraction", ("3",), "less", baseline_of(case))
             + against_each_level("auc", line_of(case, "feature_extraction", "3"), "less", case,
                                  "feature_extraction", ("1", "2")),
-            f"version 2: the paragraph is about 3 conv: in {labels.case_label(case)} feature "
+            f"version 2: the paragraph is about 3 conv: in {case_in_text(case)} feature "
             "extraction 3 conv below the baseline and below 1 and 2 conv (4 conv left out: "
             "5.2.2-e puts it lowest in case 4)",
         )

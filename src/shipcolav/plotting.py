@@ -24,6 +24,7 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from shipcolav import architecture, labels, paths, study, study_statistics  # noqa: E402
+from shipcolav.cases import case_label  # noqa: E402
 
 # Figure widths in inches: one journal column and the full page width.
 WIDTH_SINGLE = 3.5
@@ -195,7 +196,7 @@ def learning_curves(loaded: study.Study, cases: Sequence[str],
                         lw=1.6 if level == "0" else 1.2, zorder=3 if level == "0" else 2)
                 ax.fill_between(episodes, mean - spread, mean + spread, color=colour,
                                 alpha=0.15, lw=0)
-            ax.set_title(f"({next(letters)}) {case.replace('case', 'Case ')}, "
+            ax.set_title(f"({next(letters)}) {case_label(case)}, "
                          f"{labels.METHOD_LABELS[method]}")
             if absent:
                 ax.text(0.02, 0.97, f"runs missing: {absent}", transform=ax.transAxes,

@@ -61,6 +61,7 @@ from typing import Any
 import numpy as np
 
 from shipcolav import claims, labels, paper_claims, results, study, study_statistics
+from shipcolav.cases import case_in_text
 
 PLACEHOLDER = re.compile(r"\{\{\s*([a-z_0-9]+)((?:\s+[^\s{}]+)*)\s*\}\}")
 BLOCK_EPISODES = 50
@@ -192,7 +193,7 @@ def _collision_table(ctx: Context, *specs: str) -> str:
     lines = ["| line | " + " | ".join(header) + " |", "|---|" + "---|" * n_blocks]
     for spec, row in shares.items():
         case, method, level = _line(ctx, spec)
-        name = f"case {case.removeprefix('case')}, {labels.label(method, level)}"
+        name = f"{case_in_text(case)}, {labels.label(method, level)}"
         lines.append(f"| {name} | " + " | ".join(f"{v:.0f} %" for v in row) + " |")
     return "\n".join(lines)
 
