@@ -17,13 +17,13 @@ from shipcolav.study import StudyDataError
 
 
 def test_configurations_mirror_the_network_the_transfer_and_the_grid():
-    from shipcolav import architecture, cases, grid, network, run_config
+    from shipcolav import architecture, cases, grid_plan, network, run_config
 
     assert architecture.LAYERS == network.LAYERS
     assert architecture.TRANSFER_LEVELS == network.TRANSFER_LEVELS
     assert architecture.METHODS == run_config.METHODS
-    assert architecture.CONFIGURATIONS == grid.CONFIGURATIONS
-    assert cases.TARGET_CASES == grid.TARGET_CASES
+    assert architecture.CONFIGURATIONS == grid_plan.CONFIGURATIONS
+    assert cases.TARGET_CASES == grid_plan.TARGET_CASES
     for method, level in architecture.CONFIGURATIONS:
         checkpoint = None if method == "baseline" else "base.pt"
         assert run_config.check_method_level(method, level, checkpoint) == level
