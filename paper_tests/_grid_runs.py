@@ -16,7 +16,8 @@ from pathlib import Path
 import torch
 
 import shipcolav
-from shipcolav import grid, grid_plan, results
+from shipcolav import grid_plan, results
+from shipcolav.cases import TARGET_CASES
 
 SRC = Path(shipcolav.__file__).resolve().parents[1]
 
@@ -35,7 +36,7 @@ def grid_argv(out: Path, *extra: str, profile: str = "smoke", jobs: int = 2) -> 
 
 
 def expected_dirs(out: Path, profile: str = "smoke",
-                  cases: tuple[str, ...] = grid.TARGET_CASES) -> list[Path]:
+                  cases: tuple[str, ...] = TARGET_CASES) -> list[Path]:
     """Every run directory the grid of ``profile`` over ``cases`` writes, base runs included."""
     prof = grid_plan.get_profile(profile)
     specs = grid_plan.base_runs(prof) + grid_plan.expected_runs(prof, cases)
