@@ -10,22 +10,20 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import importlib.util
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
+from _scripts import load_script
 from shipcolav import cli, dqn, grid, grid_plan, identity, network, paths, results, transfer
 from shipcolav.checkpoint import load_checkpoint, write_checkpoint
 from shipcolav.network import QNetwork, bf16_weights
 from shipcolav.replay import Batch
 from shipcolav.run_config import PRECISIONS, DQNConfig, config_hash
 
-REPO = Path(__file__).resolve().parents[1]
 needs_bf16 = pytest.mark.skipif(dqn.bf16_unavailable() is not None,
                                 reason=f"no bf16 on this machine: {dqn.bf16_unavailable()}")
 TINY = DQNConfig(case="base", seed=3, episodes=3, learning_starts=4, batch_size=4,
@@ -245,12 +243,7 @@ def test_bf16_training_is_reproducible_and_stores_the_usual_run(tmp_path):
 
 
 def _bf16_base_script():
-    spec = importlib.util.spec_from_file_location("bf16_base", REPO / "replication" /
-                                                  "bf16_base.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    sys.modules.setdefault("bf16_base", module)
-    return module
+    return load_script("bf16_base", register=True)
 
 
 def test_bf16_is_equivalent_to_fp32_in_the_base_case_recomputed_from_the_stored_runs():

@@ -4,7 +4,6 @@ viewer and the figures all read it (``shipcolav.cases``), none keeps its own."""
 
 from __future__ import annotations
 
-import importlib.util
 import re
 from pathlib import Path
 
@@ -12,6 +11,7 @@ import gymnasium
 import pytest
 
 import shipcolav
+from _scripts import load_script
 from shipcolav import cases, cli, grid, grid_plan, readings, scenarios
 from shipcolav.dqn import DQNConfig
 from shipcolav.env import ShipEnv
@@ -71,9 +71,7 @@ def test_the_viewer_and_fig4_title_a_case_by_the_registry() -> None:
                     tuple((t.x, t.y, t.course) for t in case.target_ships),
                     dict.fromkeys(TERMS, 0.0), ((None, "safe"),) * 2, None, True)
     assert watch.panel_lines(moment, case)[0][0] == "Case 3: + ship from port" == case.title
-    spec = importlib.util.spec_from_file_location("fig4", REPO / "replication" / "fig4.py")
-    fig4 = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(fig4)
+    fig4 = load_script("fig4")
     assert tuple(fig4.PANELS) == cases.CASE_NAMES
 
 

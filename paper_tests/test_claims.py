@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import importlib.util
 import math
 from pathlib import Path
 
@@ -21,6 +20,7 @@ import numpy as np
 import pytest
 
 from _fake_study import write_greedy, write_study
+from _scripts import load_script
 from shipcolav import architecture, claims, paper_claims, paths, study, study_statistics
 from shipcolav.cases import TARGET_CASES
 
@@ -122,14 +122,6 @@ def test_one_seed_decides_nothing(tmp_path):
 
 
 # --- The report script ----------------------------------------------------------------------------
-
-
-def load_script(name: str):
-    spec = importlib.util.spec_from_file_location(f"replication_{name}",
-                                                  REPO / "replication" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_the_report_script_writes_the_table_and_keeps_the_rest_of_the_report(tmp_path,

@@ -3,13 +3,10 @@ and REPORT section recomputed from data/."""
 
 from __future__ import annotations
 
-import importlib.util
 from dataclasses import dataclass
-from pathlib import Path
 
+from _scripts import load_script
 from shipcolav import paper_claims, paths, readings, robustness
-
-REPO = Path(__file__).resolve().parents[1]
 
 
 @dataclass(frozen=True)
@@ -61,11 +58,7 @@ def test_a_claim_on_cases_a_reading_reuses_is_not_tested_by_it() -> None:
 
 
 def _claims_script():
-    spec = importlib.util.spec_from_file_location("replication_claims",
-                                                  REPO / "replication" / "claims.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("claims")
 
 
 def test_the_stored_robustness_table_is_what_data_gives() -> None:

@@ -8,7 +8,6 @@ matrices are worked by hand below.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 
@@ -17,19 +16,12 @@ import pytest
 import torch
 
 from _fake_study import write_study
+from _scripts import load_script
 from shipcolav import cka, paths, similarity, similarity_measures, study
 from shipcolav.cases import TARGET_CASES
 
 REPO = paths.REPO_ROOT
 MEASURES = paths.PAPER_DATA / "similarity" / "measures.json"
-
-
-def load_script(name: str):
-    spec = importlib.util.spec_from_file_location(f"replication_{name}",
-                                                  REPO / "replication" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 # --- Linear CKA on hand-made matrices -----------------------------------------------------------

@@ -8,7 +8,6 @@ on fake runs written by ``_fake_study`` (never into the repository's data/).
 
 from __future__ import annotations
 
-import importlib.util
 import itertools
 import json
 import subprocess
@@ -18,6 +17,7 @@ from pathlib import Path
 import pytest
 
 from _fake_study import write_greedy, write_grid, write_run, write_study
+from _scripts import load_script
 from shipcolav import paths, plotting, results, scripted
 from shipcolav.cases import TARGET_CASES
 from shipcolav.results import run_dir
@@ -34,10 +34,7 @@ def figures(tmp_path, monkeypatch) -> Path:
 
 
 def script(name: str):
-    spec = importlib.util.spec_from_file_location(name, REPLICATION / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script(name)
 
 
 def drew(figures: Path, name: str) -> bool:

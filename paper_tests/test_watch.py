@@ -4,22 +4,20 @@ GIFs and MP4s, the ``watch`` command's errors, and the README's committed GIFs."
 
 from __future__ import annotations
 
-import importlib.util
 import itertools
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from _scripts import load_script
 from shipcolav import cli, paths, rollout, watch
 from shipcolav.env import ShipEnv
 from shipcolav.scenarios import get_case
 
 BASE_ROLLOUT = paths.PAPER_DATA / "base" / "greedy.json"
 CASE2_ROLLOUT = paths.PAPER_DATA / "runs/case2/baseline/layers=0/seed=0/greedy.json"
-REPLICATION = paths.REPO_ROOT / "replication"
 
 
 @pytest.fixture(scope="module")
@@ -332,11 +330,7 @@ def test_watch_plays_a_network(tmp_path, capsys) -> None:
 
 # -- the README's GIFs -------------------------------------------------------------------------
 def gifs_script():
-    spec = importlib.util.spec_from_file_location("gifs", REPLICATION / "gifs.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    sys.modules.setdefault("gifs", module)
-    return module
+    return load_script("gifs", register=True)
 
 
 @pytest.mark.parametrize("case", ["base", "case1", "case2", "case3", "case4"])

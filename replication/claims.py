@@ -303,20 +303,6 @@ def reading_results(root: Path) -> tuple[dict[str, study.Study],
                         for name, loaded in by_reading.items()}
 
 
-def update_report(path: Path, section: str, markers: tuple[str, str] = MARKERS) -> None:
-    """Put ``section`` between ``markers`` in ``path`` (appended if absent), atomically."""
-    begin, end = markers
-    block = f"{begin}\n{section}\n{end}"
-    text = path.read_text(encoding="utf-8") if path.exists() else "# Report\n"
-    if begin in text and end in text:
-        before, rest = text.split(begin, 1)
-        after = rest.split(end, 1)[1]
-        text = before + block + after
-    else:
-        text = text.rstrip("\n") + "\n\n" + block + "\n"
-    atomic_write_text(path, text)
-
-
 # --- Hand-written prose whose numbers come from the runs ----------------------------------------
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
@@ -375,8 +361,9 @@ def main(argv: list[str] | None = None) -> None:
     results_v2 = claims.evaluate(loaded, paper_claims.CLAIMS_V2)
     atomic_write_text(csv_path, csv_text(results))
     atomic_write_text(args.data / "claims_v2.csv", csv_text(results_v2, version=2))
-    update_report(paths.REPORT, report_section(loaded, results, args.data, n_base))
-    update_report(paths.REPORT, report_section_v2(results_v2), MARKERS_V2)
+    prose.update_section(paths.REPORT, report_section(loaded, results, args.data, n_base),
+                         MARKERS)
+    prose.update_section(paths.REPORT, report_section_v2(results_v2), MARKERS_V2)
     if args.data.resolve() == paths.PAPER_DATA.resolve() and loaded.complete:
         try:
             by_reading, per_reading = reading_results(args.data)
@@ -387,13 +374,13 @@ def main(argv: list[str] | None = None) -> None:
                 atomic_write_text(paths.reading_data(name) / "claims_v2.csv",
                                   csv_text(reading_claims, version=2))
         atomic_write_text(args.data / "robustness.csv", robustness_csv(per_reading))
-        update_report(paths.REPORT, robustness_section(by_reading, per_reading),
-                      MARKERS_ROBUSTNESS)
+        prose.update_section(paths.REPORT, robustness_section(by_reading, per_reading),
+                             MARKERS_ROBUSTNESS)
     for name, text in texts.items():
         target = prose_targets(args.data)[name]
         if name != "report_intro" and prose_markers(name)[0] not in target.read_text("utf-8"):
             sys.exit(f"claims: {target} lacks the markers of {name}")
-        update_report(target, text, prose_markers(name))
+        prose.update_section(target, text, prose_markers(name))
     counts = claims.summary(results)
     print(f"wrote {csv_path} and {paths.REPORT} from {grid_progress(loaded, n_base)}: "
           + ", ".join(f"{v} {k}" for k, v in counts.items()))

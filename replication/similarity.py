@@ -20,7 +20,6 @@ measured, saying which.
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import sys
 from pathlib import Path
@@ -34,6 +33,7 @@ from shipcolav import (
     labels,
     paths,
     plotting,
+    prose,
     results,
     robustness,
     similarity,
@@ -49,15 +49,6 @@ MARKERS = ("<!-- similarity: begin (written by replication/similarity.py) -->",
 LAYER_LABELS = {"conv1": "conv1", "conv2": "conv2", "conv3": "conv3", "conv4": "conv4",
                 "head": "head (2 fc)"}
 CASE_COLOURS = {"case1": "#E69F00", "case2": "#56B4E9", "case3": "#009E73", "case4": "#D55E00"}
-
-
-def _update_report():
-    """``update_report`` of replication/claims.py (one way of writing REPORT.md's sections)."""
-    spec = importlib.util.spec_from_file_location(
-        "replication_claims", Path(__file__).resolve().parent / "claims.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.update_report
 
 
 def fmt(x: float, digits: int = 2) -> str:
@@ -448,7 +439,7 @@ def main(argv: list[str] | None = None) -> None:
             written += figure_gain(sg, f"similarity_gain_{name}",
                                    f"Reading {name}: its gains against the reference's CKA",
                                    args.figures)
-    _update_report()(paths.REPORT, text, MARKERS)
+    prose.update_section(paths.REPORT, text, MARKERS)
     print(f"wrote the Similarity section of {paths.REPORT} and "
           + ", ".join(p.name for p in written if p.suffix == ".png"))
 

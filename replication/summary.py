@@ -21,7 +21,6 @@ Writes figures/summary.png (.pdf) and the summary section of REPORT.md (between 
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import sys
 from pathlib import Path
@@ -36,6 +35,7 @@ from shipcolav import (
     labels,
     paths,
     plotting,
+    prose,
     similarity_measures,
     study,
     study_statistics,
@@ -51,14 +51,6 @@ task)."""
 SEED = 0
 ALL = "all cases"
 TASKS = (*TARGET_CASES, ALL)
-
-
-def _update_report():
-    spec = importlib.util.spec_from_file_location(
-        "replication_claims", Path(__file__).resolve().parent / "claims.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.update_report
 
 
 def scores(loaded: study.Study, m: similarity_measures.Measures, statistic: str
@@ -238,7 +230,7 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(f"summary: {exc}")
     text, iqm, poi = section(loaded, m)
     written = figure(iqm, poi, args.figures)
-    _update_report()(paths.REPORT, text, MARKERS)
+    prose.update_section(paths.REPORT, text, MARKERS)
     print(f"wrote the summary section of {paths.REPORT} and {written[0].name}")
 
 
