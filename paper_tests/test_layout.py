@@ -55,8 +55,9 @@ STYLE_ORDER = (
 # that exists but is not listed here fails the test. The two places where the code departs from
 # STYLE's list (results.py, and the run's configuration) are explained in the module docstring.
 STEPS: list[tuple[str, tuple[str, ...]]] = [
-    # labels and study_statistics: pure, on names and arrays
-    ("configuration", ("config", "paths", "architecture", "results", "labels", "study_statistics")),
+    # labels, study_statistics and cka: pure, on names and arrays
+    ("configuration", ("config", "paths", "architecture", "results", "labels", "study_statistics",
+                       "cka")),
     ("dynamics", ("dynamics",)),
     ("COLREG and reward", ("colregs", "reward")),
     # cases: the names derived from scenarios.CASES, which readings, the package's environment
@@ -73,15 +74,18 @@ STEPS: list[tuple[str, tuple[str, ...]]] = [
     ("transfer", ("transfer",)),
     ("agent and training loop", ("replay", "dqn")),
     ("results", ("evaluate", "plotting", "study", "claims", "paper_claims", "prose", "robustness",
-                 "similarity")),
-    ("grid", ("grid", "probing", "rekey")),
+                 "similarity_measures", "similarity")),
+    ("grid", ("grid_plan",)),  # what the grid runs: profiles, runs, their configurations
+    ("grid", ("grid", "regeneration", "rekey")),
+    ("grid", ("probing",)),  # measures the networks regeneration made
     ("figure scripts", ("cli", "__main__")),  # the command line; replication/ is checked below
 ]
 LEVELS: list[tuple[str, ...]] = [modules for _, modules in STEPS]
 RANK = {name: rank for rank, names in enumerate(LEVELS) for name in names}
 
 # replication/ reads results; it never trains (STYLE.md, 1).
-TRAINING_MODULES = {"replay", "dqn", "transfer", "checkpoint", "grid", "rekey", "cli", "__main__"}
+TRAINING_MODULES = {"replay", "dqn", "transfer", "checkpoint", "grid", "regeneration", "rekey",
+                    "cli", "__main__"}
 
 
 def _imported_modules(path: Path, package_relative: bool) -> set[str]:

@@ -23,7 +23,7 @@ import pytest
 import torch
 from torch import nn
 
-from shipcolav import dqn, grid, network, paths, readings, replay, study, transfer
+from shipcolav import dqn, grid, grid_plan, network, paths, readings, replay, study, transfer
 from shipcolav.architecture import N_ACTIONS, TRANSFER_LEVELS
 from shipcolav.cases import CASE_NAMES, TARGET_CASES
 from shipcolav.checkpoint import CheckpointError, load_checkpoint, write_checkpoint
@@ -290,7 +290,7 @@ def test_a_short_template_run_trains_with_soft_updates(tmp_path, monkeypatch, pr
     monkeypatch.setattr(dqn, "td_update", counting_step)
     monkeypatch.setattr(dqn, "soft_update", checking_update)
     monkeypatch.setattr(nn.Module, "load_state_dict", lambda *a, **k: pytest.fail("hard copy"))
-    smoke = grid.PROFILES["smoke"]
+    smoke = grid_plan.PROFILES["smoke"]
     cfg = DQNConfig(**{**TEMPLATE.dqn, "precision": precision, "episodes": smoke.episodes,
                        "learning_starts": smoke.learning_starts, "exploration_decisions": 4})
     run = dqn.train(cfg, tmp_path, progress=False)
@@ -388,11 +388,11 @@ def test_the_episode_count_completes_the_schedule_and_leaves_it_time_to_settle()
 
 
 def test_the_grid_runs_the_reading_s_episodes_not_the_profile_s(tmp_path, monkeypatch) -> None:
-    profile = dataclasses.replace(grid.PROFILES["paper"], reading="template")
-    base = grid.base_checkpoint(tmp_path)
-    for spec in (grid.RunSpec("base", "baseline", "0", 0),
-                 grid.RunSpec("case4", "finetune", "3", 2)):
-        cfg = grid.make_config(spec, profile, base)
+    profile = dataclasses.replace(grid_plan.PROFILES["paper"], reading="template")
+    base = grid_plan.base_checkpoint(tmp_path)
+    for spec in (grid_plan.RunSpec("base", "baseline", "0", 0),
+                 grid_plan.RunSpec("case4", "finetune", "3", 2)):
+        cfg = grid_plan.make_config(spec, profile, base)
         assert (cfg.episodes, cfg.reading, cfg.network) == (
             readings.TEMPLATE_EPISODES, "template", "template")
     if BF16 is not None:

@@ -20,7 +20,6 @@ measured, saying which.
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import sys
 from pathlib import Path
@@ -29,24 +28,27 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
-from shipcolav import architecture, labels, paths, plotting, results, robustness, similarity, study
+from shipcolav import (
+    architecture,
+    labels,
+    paths,
+    plotting,
+    prose,
+    results,
+    robustness,
+    similarity,
+    similarity_measures,
+    study,
+)
 from shipcolav.architecture import BASELINE_LEVEL
-from shipcolav.cases import BASE_CASE, TARGET_CASES
+from shipcolav.cases import BASE_CASE, TARGET_CASES, case_in_text, case_label
+from shipcolav.similarity_measures import MEASURE_LAYERS, SHARED_INIT_SEED
 
 MARKERS = ("<!-- similarity: begin (written by replication/similarity.py) -->",
            "<!-- similarity: end -->")
 LAYER_LABELS = {"conv1": "conv1", "conv2": "conv2", "conv3": "conv3", "conv4": "conv4",
                 "head": "head (2 fc)"}
 CASE_COLOURS = {"case1": "#E69F00", "case2": "#56B4E9", "case3": "#009E73", "case4": "#D55E00"}
-
-
-def _update_report():
-    """``update_report`` of replication/claims.py (one way of writing REPORT.md's sections)."""
-    spec = importlib.util.spec_from_file_location(
-        "replication_claims", Path(__file__).resolve().parent / "claims.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.update_report
 
 
 def fmt(x: float, digits: int = 2) -> str:
@@ -56,7 +58,7 @@ def fmt(x: float, digits: int = 2) -> str:
     return text[1:] if text.startswith("-") and float(text) == 0 else text  # no "-0.00"
 
 
-def fmt_ci(i: similarity.Interval, digits: int = 2) -> str:
+def fmt_ci(i: similarity_measures.Interval, digits: int = 2) -> str:
     """"mean [low, high]" for an interval, "mean (min-max)" for a range."""
     if not math.isfinite(i.low):
         return fmt(i.mean, digits)
@@ -65,25 +67,21 @@ def fmt_ci(i: similarity.Interval, digits: int = 2) -> str:
     return f"{fmt(i.mean, digits)} [{fmt(i.low, digits)}, {fmt(i.high, digits)}]"
 
 
-def case_name(case: str) -> str:
-    return case.replace("case", "case ")
-
-
 # --- The figures -----------------------------------------------------------------------------
 
 
-def figure_cka(m: similarity.Measures, figures: Path) -> list[Path]:
+def figure_cka(m: similarity_measures.Measures, figures: Path) -> list[Path]:
     fig, axes = plt.subplots(1, len(TARGET_CASES), sharey=True,
                              figsize=(plotting.WIDTH_DOUBLE, 2.9))
-    x = np.arange(len(similarity.MEASURE_LAYERS))
+    x = np.arange(len(MEASURE_LAYERS))
     for ax, case in zip(axes, TARGET_CASES, strict=True):
-        rows = [similarity.layer_cka(m, case, layer) for layer in similarity.MEASURE_LAYERS]
+        rows = [similarity_measures.layer_cka(m, case, layer) for layer in MEASURE_LAYERS]
         for k, r in enumerate(rows):
-            others = [v for s, v in r.per_seed.items() if s != similarity.SHARED_INIT_SEED]
+            others = [v for s, v in r.per_seed.items() if s != SHARED_INIT_SEED]
             ax.scatter(np.full(len(others), k) + np.linspace(-0.12, 0.12, len(others)), others,
                        s=5, color="0.6", zorder=1)
         ax.plot(x, [r.shared_init for r in rows], "x", color="0.3", ms=4, lw=0,
-                label=f"base vs baseline seed {similarity.SHARED_INIT_SEED} (same "
+                label=f"base vs baseline seed {SHARED_INIT_SEED} (same "
                       "initialisation)")
         ax.plot(x, [r.base.mean for r in rows], "o-", color="k", ms=3.5,
                 label="base vs case baselines (mean; grey: each seed)")
@@ -93,9 +91,9 @@ def figure_cka(m: similarity.Measures, figures: Path) -> list[Path]:
                 label="ceiling: base seed 0 vs base seed 1")
         ax.plot(x, [r.floor.mean for r in rows], "v:", color="#D55E00", ms=3.5, lw=1,
                 label="floor: initialisation vs initialisation")
-        ax.set_xticks(x, [LAYER_LABELS[lay].split(" ")[0] for lay in similarity.MEASURE_LAYERS],
+        ax.set_xticks(x, [LAYER_LABELS[lay].split(" ")[0] for lay in MEASURE_LAYERS],
                       fontsize=6, rotation=45)
-        ax.set_title(case_name(case).capitalize())
+        ax.set_title(case_label(case))
         ax.set_ylim(0, 1.02)
     axes[0].set_ylabel("linear CKA on the case's probe frames")
     handles, legend_labels = axes[0].get_legend_handles_labels()
@@ -123,7 +121,7 @@ def figure_gain(sg: similarity.SimilarityGain, name: str, title: str,
                 ax.errorbar(p.similarity, p.gain, yerr=[[p.gain - p.gain_low],
                                                         [p.gain_high - p.gain]],
                             fmt="o", ms=4, color=CASE_COLOURS[p.case], lw=0.9,
-                            label=case_name(p.case))
+                            label=case_in_text(p.case))
             r = rho[(m_, level)]
             ax.set_title(f"{labels.label(m_, level)}\nrho = {fmt(r.rho)} "
                          f"[{fmt(r.low)}, {fmt(r.high)}]", fontsize=7)
@@ -150,7 +148,7 @@ def figure_gain(sg: similarity.SimilarityGain, name: str, title: str,
 # --- The section ------------------------------------------------------------------------------
 
 
-def provenance(m: similarity.Measures) -> str:
+def provenance(m: similarity_measures.Measures) -> str:
     ceiling = m.regenerated.get(
         results.run_label(BASE_CASE, "baseline", BASELINE_LEVEL, m.ceiling_seed), {})
     per_case = ", ".join(f"{case}: {len(m.seeds[case])} of {len(m.expected_seeds)}"
@@ -171,10 +169,10 @@ def provenance(m: similarity.Measures) -> str:
         + (" - verified" if ceiling.get("verified") else " - NOT verified") + "). "
         f"Baseline seeds measured per case: {per_case}.",
         f"- **Shared initialisation**: base seed 0 and every case's baseline seed "
-        f"{similarity.SHARED_INIT_SEED} start from the same untrained weights (a run's seed seeds "
+        f"{SHARED_INIT_SEED} start from the same untrained weights (a run's seed seeds "
         "its initialisation), so their similarity is partly that common start. The base network "
         "is compared with the other nine baseline seeds; seed "
-        f"{similarity.SHARED_INIT_SEED} is shown apart. Every other pair here (ceiling, floor, "
+        f"{SHARED_INIT_SEED} is shown apart. Every other pair here (ceiling, floor, "
         "baseline vs baseline) starts from two different initialisations.",
     ]
     if not m.complete:
@@ -192,7 +190,7 @@ def provenance(m: similarity.Measures) -> str:
     return "\n".join(lines)
 
 
-def _source_counts(m: similarity.Measures, case: str) -> dict[str, int]:
+def _source_counts(m: similarity_measures.Measures, case: str) -> dict[str, int]:
     counts: dict[str, int] = {}
     for s in m.cases[case].sources:
         key = s.split(" ")[0]
@@ -200,14 +198,15 @@ def _source_counts(m: similarity.Measures, case: str) -> dict[str, int]:
     return counts
 
 
-def behaviour_table(m: similarity.Measures) -> tuple[str, dict[str, similarity.Behaviour]]:
-    rows = {case: similarity.behaviour(m, case) for case in TARGET_CASES}
+def behaviour_table(m: similarity_measures.Measures
+                    ) -> tuple[str, dict[str, similarity_measures.Behaviour]]:
+    rows = {case: similarity_measures.behaviour(m, case) for case in TARGET_CASES}
     out = ["| case | base network zero-shot | random policy | scripted policy | zero-shot, "
            "normalised | agreement with baselines: all frames | greedy frames | baseline vs "
            "baseline | untrained vs baseline |", "|---|---|---|---|---|---|---|---|---|"]
     for case, b in rows.items():
         out.append(
-            f"| {case_name(case)} | {b.zero_shot_outcome}, {b.zero_shot_return:.0f} | "
+            f"| {case_in_text(case)} | {b.zero_shot_outcome}, {b.zero_shot_return:.0f} | "
             f"{b.random_return:.0f} | {b.scripted_return:.0f} ({b.scripted_policy}) | "
             f"{b.zero_shot_normalised:.2f} | {fmt_ci(b.agreement_base)} | "
             f"{fmt_ci(b.agreement_base_greedy)} | {fmt_ci(b.agreement_within)} | "
@@ -215,29 +214,30 @@ def behaviour_table(m: similarity.Measures) -> tuple[str, dict[str, similarity.B
     return "\n".join(out), rows
 
 
-def cka_table(m: similarity.Measures) -> tuple[str, dict[tuple[str, str], similarity.LayerCKA]]:
-    rows = {(case, layer): similarity.layer_cka(m, case, layer)
-            for case in TARGET_CASES for layer in similarity.MEASURE_LAYERS}
-    shared = similarity.SHARED_INIT_SEED
+def cka_table(m: similarity_measures.Measures
+              ) -> tuple[str, dict[tuple[str, str], similarity_measures.LayerCKA]]:
+    rows = {(case, layer): similarity_measures.layer_cka(m, case, layer)
+            for case in TARGET_CASES for layer in MEASURE_LAYERS}
+    shared = SHARED_INIT_SEED
     out = ["| case | layer | base vs baselines [95 % CI] | ceiling: base s0 vs s1 | floor: "
            "init vs init [95 % CI] | baseline vs baseline (range) | base vs init [95 % CI] | "
            "(base - floor) / (ceiling - "
            f"floor) | base vs baseline s{shared} (same init) |",
            "|---|---|---|---|---|---|---|---|---|"]
     for (case, layer), r in rows.items():
-        out.append(f"| {case_name(case)} | {LAYER_LABELS[layer]} | {fmt_ci(r.base, 3)} | "
+        out.append(f"| {case_in_text(case)} | {LAYER_LABELS[layer]} | {fmt_ci(r.base, 3)} | "
                    f"{fmt(r.ceiling, 3)} | {fmt_ci(r.floor, 3)} | {fmt_ci(r.within, 3)} | "
                    f"{fmt_ci(r.base_init, 3)} | {fmt(r.relative)} | {fmt(r.shared_init, 3)} |")
     return "\n".join(out), rows
 
 
-def ordering(behaviours: dict[str, similarity.Behaviour],
-             ckas: dict[tuple[str, str], similarity.LayerCKA]) -> str:
+def ordering(behaviours: dict[str, similarity_measures.Behaviour],
+             ckas: dict[tuple[str, str], similarity_measures.LayerCKA]) -> str:
     measures = {"zero-shot normalised return": {c: b.zero_shot_normalised
                                                 for c, b in behaviours.items()},
                 "action agreement (all frames)": {c: b.agreement_base.mean
                                                   for c, b in behaviours.items()}}
-    for layer in similarity.MEASURE_LAYERS:
+    for layer in MEASURE_LAYERS:
         measures[f"CKA at {LAYER_LABELS[layer]}"] = {c: ckas[(c, layer)].base.mean
                                                       for c in TARGET_CASES}
     out = ["| measure | most to least similar | rho with the paper's order |", "|---|---|---|"]
@@ -247,13 +247,13 @@ def ordering(behaviours: dict[str, similarity.Behaviour],
             continue
         ranked = " > ".join(c.replace("case", "") for c in
                             sorted(values, key=lambda c: -values[c]))
-        out.append(f"| {name} | {ranked} | {fmt(similarity.rank_against_paper(values))} |")
+        out.append(f"| {name} | {ranked} | {fmt(similarity_measures.rank_against_paper(values))} |")
     return "\n".join(out)
 
 
 def gain_table(sg: similarity.SimilarityGain) -> str:
     points = {(p.case, p.method, p.level): p for p in sg.points}
-    out = ["| line | layer | " + " | ".join(f"{case_name(c)}: CKA, gain [95 % CI]"
+    out = ["| line | layer | " + " | ".join(f"{case_in_text(c)}: CKA, gain [95 % CI]"
                                            for c in TARGET_CASES)
            + " | rho [95 % bootstrap CI] |", "|---|---|" + "---|" * len(TARGET_CASES) + "---|"]
     for r in sg.levels:
@@ -281,7 +281,7 @@ def verdict_lines(sg: similarity.SimilarityGain) -> str:
             "the measures existed, `shipcolav.similarity.similarity_gain`).")
 
 
-def sensitivity(subsets: dict[str, similarity.Measures], loaded: study.Study) -> str:
+def sensitivity(subsets: dict[str, similarity_measures.Measures], loaded: study.Study) -> str:
     """The verdict again with CKA measured on one part of the probe sets only."""
     out = []
     for name, measures in subsets.items():
@@ -293,27 +293,29 @@ def sensitivity(subsets: dict[str, similarity.Measures], loaded: study.Study) ->
             + "; on ".join(out) + ".")
 
 
-def headroom(m: similarity.Measures, loaded: study.Study,
-             ckas: dict[tuple[str, str], similarity.LayerCKA]) -> str:
+def headroom(m: similarity_measures.Measures, loaded: study.Study,
+             ckas: dict[tuple[str, str], similarity_measures.LayerCKA]) -> str:
     """Post hoc: the baselines' own level per case against the measured similarity."""
     if any((c, "baseline", "0") not in loaded.curves for c in TARGET_CASES):
         return ""
     level = {c: similarity.baseline_level(m, loaded, c) for c in TARGET_CASES}
     levels = [level[c] for c in TARGET_CASES]
-    rho = {lay: similarity.spearman([ckas[(c, lay)].base.mean for c in TARGET_CASES], levels)
-           for lay in similarity.MEASURE_LAYERS}
+    rho = {lay: similarity_measures.spearman([ckas[(c, lay)].base.mean for c in TARGET_CASES],
+                                             levels)
+           for lay in MEASURE_LAYERS}
     rhos = ", ".join(f"{lay} {fmt(r)}" for lay, r in rho.items())
     return ("- **Post hoc, not part of the rule**: a gain is measured against the case's own "
             "baseline, and the baselines' mean normalised AUC is "
-            + ", ".join(f"{case_name(c)} {level[c]:.2f}" for c in TARGET_CASES)
+            + ", ".join(f"{case_in_text(c)} {level[c]:.2f}" for c in TARGET_CASES)
             + f"; Spearman's rho of that level with the CKA, over the cases: {rhos}. A positive "
             "rho here says the cases most similar to the base case are those where learning "
             "from scratch goes best, which leaves a transfer less room to gain: a possible "
             "reading of a negative similarity-gain rho, not tested here.")
 
 
-def section(m: similarity.Measures, loaded: study.Study, by_reading: dict[str, study.Study],
-            subsets: dict[str, similarity.Measures] | None = None
+def section(m: similarity_measures.Measures, loaded: study.Study,
+            by_reading: dict[str, study.Study],
+            subsets: dict[str, similarity_measures.Measures] | None = None
             ) -> tuple[str, dict[str, similarity.SimilarityGain]]:
     """The Similarity section of REPORT.md and the similarity-gain results per reading;
     ``subsets``: the measures with CKA on parts of the probe sets (``PROBE_SUBSETS``)."""
@@ -416,8 +418,8 @@ def main(argv: list[str] | None = None) -> None:
                              "listing the missing ones, instead of failing")
     args = parser.parse_args(argv)
     try:
-        m = similarity.read_measures(strict=not args.partial)
-    except similarity.MeasuresError as exc:
+        m = similarity_measures.read_measures(strict=not args.partial)
+    except similarity_measures.MeasuresError as exc:
         sys.exit(f"similarity: {exc}")
     try:
         loaded = study.load_study(paths.PAPER_DATA, partial=True)
@@ -425,8 +427,8 @@ def main(argv: list[str] | None = None) -> None:
         by_reading = robustness.load_readings(names)
     except (study.StudyDataError, ValueError) as exc:
         sys.exit(f"similarity: cannot load the runs:\n{exc}")
-    subsets = {name: similarity.read_measures(subset=name, strict=not args.partial)
-               for name in similarity.PROBE_SUBSETS}
+    subsets = {name: similarity_measures.read_measures(subset=name, strict=not args.partial)
+               for name in similarity_measures.PROBE_SUBSETS}
     text, sgs = section(m, loaded, by_reading, subsets)
     written = figure_cka(m, args.figures)
     written += figure_gain(sgs["reference"], "similarity_gain",
@@ -437,7 +439,7 @@ def main(argv: list[str] | None = None) -> None:
             written += figure_gain(sg, f"similarity_gain_{name}",
                                    f"Reading {name}: its gains against the reference's CKA",
                                    args.figures)
-    _update_report()(paths.REPORT, text, MARKERS)
+    prose.update_section(paths.REPORT, text, MARKERS)
     print(f"wrote the Similarity section of {paths.REPORT} and "
           + ", ".join(p.name for p in written if p.suffix == ".png"))
 

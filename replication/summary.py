@@ -21,7 +21,6 @@ Writes figures/summary.png (.pdf) and the summary section of REPORT.md (between 
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import sys
 from pathlib import Path
@@ -31,8 +30,17 @@ import numpy as np
 from rliable import library as rly
 from rliable import metrics
 
-from shipcolav import architecture, labels, paths, plotting, similarity, study, study_statistics
-from shipcolav.cases import TARGET_CASES
+from shipcolav import (
+    architecture,
+    labels,
+    paths,
+    plotting,
+    prose,
+    similarity_measures,
+    study,
+    study_statistics,
+)
+from shipcolav.cases import TARGET_CASES, case_in_text, case_label
 
 MARKERS = ("<!-- summary: begin (written by replication/summary.py) -->",
            "<!-- summary: end -->")
@@ -45,15 +53,7 @@ ALL = "all cases"
 TASKS = (*TARGET_CASES, ALL)
 
 
-def _update_report():
-    spec = importlib.util.spec_from_file_location(
-        "replication_claims", Path(__file__).resolve().parent / "claims.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.update_report
-
-
-def scores(loaded: study.Study, m: similarity.Measures, statistic: str
+def scores(loaded: study.Study, m: similarity_measures.Measures, statistic: str
            ) -> dict[tuple[str, str, str], np.ndarray]:
     """(case, method, level) -> normalised per-seed scores, shape ``(n_seeds,)``, for every
     complete line."""
@@ -61,7 +61,7 @@ def scores(loaded: study.Study, m: similarity.Measures, statistic: str
     out = {}
     for case, method, level in loaded.curves:
         c = m.cases[case]
-        out[(case, method, level)] = similarity.normalised(
+        out[(case, method, level)] = similarity_measures.normalised(
             fn(loaded.rewards(case, method, level)), c.random_return, c.scripted_return)
     return out
 
@@ -132,7 +132,7 @@ def fmt(e: tuple[float, float, float] | None) -> str:
 
 
 def table(values: dict[tuple[str, str, str], tuple[float, float, float]], baseline: bool) -> str:
-    out = ["| line | " + " | ".join(t if t == ALL else t.replace("case", "case ") for t in TASKS)
+    out = ["| line | " + " | ".join(t if t == ALL else case_in_text(t) for t in TASKS)
            + " |",
            "|---|" + "---|" * len(TASKS)]
     for method, level in architecture.CONFIGURATIONS:
@@ -167,7 +167,7 @@ def figure(iqm: dict, poi: dict, figures: Path) -> list[Path]:
                 ax.set_xlim(-0.03, 1.03)
             ax.tick_params(labelsize=6)
             if row == 0:
-                ax.set_title(task.replace("case", "Case ") if task != ALL else "All cases",
+                ax.set_title(case_label(task) if task != ALL else "All cases",
                              fontsize=8)
     for row in range(2):
         axes[row, 0].set_yticks(range(len(lines)), [labels.label(m, lv) for m, lv in lines],
@@ -181,11 +181,11 @@ def figure(iqm: dict, poi: dict, figures: Path) -> list[Path]:
     return plotting.save(fig, "summary", figures)
 
 
-def section(loaded: study.Study, m: similarity.Measures) -> tuple[str, dict, dict]:
+def section(loaded: study.Study, m: similarity_measures.Measures) -> tuple[str, dict, dict]:
     auc = scores(loaded, m, "auc")
     iqm, poi = estimates(auc)
     final_iqm, _ = estimates(scores(loaded, m, "final_mean"), improvement=False)
-    norm = "; ".join(f"{c.replace('case', 'case ')}: random {m.cases[c].random_return:.0f}, "
+    norm = "; ".join(f"{case_in_text(c)}: random {m.cases[c].random_return:.0f}, "
                      f"scripted {m.cases[c].scripted_return:.0f} ({m.cases[c].scripted_policy})"
                      for c in TARGET_CASES)
     missing = [f"{c}/{mt}/layers={lv}" for c, mt, lv in loaded.missing]
@@ -224,13 +224,13 @@ def section(loaded: study.Study, m: similarity.Measures) -> tuple[str, dict, dic
 def main(argv: list[str] | None = None) -> None:
     args = plotting.arguments(__doc__, data=False).parse_args(argv)  # the paper's data/
     try:
-        m = similarity.read_measures()
+        m = similarity_measures.read_measures()
         loaded = study.load_study(paths.PAPER_DATA, partial=True)
-    except (similarity.MeasuresError, study.StudyDataError) as exc:
+    except (similarity_measures.MeasuresError, study.StudyDataError) as exc:
         sys.exit(f"summary: {exc}")
     text, iqm, poi = section(loaded, m)
     written = figure(iqm, poi, args.figures)
-    _update_report()(paths.REPORT, text, MARKERS)
+    prose.update_section(paths.REPORT, text, MARKERS)
     print(f"wrote the summary section of {paths.REPORT} and {written[0].name}")
 
 

@@ -61,6 +61,7 @@ from typing import Any
 import numpy as np
 
 from shipcolav import claims, labels, paper_claims, results, study, study_statistics
+from shipcolav.cases import case_in_text
 
 PLACEHOLDER = re.compile(r"\{\{\s*([a-z_0-9]+)((?:\s+[^\s{}]+)*)\s*\}\}")
 BLOCK_EPISODES = 50
@@ -192,7 +193,7 @@ def _collision_table(ctx: Context, *specs: str) -> str:
     lines = ["| line | " + " | ".join(header) + " |", "|---|" + "---|" * n_blocks]
     for spec, row in shares.items():
         case, method, level = _line(ctx, spec)
-        name = f"case {case.removeprefix('case')}, {labels.label(method, level)}"
+        name = f"{case_in_text(case)}, {labels.label(method, level)}"
         lines.append(f"| {name} | " + " | ".join(f"{v:.0f} %" for v in row) + " |")
     return "\n".join(lines)
 
@@ -356,3 +357,19 @@ def render(template: str, ctx: Context) -> str:
     if "{{" in rendered:
         raise ProseError(f"malformed placeholder near {rendered[rendered.index('{{'):][:40]!r}")
     return rendered
+
+
+def update_section(path: Path, section: str, markers: tuple[str, str]) -> None:
+    """Put ``section`` between ``markers`` (begin, end) in ``path``, or append it when they are
+    absent, atomically: how every generated section of REPORT.md, README.md and docs/ is written
+    (``replication/claims.py``, ``similarity.py``, ``summary.py``)."""
+    begin, end = markers
+    block = f"{begin}\n{section}\n{end}"
+    text = path.read_text(encoding="utf-8") if path.exists() else "# Report\n"
+    if begin in text and end in text:
+        before, rest = text.split(begin, 1)
+        after = rest.split(end, 1)[1]
+        text = before + block + after
+    else:
+        text = text.rstrip("\n") + "\n\n" + block + "\n"
+    results.atomic_write_text(path, text)
