@@ -173,3 +173,32 @@ def test_replication_scripts_never_train(script: Path) -> None:
     reached = _closure(_package_imports(script, package_relative=False))
     training = sorted(reached & TRAINING_MODULES)
     assert not training, f"{script.name} reaches training code: {training}"
+
+
+# --- The module map of docs/layout.md -------------------------------------------------------------
+
+MODULE_MAP = ("<!-- modules:start (checked by paper_tests/test_layout.py) -->",
+              "<!-- modules:end -->")
+
+
+def module_map() -> str:
+    """docs/layout.md's table of the package: every module in STYLE's order (``STEPS``) with the
+    first paragraph of its docstring, so the map cannot drift from the code."""
+    rows = ["| step | module | what it is |", "|---|---|---|"]
+    modules = _package_modules()
+    for step, names in STEPS:
+        for name in names:
+            if name in modules:
+                doc = ast.get_docstring(ast.parse(modules[name].read_text(encoding="utf-8")))
+                first = " ".join((doc or "").split("\n\n")[0].split())  # its first paragraph
+                rows.append(f"| {step} | `{name}` | {first.replace('|', '/')} |")
+    return "\n".join(rows)
+
+
+def test_the_module_map_of_the_docs_is_the_package() -> None:
+    text = (REPO / "docs" / "layout.md").read_text(encoding="utf-8")
+    start, end = (text.index(m) if m in text else -1 for m in MODULE_MAP)
+    assert start >= 0 and end > start, f"docs/layout.md lacks the markers {MODULE_MAP}"
+    found = text[start + len(MODULE_MAP[0]):end].strip()
+    assert found == module_map(), ("docs/layout.md's module map is stale; replace it with:\n"
+                                   + module_map())
