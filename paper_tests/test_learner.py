@@ -19,41 +19,14 @@ import pytest
 import torch
 from torch import nn
 
+from _q_tables import BATCH, ONLINE, TARGET, QTable
 from shipcolav import dqn, paths, results, transfer
 from shipcolav.checkpoint import prepare_config
 from shipcolav.dqn import choose_action, td_update
 from shipcolav.network import N_ACTIONS, QNetwork, layer_parameters
-from shipcolav.replay import Batch
 from shipcolav.run_config import DQNConfig
 
 # --- td_update, worked by hand -----------------------------------------------------------------
-
-
-class QTable(nn.Module):
-    """Q(s, .) read from a table: the "network" of a hand-worked example (states 0, 1, 2)."""
-
-    def __init__(self, rows: list[list[float]]) -> None:
-        super().__init__()
-        self.q = nn.Parameter(torch.tensor(rows, dtype=torch.float32))
-
-    def forward(self, states: torch.Tensor) -> torch.Tensor:
-        return self.q[states.long()]
-
-
-def _row(value_at: dict[int, float], default: float = 0.0) -> list[float]:
-    return [value_at.get(a, default) for a in range(N_ACTIONS)]
-
-
-# Transition A: state 0, action 2, r = +100, s' = 1, not terminal.
-# Transition B: state 1, action 0, r = -200, s' = 2, terminal.
-# The online and target tables differ in every entry a bootstrap could read, so a target drawn
-# from the wrong network, or through the terminal transition, gives another loss.
-ONLINE = [_row({2: 0.5}), _row({0: 3.0}), _row({}, 10.0)]
-TARGET = [_row({}, -1.0), _row({4: 2.0}, 0.0), _row({}, 5.0)]
-BATCH = Batch(
-    obs=np.array([0, 1]), actions=np.array([2, 0]), rewards=np.array([100.0, -200.0], np.float32),
-    next_obs=np.array([1, 2]), terminated=np.array([False, True]),
-)
 
 
 def _hand_worked(gamma: float = 0.99, scale: float = 0.01) -> tuple[list[float], float]:

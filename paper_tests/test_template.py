@@ -23,12 +23,12 @@ import pytest
 import torch
 from torch import nn
 
+from _q_tables import BATCH, ONLINE, TARGET, QTable
 from shipcolav import dqn, grid, grid_plan, network, paths, readings, replay, study, transfer
 from shipcolav.architecture import N_ACTIONS, TRANSFER_LEVELS
 from shipcolav.cases import CASE_NAMES, TARGET_CASES
 from shipcolav.checkpoint import CheckpointError, load_checkpoint, write_checkpoint
 from shipcolav.network import TemplateQNetwork, layer_parameters
-from shipcolav.replay import Batch
 from shipcolav.run_config import DQNConfig, config_hash
 
 TEMPLATE = readings.READINGS["template"]
@@ -153,30 +153,6 @@ def test_a_checkpoint_loads_only_into_the_network_it_holds(tmp_path) -> None:
 # --- The learner ---------------------------------------------------------------------------------
 
 
-class QTable(nn.Module):
-    """Q(s, .) read from a table (states 0, 1, 2), as in test_learner.py."""
-
-    def __init__(self, rows: list[list[float]]) -> None:
-        super().__init__()
-        self.q = nn.Parameter(torch.tensor(rows, dtype=torch.float32))
-
-    def forward(self, states: torch.Tensor) -> torch.Tensor:
-        return self.q[states.long()]
-
-
-def _row(value_at: dict[int, float], default: float = 0.0) -> list[float]:
-    return [value_at.get(a, default) for a in range(N_ACTIONS)]
-
-
-# A: state 0, action 2, r = +100, s' = 1, not terminal; B: state 1, action 0, r = -200, terminal.
-# In s' = 1 the online network prefers action 0 (3.0), the target network action 4 (2.0), so
-# Double DQN (Q_target(1, 0) = 0) and plain DQN (max Q_target(1, .) = 2) give other targets.
-ONLINE = [_row({2: 0.5}), _row({0: 3.0}), _row({}, 10.0)]
-TARGET = [_row({}, -1.0), _row({4: 2.0}, 0.0), _row({}, 5.0)]
-BATCH = Batch(
-    obs=np.array([0, 1]), actions=np.array([2, 0]), rewards=np.array([100.0, -200.0], np.float32),
-    next_obs=np.array([1, 2]), terminated=np.array([False, True]),
-)
 LEARNER = {"double_dqn": True, "loss": "mse", "max_grad_norm": None}
 
 
