@@ -318,8 +318,8 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
             hours["bf16"] < HOURS_TARGET, note="stored decisions x decision_ms_bf16 / 2 cores "
             "(the same assumptions)"),
         row("bf16/paper_measured_hours_bf16", "not measured", "h", f"< {HOURS_TARGET}",
-            note="needs the bf16 reading of the whole grid (python -m shipcolav grid --precision "
-            "bf16 --out data/readings/bf16): its grid.json wall_seconds"),
+            note="needs the bf16 reading of the whole grid (python -m shipcolav grid --reading "
+            "bf16): its grid.json wall_seconds"),
     ]
 
     profile = step_profile(sizes["profile_steps"], batches)
