@@ -14,11 +14,11 @@ REPLICATION = paths.REPO_ROOT / "replication"
 
 def load_script(name: str, register: bool = False) -> ModuleType:
     """``replication/{name}.py`` as the module ``replication_{name}``, run afresh; ``register``
-    also enters it in ``sys.modules`` (when no module of that name is there yet)."""
+    also enters it in ``sys.modules`` before it runs (a script defining dataclasses needs it)."""
     module_name = f"replication_{name}"
     spec = importlib.util.spec_from_file_location(module_name, REPLICATION / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
     if register:
-        sys.modules.setdefault(module_name, module)
+        sys.modules[module_name] = module
+    spec.loader.exec_module(module)
     return module

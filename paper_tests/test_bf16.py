@@ -291,3 +291,36 @@ def test_a_reading_in_bf16_is_refused_in_one_line_too(no_bf16_cpu, tmp_path, cap
     err = capsys.readouterr().err
     assert code == 2 and len(err.strip().splitlines()) == 1 and "bf16" in err
     assert not (tmp_path / "r").exists()
+
+
+# --- The grid: is bf16 harmless for the study? (docs/performance.md, pre-registered) ------------
+
+
+def _bf16_grid_script():
+    return load_script("bf16_grid", register=True)
+
+
+def test_the_chance_bound_is_the_pre_registered_one():
+    """'at 40 cells: at most 4 of them': 4 differing cells of 40 pass, 5 do not."""
+    script = _bf16_grid_script()
+    alpha = script.study_statistics.ALPHA
+    assert script.chance_p(4, 40) >= alpha > script.chance_p(5, 40)
+    assert script.chance_p(0, 40) == 1.0
+
+
+def test_the_stored_bf16_grid_comparison_is_what_data_gives():
+    """data/bf16_grid.md recomputed from data/ and data/readings/bf16/ (the lines still
+    training listed as pending, never averaged over the seeds that exist)."""
+    script = _bf16_grid_script()
+    reference = script.study.load_study()
+    bf16 = script.study.load_reading("bf16", partial=True)
+    cells = script.cells(reference, bf16)
+    assert len(cells) == 40 * len(script.STATISTICS)
+    stored = script.REPORT.read_text(encoding="utf-8")
+    assert stored == script.markdown(cells), "data/bf16_grid.md is stale: rerun " \
+        "replication/bf16_grid.py"
+    pending = {(c.case, c.method, c.level) for c in cells if c.contrast is None}
+    assert pending == {key for key in bf16.missing} | (
+        {(case, m, lv) for case in script.TARGET_CASES for m, lv in
+         script.architecture.CONFIGURATIONS} - set(bf16.curves) - set(bf16.missing))
+    assert ("Verdict: pending" in stored) == bool(pending)
