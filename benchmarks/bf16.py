@@ -176,12 +176,27 @@ def sb3_times(decisions: list[int], learning_starts: int) -> list[float] | None:
     return out
 
 
+BF16_READING_RUNS = REPO / "data" / "readings" / "bf16" / "runs"
+
+
 def stored_grid_decisions() -> int:
     """Decisions of every stored run of the reference grid (data/runs/**/result.json)."""
     total = 0
     for path in (REPO / "data" / "runs").glob("*/*/layers=*/seed=*/result.json"):
         total += int(json.loads(path.read_text(encoding="utf-8"))["decisions"])
     return total
+
+
+def measured_hours(runs: Path, expected: int = 410) -> tuple[float, int] | None:
+    """(hours, runs) of a stored grid on ``CORES`` cores: the sum of its runs' ``wall_time_s``
+    (result.json: training, the greedy evaluation and result files excluded) over the cores its
+    jobs ran on; None while fewer than ``expected`` runs are stored (a grid that resumed across
+    sessions has no single wall clock: grid.json times only its last invocation)."""
+    found = list(runs.glob("*/*/layers=*/seed=*/result.json"))
+    if len(found) < expected:
+        return None
+    seconds = sum(float(json.loads(p.read_text(encoding="utf-8"))["wall_time_s"]) for p in found)
+    return seconds / CORES / 3600, len(found)
 
 
 def amx_executions() -> tuple[int, int, str]:
@@ -317,10 +332,22 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
         row("bf16/paper_projected_hours_bf16", hours["bf16"], "h", f"< {HOURS_TARGET}",
             hours["bf16"] < HOURS_TARGET, note="stored decisions x decision_ms_bf16 / 2 cores "
             "(the same assumptions)"),
-        row("bf16/paper_measured_hours_bf16", "not measured", "h", f"< {HOURS_TARGET}",
-            note="needs the bf16 reading of the whole grid (python -m shipcolav grid --reading "
-            "bf16): its grid.json wall_seconds"),
     ]
+    measured = {name: measured_hours(root) for name, root in
+                (("fp32", REPO / "data" / "runs"), ("bf16", BF16_READING_RUNS))}
+    if measured["bf16"] is None:
+        rows.append(row("bf16/paper_measured_hours_bf16", "not measured", "h",
+                        f"< {HOURS_TARGET}", note="needs the bf16 reading of the whole grid "
+                        "(python -m shipcolav grid --reading bf16), all 410 runs"))
+    else:
+        (bf16_h, n), fp32_h = measured["bf16"], measured["fp32"]
+        rows.append(row(
+            "bf16/paper_measured_hours_bf16", bf16_h, "h", f"< {HOURS_TARGET}",
+            bf16_h < HOURS_TARGET,
+            note=f"the bf16 reading's {n} runs: sum of result.json wall_time_s / {CORES} cores "
+            f"(2 jobs; made over several sessions, part beside other work); the reference grid "
+            f"measured the same way: {fp32_h[0]:.2f} h" if fp32_h else ""))
+
 
     profile = step_profile(sizes["profile_steps"], batches)
     rows += [row(f"bf16/profile_{part}_ms", ms, "ms",
