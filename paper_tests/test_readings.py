@@ -56,7 +56,7 @@ def test_a_reading_s_runs_are_keyed_by_what_it_changes(monkeypatch) -> None:
     stored = json.loads((paths.PAPER_DATA / "base" / "config.json").read_text())["config_hash"]
     assert reference == stored, "the reference's runs keep their hash"
     assert config_hash(DQNConfig(reading="head-on")) != reference
-    early = DQNConfig(reading="exploit-early", exploration_fraction=0.1)
+    early = DQNConfig(reading="exploit-early", **readings.READINGS["exploit-early"].dqn)
     assert config_hash(early) != config_hash(dataclasses.replace(early, reading="reference"))
     template = DQNConfig(reading="template", **readings.READINGS["template"].dqn)
     assert config_hash(template) != config_hash(dataclasses.replace(template, reading="reference"))
@@ -71,7 +71,8 @@ def test_a_reading_s_runs_are_keyed_by_what_it_changes(monkeypatch) -> None:
 def test_a_configuration_must_carry_its_reading_s_settings() -> None:
     with pytest.raises(ValueError, match="exploration_fraction"):
         DQNConfig(reading="exploit-early")  # 0.5, the reference's
-    assert DQNConfig(reading="exploit-early", exploration_fraction=0.1).reading == "exploit-early"
+    early = readings.READINGS["exploit-early"].dqn
+    assert DQNConfig(reading="exploit-early", **early).reading == "exploit-early"
 
 
 def test_a_reading_reuses_only_the_cases_it_neither_retrains_nor_omits() -> None:
@@ -209,14 +210,19 @@ def test_base_per_seed_transfers_each_seed_from_its_own_base_run(tmp_path) -> No
     from shipcolav import grid, grid_plan, results
 
     profile = dataclasses.replace(grid_plan.PROFILES["smoke"], name="smoke2", seeds=2)
+    # base-per-seed runs in bf16 against the bf16 reading; its fp32 twin tests the mechanism on
+    # any CPU (bf16 needs AMX), against the reference
+    fp32_twin = dataclasses.replace(readings.READINGS["base-per-seed"], name="per-seed-fp32",
+                                    dqn={}, compare_with=readings.REFERENCE)
     with pytest.MonkeyPatch.context() as mp:
         mp.setitem(grid_plan.PROFILES, "smoke2", profile)
+        mp.setitem(readings.READINGS, "per-seed-fp32", fp32_twin)
         mp.setattr(grid_plan, "CONFIGURATIONS", (("baseline", "0"), ("finetune", "2")))
         reference, out = tmp_path / "reference", tmp_path / "per-seed"
         grid.run_grid("smoke2", reference, jobs=1, cases=("base",), progress=False,
                       base=grid_plan.base_checkpoint(reference))
         summary = grid.run_grid("smoke2", out, jobs=1, cases=("base", "case1"), progress=False,
-                                reading="base-per-seed", reference_root=reference)
+                                reading="per-seed-fp32", reference_root=reference)
     assert summary["counts"]["failed"] == 0, summary
     for seed in (0, 1):
         run = results.run_dir(out, "case1", "finetune", "2", seed)
@@ -230,3 +236,16 @@ def test_base_per_seed_transfers_each_seed_from_its_own_base_run(tmp_path) -> No
     victim.write_text(victim.read_text() + "\n")
     with pytest.raises(RuntimeError, match=r"seeds \[1\]"):
         grid.check_base_curves(profile, out, reference)
+
+
+def test_base_per_seed_repeats_the_bf16_reading_s_base_runs() -> None:
+    """It runs in bf16, so its retrained base runs are checked against the bf16 reading's."""
+    from shipcolav import grid, grid_plan
+
+    reading = readings.READINGS["base-per-seed"]
+    assert (reading.dqn["precision"], reading.compare_with) == ("bf16", "bf16")
+    profile = grid_plan.PROFILES["paper"]
+    assert grid.compared_root(reading, profile) == paths.PAPER_DATA / "readings" / "bf16"
+    assert grid.compared_root(readings.READINGS["head-on"], profile) == paths.PAPER_DATA
+    stored = paths.PAPER_DATA / "readings" / "bf16" / "runs" / "base" / "baseline" / "layers=0"
+    assert len(list(stored.glob("seed=*/curve.csv"))) == profile.seeds  # what it must repeat

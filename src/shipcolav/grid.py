@@ -53,9 +53,10 @@ BACKENDS = ("loky", "dask")
 
 
 def check_base_curves(profile: Profile, out: Path, reference: Path) -> None:
-    """A ``per-seed`` reading retrains the reference's base runs: each must give the stored
-    curve.csv byte for byte, or the transfers would start from other networks than the ones the
-    reference's base runs describe (RuntimeError naming the seeds that differ)."""
+    """A ``per-seed`` reading retrains the base runs of what it is compared with (``reference``:
+    ``compared_root``): each must give the stored curve.csv byte for byte, or the transfers would
+    start from other networks than the ones those base runs describe (RuntimeError naming the
+    seeds that differ)."""
     differ = []
     for spec in base_runs(profile):
         ours = results.run_dir(out, *dataclasses.astuple(spec)) / results.CURVE_FILE
@@ -65,6 +66,19 @@ def check_base_curves(profile: Profile, out: Path, reference: Path) -> None:
     if differ:
         raise RuntimeError(f"retrained base seeds {differ} differ from the reference's curves in "
                            f"{reference}: the per-seed base networks are not the reference's")
+
+
+def compared_root(definition: readings.Reading, profile: Profile,
+                  reference_root: str | os.PathLike | None = None) -> Path:
+    """Where the runs ``definition`` is compared with live: the reference's results root
+    (``reference_root``, default the profile's ``data/``), or for a reading compared with another
+    reading (``compare_with``; the readings run in bf16) that reading's folder under it."""
+    from shipcolav import paths
+
+    root = Path(reference_root) if reference_root else paths.profile_data(profile.name)
+    if definition.compare_with == readings.REFERENCE:
+        return root
+    return root / "readings" / definition.compare_with
 
 
 def write_greedy(directory: Path, case: str) -> None:
@@ -300,10 +314,8 @@ def run_grid(
                 write_random_returns(out / "base")
         if targets:
             if definition is not None and definition.base == "per-seed":
-                from shipcolav import paths
-
-                check_base_curves(profile, out, Path(reference_root) if reference_root
-                                  else paths.profile_data(profile.name))
+                check_base_curves(profile, out, compared_root(definition, profile,
+                                                              reference_root))
             if own_base:
                 publish_base(profile, out)
             reports += _parallel(expected_runs(profile, targets), profile, out, base_path,

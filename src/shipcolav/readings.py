@@ -144,6 +144,16 @@ _register(Reading(
     cases=("case2",),
 ))
 
+IN_BF16 = Change(
+    "precision fp32 -> bf16 (as the bf16 reading), compared with the bf16 reading, never with "
+    "the fp32 reference",
+    "issue 12: bf16 is harmless by the criterion pre-registered in docs/performance.md "
+    "(data/bf16_grid.md): the base case is equivalent, 4 of the 43 claims of version 2 flip, "
+    "each to or from inconclusive, and 4 of the 40 grid cells differ from fp32 in AUC "
+    "(binomial p 0.138), 1 in the last-20 % reward (p 0.871); and a bf16 run costs about half "
+    "an fp32 one (benchmarks/RESULTS.md)")
+"""The change a reading run in bf16 carries besides its own (``bf16_grid.md`` says why)."""
+
 _register(Reading(
     "exploit-early",
     "epsilon falls from 1 to 0.05 over the first 10 % of the episodes instead of 50 %",
@@ -151,9 +161,11 @@ _register(Reading(
         "exploration_fraction 0.5 -> 0.1, for the base network and every run",
         "§5.1.2: transfer 'shows higher reward than the baseline at the beginning'; with "
         "epsilon = 1 at the start and falling over half of the run a transferred network barely "
-        "acts in the first episodes, which makes such a head start impossible by construction."),),
-    dqn={"exploration_fraction": 0.1},
+        "acts in the first episodes, which makes such a head start impossible by construction."),
+     IN_BF16),
+    dqn={"exploration_fraction": 0.1, "precision": "bf16"},
     base="retrain",
+    compare_with="bf16",
 ))
 
 SCHEDULE_DECISIONS_PER_EPISODE = 5.28
@@ -176,9 +188,11 @@ _register(Reading(
      Change(
         "buffer_size 10,000 -> 5,000 transitions (holds the longest run, 4,513 decisions)",
         "the reference's intent 'a buffer holding a whole run'; neither size ever fills, so this "
-        "change alone cannot change a run (uniform sampling over the transitions stored)")),
-    dqn={"learning_starts": 53, "target_sync": 53, "buffer_size": 5000},
+        "change alone cannot change a run (uniform sampling over the transitions stored)"),
+     IN_BF16),
+    dqn={"learning_starts": 53, "target_sync": 53, "buffer_size": 5000, "precision": "bf16"},
     base="retrain",
+    compare_with="bf16",
 ))
 
 
@@ -187,13 +201,16 @@ _register(Reading(
     "target seed s transfers from base seed s instead of every seed from base seed 0",
     (Change(
         "the transfer runs of target seed s start from the base run of seed s (retrained, "
-        "checked byte for byte against the stored base curves before any transfer); nothing "
-        "else changes",
+        "checked byte for byte against the bf16 reading's base curves before any transfer); "
+        "nothing else changes",
         "measured on the reference (README, 'The base case learns'): the ten base seeds split "
         "5/5 between turning to starboard first and to port first, and every reference transfer "
         "starts from seed 0, a starboard-turning one, so the transferred features may depend "
-        "on which base network was picked"),),
+        "on which base network was picked"),
+     IN_BF16),
+    dqn={"precision": "bf16"},
     base="per-seed",
+    compare_with="bf16",
 ))
 
 
