@@ -73,3 +73,22 @@ def test_the_stored_robustness_table_is_what_data_gives() -> None:
     text = paths.REPORT.read_text(encoding="utf-8")
     section = text.split(begin, 1)[1].split(end, 1)[0].strip("\n")
     assert section == script.robustness_section(by_reading, per_reading)
+
+
+def test_base_goals_count_each_reading_s_own_base_runs(tmp_path) -> None:
+    import json
+    import shutil
+
+    assert robustness.base_goals("reference") == (10, 10)
+    assert robustness.base_goals("bf16") == (9, 10)  # seed 8 collides (data/bf16_base.md)
+    assert robustness.base_goals("head-on") is None  # it keeps the reference's base network
+    line = "runs/base/baseline/layers=0"
+    for seed, outcome in ((0, "goal"), (1, "collision")):
+        source = paths.PAPER_DATA / line / f"seed={seed}" / "greedy.json"
+        target = tmp_path / "readings" / "exploit-early" / line / f"seed={seed}" / "greedy.json"
+        target.parent.mkdir(parents=True)
+        shutil.copy(source, target)
+        data = json.loads(target.read_text())
+        target.write_text(json.dumps({**data, "outcome": outcome}))
+    assert robustness.base_goals("exploit-early", tmp_path) == (1, 2)
+    assert robustness.base_goals("schedule", tmp_path) is None  # no base run finished yet

@@ -261,6 +261,12 @@ def robustness_section(by_reading: dict[str, study.Study],
     progress = "; ".join(f"`{name}`: {loaded.n_runs} of {loaded.n_runs_expected} target-case "
                          f"runs{reused(name)}" for name, loaded in by_reading.items())
     registered = ", ".join(f"`{n}`" for n in readings.READINGS if n not in results)
+    goals = {name: robustness.base_goals(name) for name in names}
+    bases = "; ".join(
+        f"`{name}`: {g} of {n}" + (" (**fewer than "
+                                   f"{robustness.BASE_GOALS_REQUIRED}: it does not learn the base "
+                                   "case**)" if g < robustness.BASE_GOALS_REQUIRED else "")
+        for name, (g, n) in ((k, v) for k, v in goals.items() if v is not None))
     return "\n".join([
         "## Robustness: which verdicts survive the paper's unknowns",
         "",
@@ -274,6 +280,9 @@ def robustness_section(by_reading: dict[str, study.Study],
         "",
         f"- **Readings with runs**: {progress}.",
         f"- **Registered, no runs yet**: {registered or 'none'}.",
+        "- **Base networks** (each base seed's final network, one greedy episode of the base "
+        "case: reaching the waypoint; readings that keep the reference's base network are not "
+        f"listed): {bases}.",
         f"- **Classes** (claims version 2, {len(rows)} claims): {counts['robust']} robust, "
         f"{counts['reading-dependent']} reading-dependent, {counts['untested']} untested.",
         "- **Gains per line and reading**: `figures/forest.png` (`replication/forest.py`); "

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from shipcolav import claims, paths, readings, study, study_statistics
+from shipcolav import claims, paths, readings, results, study, study_statistics
 from shipcolav.cases import TARGET_CASES
 
 ROBUST, DEPENDENT, UNTESTED = "robust", "reading-dependent", "untested"
@@ -34,6 +34,26 @@ def readings_with_runs(root: Path | None = None) -> list[str]:
         if any((root / "readings" / name).glob("runs/*/*/layers=*/seed=*/result.json")):
             found.append(name)
     return found
+
+
+BASE_GOALS_REQUIRED = 9
+"""Issue 11: a reading whose base network reaches the waypoint in its greedy episode for fewer than
+9 of its 10 base seeds does not learn the base case, which is itself a finding."""
+
+
+def base_goals(name: str, root: Path | None = None) -> tuple[int, int] | None:
+    """(greedy goals, finished base runs) of the base runs reading ``name`` trains itself (the
+    reference: its own); None for a reading that keeps the reference's base network, or has no
+    finished base run yet."""
+    root = paths.PAPER_DATA if root is None else Path(root)
+    if name != readings.REFERENCE:
+        if readings.READINGS[name].base == "reference":
+            return None
+        root = root / "readings" / name
+    found = sorted(root.glob(f"runs/base/baseline/layers=0/seed=*/{results.GREEDY_FILE}"))
+    if not found:
+        return None
+    return sum(results.read_greedy(p).outcome == "goal" for p in found), len(found)
 
 
 def load_readings(names: Sequence[str], root: Path | None = None) -> dict[str, study.Study]:
