@@ -245,7 +245,7 @@ def test_base_per_seed_repeats_the_bf16_reading_s_base_runs() -> None:
     reading = readings.READINGS["base-per-seed"]
     assert (reading.dqn["precision"], reading.compare_with) == ("bf16", "bf16")
     profile = grid_plan.PROFILES["paper"]
-    assert grid.compared_root(reading, profile) == paths.PAPER_DATA / "readings" / "bf16"
+    assert grid.compared_root(reading, profile) == paths.reading_data("bf16")
     assert grid.compared_root(readings.READINGS["head-on"], profile) == paths.PAPER_DATA
     stored = paths.PAPER_DATA / "readings" / "bf16" / "runs" / "base" / "baseline" / "layers=0"
     assert len(list(stored.glob("seed=*/curve.csv"))) == profile.seeds  # what it must repeat

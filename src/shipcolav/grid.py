@@ -71,14 +71,17 @@ def check_base_curves(profile: Profile, out: Path, reference: Path) -> None:
 def compared_root(definition: readings.Reading, profile: Profile,
                   reference_root: str | os.PathLike | None = None) -> Path:
     """Where the runs ``definition`` is compared with live: the reference's results root
-    (``reference_root``, default the profile's ``data/``), or for a reading compared with another
-    reading (``compare_with``; the readings run in bf16) that reading's folder under it."""
+    (``reference_root``, default ``paths.profile_data``), or for a reading compared with another
+    reading (``compare_with``; the readings run in bf16) that reading's (``{reference_root}/
+    readings/{name}``, default ``paths.reading_data``)."""
     from shipcolav import paths
 
-    root = Path(reference_root) if reference_root else paths.profile_data(profile.name)
-    if definition.compare_with == readings.REFERENCE:
-        return root
-    return root / "readings" / definition.compare_with
+    other = definition.compare_with
+    if reference_root:
+        root = Path(reference_root)
+        return root if other == readings.REFERENCE else root / "readings" / other
+    return (paths.profile_data(profile.name) if other == readings.REFERENCE
+            else paths.reading_data(other, profile.name))
 
 
 def write_greedy(directory: Path, case: str) -> None:
