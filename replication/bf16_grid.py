@@ -165,11 +165,11 @@ def draw(all_cells: list[Cell], figures: Path | None) -> list[Path]:
     fig, axes = plt.subplots(1, len(STATISTICS), sharey=True,
                              figsize=(plotting.WIDTH_DOUBLE, 6.4))
     keys = [(case, m, lv) for case in TARGET_CASES for m, lv in architecture.CONFIGURATIONS]
+    by_key = {(c.case, c.method, c.level, c.statistic): c for c in all_cells}
     for ax, (name, (label, _)) in zip(axes, STATISTICS.items(), strict=True):
         ax.axvline(0.0, color="0.5", lw=0.8)
         for y, key in enumerate(keys):
-            c = next(c for c in all_cells if (c.case, c.method, c.level) == key
-                     and c.statistic == name)
+            c = by_key[(*key, name)]
             if c.contrast is None:
                 continue
             low, high = c.contrast.ci(0.95)
