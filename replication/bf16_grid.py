@@ -26,7 +26,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib.pyplot as plt
-import numpy as np
 from scipy import stats
 
 from shipcolav import architecture, labels, paths, plotting, study, study_statistics
