@@ -365,6 +365,23 @@ def test_a_placeholder_that_names_nothing_is_an_error_naming_it():
             prose.render(bad, ctx)
 
 
+def test_the_flip_placeholders_count_the_robustness_rows_and_name_a_bad_reading():
+    from shipcolav import prose
+
+    loaded = study.load_study(paths.DATA, partial=True)
+    ctx = prose.Context(loaded, claims.evaluate(loaded, paper_claims.CLAIMS), paths.DATA)
+    rows = ctx.robustness_rows()
+    for name in ctx._readings[1:]:
+        flipped = [r for r in rows if name in r.flipped_by]
+        assert prose.render(f"{{{{flips {name}}}}}", ctx) == str(len(flipped))
+        to = sum(r.verdicts[name] == "not reproduced" for r in flipped)
+        assert prose.render(f"{{{{flips_to {name} not_reproduced}}}}", ctx) == str(to)
+    for bad, named in (("{{flips no-such-reading}}", "no-such-reading"),
+                       ("{{flips_to bf16 maybe}}", "maybe")):
+        with pytest.raises(prose.ProseError, match=named):
+            prose.render(bad, ctx)
+
+
 # --- Version 2 ------------------------------------------------------------------------------------
 
 

@@ -44,6 +44,10 @@ Arguments: a claim is ``ID`` (all its checks) or ``ID:1,2`` (those checks); a li
 ``robust CLASS``                version-2 claims of robustness class CLASS (robust,
                                 reading-dependent, untested) over the readings with runs
 ``readings_with_runs``          the readings other than the reference with runs in data/
+``flips READING``               version-2 claims whose verdict READING flips (against the reading
+                                it is compared with)
+``flips_to READING VERDICT``    those of them whose verdict under READING is VERDICT
+                                (``not_reproduced`` for the space)
 ==============================  ==============================================================
 """
 
@@ -298,6 +302,18 @@ def _readings_with_runs(ctx: Context) -> str:
     return ", ".join(others) if others else "none yet"
 
 
+def _flipped(ctx: Context, name: str, verdict: str | None = None) -> str:
+    rows = ctx.robustness_rows()
+    if name not in ctx._readings[1:]:
+        raise ProseError(f"no runs of reading {name!r} under {ctx.data}; readings with runs: "
+                         f"{', '.join(ctx._readings[1:]) or 'none'}")
+    verdict = None if verdict is None else verdict.replace("_", " ")
+    if verdict is not None and verdict not in study_statistics.VERDICTS:
+        raise ProseError(f"no verdict {verdict!r} (one of {', '.join(study_statistics.VERDICTS)})")
+    return str(sum(name in r.flipped_by and (verdict is None or r.verdicts[name] == verdict)
+                   for r in rows))
+
+
 def _base_provenance(ctx: Context) -> list[dict[str, Any]]:
     """config.json of the base run of every seed of the grid (a missing one is an error naming
     it, never left out)."""
@@ -331,6 +347,8 @@ FILLERS.update({
     "n_claims_v2": lambda ctx: str(len(paper_claims.CLAIMS_V2)),
     "robust": _robust,
     "readings_with_runs": _readings_with_runs,
+    "flips": _flipped,
+    "flips_to": _flipped,
 })
 
 
