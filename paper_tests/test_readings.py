@@ -249,3 +249,17 @@ def test_base_per_seed_repeats_the_bf16_reading_s_base_runs() -> None:
     assert grid.compared_root(readings.READINGS["head-on"], profile) == paths.PAPER_DATA
     stored = paths.PAPER_DATA / "readings" / "bf16" / "runs" / "base" / "baseline" / "layers=0"
     assert len(list(stored.glob("seed=*/curve.csv"))) == profile.seeds  # what it must repeat
+
+
+def test_base_per_seed_s_runs_without_a_transfer_repeat_the_bf16_reading_s() -> None:
+    """base-per-seed changes only where a transfer starts, so its base runs and its baselines
+    (fresh networks) must be the bf16 reading's runs again, curve.csv byte for byte: evidence that
+    bf16 training repeats bit for bit across sessions, and that the reading changes nothing else."""
+    ours = paths.PAPER_DATA / "readings" / "base-per-seed" / "runs"
+    theirs = paths.PAPER_DATA / "readings" / "bf16" / "runs"
+    curves = sorted(ours.glob("*/baseline/layers=0/seed=*/curve.csv"))
+    if not curves:
+        pytest.skip("no base-per-seed run is stored yet")
+    differ = [str(c.relative_to(ours)) for c in curves
+              if c.read_bytes() != (theirs / c.relative_to(ours)).read_bytes()]
+    assert not differ, f"base-per-seed runs that differ from the bf16 reading's: {differ}"

@@ -92,3 +92,19 @@ def test_base_goals_count_each_reading_s_own_base_runs(tmp_path) -> None:
         target.write_text(json.dumps({**data, "outcome": outcome}))
     assert robustness.base_goals("exploit-early", tmp_path) == (1, 2)
     assert robustness.base_goals("schedule", tmp_path) is None  # no base run finished yet
+
+
+def test_run_hours_sum_each_reading_s_own_runs(tmp_path) -> None:
+    import json
+
+    for rel, seconds in (("runs/case1/baseline/layers=0/seed=0", 1800.0),
+                         ("runs/base/baseline/layers=0/seed=0", 900.0),
+                         ("readings/head-on/runs/case2/baseline/layers=0/seed=0", 360.0)):
+        run = tmp_path / rel
+        run.mkdir(parents=True)
+        (run / "result.json").write_text(json.dumps({"wall_time_s": seconds}))
+    assert robustness.run_hours("reference", tmp_path) == (0.75, 2)
+    assert robustness.run_hours("head-on", tmp_path) == (0.1, 1)
+    assert robustness.run_hours("schedule", tmp_path) == (0.0, 0)
+    hours, runs = robustness.run_hours("reference")
+    assert runs == 410 and hours > 1.0  # the stored paper profile

@@ -267,6 +267,8 @@ def robustness_section(by_reading: dict[str, study.Study],
                                    f"{robustness.BASE_GOALS_REQUIRED}: it does not learn the base "
                                    "case**)" if g < robustness.BASE_GOALS_REQUIRED else "")
         for name, (g, n) in ((k, v) for k, v in goals.items() if v is not None))
+    hours = "; ".join(f"`{name}`: {h:.1f} h ({n} runs)"
+                      for name, (h, n) in ((k, robustness.run_hours(k)) for k in names))
     return "\n".join([
         "## Robustness: which verdicts survive the paper's unknowns",
         "",
@@ -283,6 +285,9 @@ def robustness_section(by_reading: dict[str, study.Study],
         "- **Base networks** (each base seed's final network, one greedy episode of the base "
         "case: reaching the waypoint; readings that keep the reference's base network are not "
         f"listed): {bases}.",
+        "- **Run time** (the summed `wall_time_s` of the runs each reading trained itself, base "
+        "runs included, reused cases not; two runs at a time on 2 cores, so the wall time is "
+        f"about half, beside whatever else the machine ran): {hours}.",
         f"- **Classes** (claims version 2, {len(rows)} claims): {counts['robust']} robust, "
         f"{counts['reading-dependent']} reading-dependent, {counts['untested']} untested.",
         "- **Gains per line and reading**: `figures/forest.png` (`replication/forest.py`); "

@@ -13,6 +13,7 @@ table into REPORT.md and data/robustness.csv, ``replication/forest.py`` draws th
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,6 +55,18 @@ def base_goals(name: str, root: Path | None = None) -> tuple[int, int] | None:
     if not found:
         return None
     return sum(results.read_greedy(p).outcome == "goal" for p in found), len(found)
+
+
+def run_hours(name: str, root: Path | None = None) -> tuple[float, int]:
+    """(hours, runs): the summed ``wall_time_s`` of the runs reading ``name`` trained itself
+    (the reference: its own), base runs included, cases it reuses not. One run at a time per core,
+    so on 2 cores the wall time of a whole grid is about half of it."""
+    root = paths.PAPER_DATA if root is None else Path(root)
+    if name != readings.REFERENCE:
+        root = root / "readings" / name
+    found = sorted(root.glob(f"runs/*/*/layers=*/seed=*/{results.RESULT_FILE}"))
+    seconds = sum(float(json.loads(p.read_text(encoding="utf-8"))["wall_time_s"]) for p in found)
+    return seconds / 3600.0, len(found)
 
 
 def load_readings(names: Sequence[str], root: Path | None = None) -> dict[str, study.Study]:
