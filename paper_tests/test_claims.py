@@ -21,7 +21,7 @@ import pytest
 
 from _fake_study import write_greedy, write_study
 from _scripts import load_script
-from shipcolav import architecture, claims, paper_claims, paths, study, study_statistics
+from shipcolav import architecture, claims, paper_claims, paths, readings, study, study_statistics
 from shipcolav.cases import TARGET_CASES
 
 REPO = Path(__file__).resolve().parents[1]
@@ -376,6 +376,10 @@ def test_the_flip_placeholders_count_the_robustness_rows_and_name_a_bad_reading(
         assert prose.render(f"{{{{flips {name}}}}}", ctx) == str(len(flipped))
         to = sum(r.verdicts[name] == "not reproduced" for r in flipped)
         assert prose.render(f"{{{{flips_to {name} not_reproduced}}}}", ctx) == str(to)
+        against = readings.READINGS[name].compare_with
+        reversed_ = sum({r.verdicts[name], r.verdicts[against]} == {"reproduced", "not reproduced"}
+                        for r in flipped)
+        assert prose.render(f"{{{{reversals {name}}}}}", ctx) == str(reversed_)
     for bad, named in (("{{flips no-such-reading}}", "no-such-reading"),
                        ("{{flips_to bf16 maybe}}", "maybe")):
         with pytest.raises(prose.ProseError, match=named):

@@ -48,6 +48,7 @@ Arguments: a claim is ``ID`` (all its checks) or ``ID:1,2`` (those checks); a li
                                 it is compared with)
 ``flips_to READING VERDICT``    those of them whose verdict under READING is VERDICT
                                 (``not_reproduced`` for the space)
+``reversals READING``           those of them that go between reproduced and not reproduced
 ==============================  ==============================================================
 """
 
@@ -64,7 +65,7 @@ from typing import Any
 
 import numpy as np
 
-from shipcolav import claims, labels, paper_claims, results, study, study_statistics
+from shipcolav import claims, labels, paper_claims, readings, results, study, study_statistics
 from shipcolav.cases import case_in_text
 
 PLACEHOLDER = re.compile(r"\{\{\s*([a-z_0-9]+)((?:\s+[^\s{}]+)*)\s*\}\}")
@@ -314,6 +315,14 @@ def _flipped(ctx: Context, name: str, verdict: str | None = None) -> str:
                    for r in rows))
 
 
+def _reversals(ctx: Context, name: str) -> str:
+    decided = {"reproduced", "not reproduced"}
+    _flipped(ctx, name)  # names a reading without runs
+    compared = readings.READINGS[name].compare_with
+    return str(sum(name in r.flipped_by and r.verdicts[name] in decided
+                   and r.verdicts.get(compared) in decided for r in ctx.robustness_rows()))
+
+
 def _base_provenance(ctx: Context) -> list[dict[str, Any]]:
     """config.json of the base run of every seed of the grid (a missing one is an error naming
     it, never left out)."""
@@ -349,6 +358,7 @@ FILLERS.update({
     "readings_with_runs": _readings_with_runs,
     "flips": _flipped,
     "flips_to": _flipped,
+    "reversals": _reversals,
 })
 
 
