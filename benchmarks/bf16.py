@@ -192,11 +192,12 @@ def measured_hours(runs: Path, expected: int = 410) -> tuple[float, int] | None:
     (result.json: training, the greedy evaluation and result files excluded) over the cores its
     jobs ran on; None while fewer than ``expected`` runs are stored (a grid that resumed across
     sessions has no single wall clock: grid.json times only its last invocation)."""
-    found = list(runs.glob("*/*/layers=*/seed=*/result.json"))
-    if len(found) < expected:
+    from shipcolav.robustness import run_seconds
+
+    seconds, found = run_seconds(runs)
+    if found < expected:
         return None
-    seconds = sum(float(json.loads(p.read_text(encoding="utf-8"))["wall_time_s"]) for p in found)
-    return seconds / CORES / 3600, len(found)
+    return seconds / CORES / 3600, found
 
 
 def amx_executions() -> tuple[int, int, str]:

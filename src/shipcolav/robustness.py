@@ -64,9 +64,16 @@ def run_hours(name: str, root: Path | None = None) -> tuple[float, int]:
     root = paths.PAPER_DATA if root is None else Path(root)
     if name != readings.REFERENCE:
         root = root / "readings" / name
-    found = sorted(root.glob(f"runs/*/*/layers=*/seed=*/{results.RESULT_FILE}"))
+    seconds, runs = run_seconds(root / "runs")
+    return seconds / 3600.0, runs
+
+
+def run_seconds(runs: Path) -> tuple[float, int]:
+    """(seconds, runs): the summed ``wall_time_s`` (result.json: training, not the greedy
+    evaluation or writing the result files) of the finished runs under the runs folder ``runs``."""
+    found = sorted(Path(runs).glob(f"*/*/layers=*/seed=*/{results.RESULT_FILE}"))
     seconds = sum(float(json.loads(p.read_text(encoding="utf-8"))["wall_time_s"]) for p in found)
-    return seconds / 3600.0, len(found)
+    return seconds, len(found)
 
 
 def load_readings(names: Sequence[str], root: Path | None = None) -> dict[str, study.Study]:
