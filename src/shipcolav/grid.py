@@ -78,8 +78,7 @@ def compared_root(definition: readings.Reading, profile: Profile,
 
     other = definition.compare_with
     if reference_root:
-        root = Path(reference_root)
-        return root if other == readings.REFERENCE else root / "readings" / other
+        return readings.results_root(other, Path(reference_root))
     return (paths.profile_data(profile.name) if other == readings.REFERENCE
             else paths.reading_data(other, profile.name))
 

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
@@ -401,6 +402,12 @@ def get_reading(name: str) -> Reading | None:
     if name not in READINGS:
         raise ValueError(f"unknown reading {name!r}; known: {', '.join([REFERENCE, *READINGS])}")
     return READINGS[name]
+
+
+def results_root(name: str, root: Path) -> Path:
+    """Where reading ``name`` stores its runs under the results root ``root`` (``data/``): the
+    root itself for the reference, ``{root}/readings/{name}`` for any other reading."""
+    return Path(root) if name == REFERENCE else Path(root) / "readings" / name
 
 
 def names() -> tuple[str, ...]:

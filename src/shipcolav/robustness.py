@@ -32,7 +32,7 @@ def readings_with_runs(root: Path | None = None) -> list[str]:
     root = paths.PAPER_DATA if root is None else Path(root)
     found = [readings.REFERENCE]
     for name in readings.READINGS:
-        if any((root / "readings" / name).glob("runs/*/*/layers=*/seed=*/result.json")):
+        if any(readings.results_root(name, root).glob("runs/*/*/layers=*/seed=*/result.json")):
             found.append(name)
     return found
 
@@ -46,11 +46,9 @@ def base_goals(name: str, root: Path | None = None) -> tuple[int, int] | None:
     """(greedy goals, finished base runs) of the base runs reading ``name`` trains itself (the
     reference: its own); None for a reading that keeps the reference's base network, or has no
     finished base run yet."""
-    root = paths.PAPER_DATA if root is None else Path(root)
-    if name != readings.REFERENCE:
-        if readings.READINGS[name].base == "reference":
-            return None
-        root = root / "readings" / name
+    if name != readings.REFERENCE and readings.READINGS[name].base == "reference":
+        return None
+    root = readings.results_root(name, paths.PAPER_DATA if root is None else root)
     found = sorted(root.glob(f"runs/base/baseline/layers=0/seed=*/{results.GREEDY_FILE}"))
     if not found:
         return None
@@ -61,9 +59,7 @@ def run_hours(name: str, root: Path | None = None) -> tuple[float, int]:
     """(hours, runs): the summed ``wall_time_s`` of the runs reading ``name`` trained itself
     (the reference: its own), base runs included, cases it reuses not. One run at a time per core,
     so on 2 cores the wall time of a whole grid is about half of it."""
-    root = paths.PAPER_DATA if root is None else Path(root)
-    if name != readings.REFERENCE:
-        root = root / "readings" / name
+    root = readings.results_root(name, paths.PAPER_DATA if root is None else root)
     seconds, runs = run_seconds(root / "runs")
     return seconds / 3600.0, runs
 

@@ -396,7 +396,7 @@ def load_reading(name: str, partial: bool = False,
     definition = readings.get_reading(name)
     if definition is None:
         return load_study(reference, partial=partial)
-    root = reference / "readings" / name
+    root = readings.results_root(name, reference)
     kept_base = reference / "base" / CONFIG_FILE if definition.base == "reference" else None
     grid = None if (root / GRID_FILE).exists() else read_grid(reference)
     if grid is not None and "episodes" in definition.dqn:  # a reading with its own run length
