@@ -386,6 +386,26 @@ def test_the_flip_placeholders_count_the_robustness_rows_and_name_a_bad_reading(
             prose.render(bad, ctx)
 
 
+def test_the_robust_placeholders_name_the_claims_that_keep_one_verdict_everywhere():
+    from shipcolav import prose
+
+    loaded = study.load_study(paths.DATA, partial=True)
+    ctx = prose.Context(loaded, claims.evaluate(loaded, paper_claims.CLAIMS), paths.DATA)
+    rows = ctx.robustness_rows()
+    named = [i for v in ("reproduced", "not_reproduced", "inconclusive")
+             for i in prose.render(f"{{{{robust_ids {v}}}}}", ctx).split(", ") if i != "none"]
+    assert sorted(named) == sorted(r.claim_id for r in rows if r.klass == "robust")
+    for row in rows:
+        text = prose.render(f"{{{{across {row.claim_id}}}}}", ctx)
+        assert text.startswith(row.verdicts["reference"])
+        if row.klass == "reading-dependent":  # a flip is two verdicts, named with their readings
+            for name in row.flipped_by:
+                assert f"{row.verdicts[name]} in" in text and name in text
+    for bad, named_ in (("{{robust_ids maybe}}", "maybe"), ("{{across 9.9-z}}", "9.9-z")):
+        with pytest.raises(prose.ProseError, match=named_):
+            prose.render(bad, ctx)
+
+
 # --- Version 2 ------------------------------------------------------------------------------------
 
 

@@ -49,6 +49,11 @@ Arguments: a claim is ``ID`` (all its checks) or ``ID:1,2`` (those checks); a li
 ``flips_to READING VERDICT``    those of them whose verdict under READING is VERDICT
                                 (``not_reproduced`` for the space)
 ``reversals READING``           those of them that go between reproduced and not reproduced
+``robust_ids VERDICT``          the robust version-2 claims whose verdict is VERDICT in every
+                                reading, their ids ("5.2.2-e, 5.2.1-j"; "none")
+``across CLAIM``                a version-2 claim's verdict in the reference and each reading
+                                with runs that runs its cases, grouped ("reproduced in
+                                reference, bf16; inconclusive in schedule")
 ==============================  ==============================================================
 """
 
@@ -303,14 +308,19 @@ def _readings_with_runs(ctx: Context) -> str:
     return ", ".join(others) if others else "none yet"
 
 
+def _verdict(word: str) -> str:
+    verdict = word.replace("_", " ")
+    if verdict not in study_statistics.VERDICTS:
+        raise ProseError(f"no verdict {verdict!r} (one of {', '.join(study_statistics.VERDICTS)})")
+    return verdict
+
+
 def _flipped(ctx: Context, name: str, verdict: str | None = None) -> str:
     rows = ctx.robustness_rows()
     if name not in ctx._readings[1:]:
         raise ProseError(f"no runs of reading {name!r} under {ctx.data}; readings with runs: "
                          f"{', '.join(ctx._readings[1:]) or 'none'}")
-    verdict = None if verdict is None else verdict.replace("_", " ")
-    if verdict is not None and verdict not in study_statistics.VERDICTS:
-        raise ProseError(f"no verdict {verdict!r} (one of {', '.join(study_statistics.VERDICTS)})")
+    verdict = None if verdict is None else _verdict(verdict)
     return str(sum(name in r.flipped_by and (verdict is None or r.verdicts[name] == verdict)
                    for r in rows))
 
@@ -321,6 +331,31 @@ def _reversals(ctx: Context, name: str) -> str:
     compared = readings.READINGS[name].compare_with
     return str(sum(name in r.flipped_by and r.verdicts[name] in decided
                    and r.verdicts.get(compared) in decided for r in ctx.robustness_rows()))
+
+
+def _robust_ids(ctx: Context, verdict: str) -> str:
+    verdict = _verdict(verdict)
+    ids = [r.claim_id for r in ctx.robustness_rows()
+           if r.klass == "robust" and r.verdicts[readings.REFERENCE] == verdict]
+    return ", ".join(ids) if ids else "none"
+
+
+def _across(ctx: Context, claim_id: str) -> str:
+    from shipcolav import robustness
+
+    row = next((r for r in ctx.robustness_rows() if r.claim_id == claim_id), None)
+    if row is None:
+        raise ProseError(f"no version-2 claim {claim_id!r}")
+    cases = robustness.claim_cases(next(c for c in paper_claims.CLAIMS_V2 if c.id == claim_id))
+    tested = [n for n in row.verdicts  # a reading that reuses every case it reads repeats its runs
+              if n == readings.REFERENCE or cases & set(readings.READINGS[n].cases)]
+    by_verdict: dict[str, list[str]] = {}
+    for name in tested:
+        by_verdict.setdefault(row.verdicts[name], []).append(name)
+    if len(by_verdict) == 1:
+        return (f"{next(iter(by_verdict))} in the reference and in every reading that runs its "
+                f"cases ({', '.join(tested[1:]) or 'none'})")
+    return "; ".join(f"{verdict} in {', '.join(names)}" for verdict, names in by_verdict.items())
 
 
 def _base_provenance(ctx: Context) -> list[dict[str, Any]]:
@@ -359,6 +394,8 @@ FILLERS.update({
     "flips": _flipped,
     "flips_to": _flipped,
     "reversals": _reversals,
+    "robust_ids": _robust_ids,
+    "across": _across,
 })
 
 
