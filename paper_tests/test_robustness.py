@@ -40,6 +40,12 @@ def test_classes_by_hand(monkeypatch) -> None:
     assert (rows["c"].klass, rows["c"].flipped_by) == ("robust", ())  # head-on's c is pending
     # d: bf16 flips it against the reference; in-bf16 is compared with bf16, and flips it back
     assert rows["d"].flipped_by == ("bf16", "in-bf16")
+    assert rows["b"].reversed_by == rows["d"].reversed_by == ()  # to or from inconclusive
+    reversed_ = robustness.classify({"reference": ref, "bf16": _results(
+        a="not reproduced", b="inconclusive", c="reproduced", d="reproduced")})
+    assert [r.reversed_by for r in reversed_] == [("bf16",), (), ("bf16",), ()]
+    assert "flipped by bf16; reversed by bf16" in robustness.markdown(reversed_, ["reference",
+                                                                                  "bf16"])
     only_reference = robustness.classify({"reference": ref})
     assert {r.klass for r in only_reference} == {"untested"}
 

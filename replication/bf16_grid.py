@@ -28,7 +28,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 from scipy import stats
 
-from shipcolav import architecture, labels, paths, plotting, study, study_statistics
+from shipcolav import architecture, labels, paths, plotting, robustness, study, study_statistics
 from shipcolav.cases import TARGET_CASES, case_label
 
 READING = "bf16"
@@ -37,7 +37,6 @@ ROBUSTNESS = paths.PAPER_DATA / "robustness.csv"
 BASE_REPORT = paths.PAPER_DATA / "bf16_base.md"
 STATISTICS = {"auc": ("AUC (mean reward over all episodes)", study_statistics.auc),
               "final_mean": ("mean reward, last 20 % of episodes", study_statistics.final_mean)}
-DECIDED = ("reproduced", "not reproduced")
 
 
 @dataclass(frozen=True)
@@ -95,7 +94,7 @@ def flips(path: Path = ROBUSTNESS) -> tuple[list[str], list[str], int]:
             continue
         tested += 1
         if a != b:
-            (decided_flips if {a, b} <= set(DECIDED) else soft_flips).append(
+            (decided_flips if {a, b} == robustness.DECIDED else soft_flips).append(
                 f"{row['claim_id']} ({a} -> {b})")
     return decided_flips, soft_flips, tested
 

@@ -289,7 +289,10 @@ def robustness_section(by_reading: dict[str, study.Study],
         "runs included, reused cases not; two runs at a time on 2 cores, so the wall time is "
         f"about half, beside whatever else the machine ran): {hours}.",
         f"- **Classes** (claims version 2, {len(rows)} claims): {counts['robust']} robust, "
-        f"{counts['reading-dependent']} reading-dependent, {counts['untested']} untested.",
+        f"{counts['reading-dependent']} reading-dependent, {counts['untested']} untested; "
+        f"{sum(bool(r.reversed_by) for r in rows)} of the reading-dependent are reversed "
+        "(between reproduced and not reproduced) by at least one reading, the others only move "
+        "to or from inconclusive.",
         "- **Gains per line and reading**: `figures/forest.png` (`replication/forest.py`); "
         "Figs. 7-8 per reading: `figures/readings/<name>/`.",
         "",
@@ -298,14 +301,15 @@ def robustness_section(by_reading: dict[str, study.Study],
 
 
 def robustness_csv(results: dict[str, list[claims.ClaimResult]]) -> str:
-    """data/robustness.csv: claim_id, one verdict column per reading, class, flipped_by."""
+    """data/robustness.csv: claim_id, one verdict column per reading, class, flipped_by,
+    reversed_by (readings space-separated)."""
     rows = robustness.classify(results)
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(["claim_id", *results, "class", "flipped_by"])
+    writer.writerow(["claim_id", *results, "class", "flipped_by", "reversed_by"])
     for row in rows:
         writer.writerow([row.claim_id, *(row.verdicts[n] for n in results), row.klass,
-                         " ".join(row.flipped_by)])
+                         " ".join(row.flipped_by), " ".join(row.reversed_by)])
     return buffer.getvalue()
 
 

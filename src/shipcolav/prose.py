@@ -326,11 +326,8 @@ def _flipped(ctx: Context, name: str, verdict: str | None = None) -> str:
 
 
 def _reversals(ctx: Context, name: str) -> str:
-    decided = {"reproduced", "not reproduced"}
     _flipped(ctx, name)  # names a reading without runs
-    compared = readings.READINGS[name].compare_with
-    return str(sum(name in r.flipped_by and r.verdicts[name] in decided
-                   and r.verdicts.get(compared) in decided for r in ctx.robustness_rows()))
+    return str(sum(name in r.reversed_by for r in ctx.robustness_rows()))
 
 
 def _robust_ids(ctx: Context, verdict: str) -> str:

@@ -24,6 +24,8 @@ from shipcolav import claims, paths, readings, results, study, study_statistics
 from shipcolav.cases import TARGET_CASES
 
 ROBUST, DEPENDENT, UNTESTED = "robust", "reading-dependent", "untested"
+DECIDED = frozenset({"reproduced", "not reproduced"})
+"""The verdicts that decide a claim; a flip between them is a reversal."""
 
 
 def readings_with_runs(root: Path | None = None) -> list[str]:
@@ -80,12 +82,15 @@ def load_readings(names: Sequence[str], root: Path | None = None) -> dict[str, s
 
 @dataclass(frozen=True)
 class Row:
-    """One claim across the readings: its verdict in each, its class, who flips it."""
+    """One claim across the readings: its verdict in each, its class, who flips it, and who of
+    those reverses it (between reproduced and not reproduced, not merely to or from
+    inconclusive)."""
 
     claim_id: str
     verdicts: Mapping[str, str]
     klass: str
     flipped_by: tuple[str, ...]
+    reversed_by: tuple[str, ...] = ()
 
 
 def classify(results: Mapping[str, Sequence[claims.ClaimResult]]) -> list[Row]:
@@ -101,7 +106,7 @@ def classify(results: Mapping[str, Sequence[claims.ClaimResult]]) -> list[Row]:
         cid = cr.claim.id
         verdicts = {name: by_reading[name][cid] for name in results}
         cases = claim_cases(cr.claim)
-        flipped, compared = [], 0
+        flipped, reversed_, compared = [], [], 0
         for name, verdict in verdicts.items():
             if name == readings.REFERENCE or verdict == study_statistics.PENDING:
                 continue
@@ -114,8 +119,10 @@ def classify(results: Mapping[str, Sequence[claims.ClaimResult]]) -> list[Row]:
             compared += 1
             if verdict != against:
                 flipped.append(name)
+                if {verdict, against} == DECIDED:
+                    reversed_.append(name)
         klass = DEPENDENT if flipped else (ROBUST if compared else UNTESTED)
-        rows.append(Row(cid, verdicts, klass, tuple(flipped)))
+        rows.append(Row(cid, verdicts, klass, tuple(flipped), tuple(reversed_)))
     return rows
 
 
@@ -126,12 +133,14 @@ def claim_cases(claim: object) -> set[str]:
 
 
 def markdown(rows: Sequence[Row], names: Sequence[str]) -> str:
-    """The robustness table: claim x reading verdicts and the class."""
+    """The robustness table: claim x reading verdicts and the class (naming the readings that
+    flip the claim, and those that reverse it)."""
     lines = ["| claim | " + " | ".join(names) + " | class |",
              "|---|" + "---|" * len(names) + "---|"]
     for row in rows:
-        klass = row.klass + (f" (flipped by {', '.join(row.flipped_by)})" if row.flipped_by
-                             else "")
+        reversal = f"; reversed by {', '.join(row.reversed_by)}" if row.reversed_by else ""
+        klass = row.klass + (f" (flipped by {', '.join(row.flipped_by)}{reversal})"
+                             if row.flipped_by else "")
         lines.append(f"| {row.claim_id} | " + " | ".join(row.verdicts[n] for n in names)
                      + f" | {klass} |")
     return "\n".join(lines)
