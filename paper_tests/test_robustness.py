@@ -63,6 +63,14 @@ def test_a_claim_on_cases_a_reading_reuses_is_not_tested_by_it() -> None:
     assert rows == {"5.1.1-c": "untested", "5.1.2-c": "robust"}
 
 
+def test_runs_cases_names_the_readings_that_train_a_case() -> None:
+    assert robustness.runs_cases(readings.REFERENCE, {"case2"})
+    assert robustness.runs_cases("head-on", {"case1", "case2"})
+    assert not robustness.runs_cases("head-on", {"case1", "case3"})
+    assert not robustness.runs_cases("template", {"case2", "case3"})
+    assert robustness.runs_cases("template", {"case4"})
+
+
 def _claims_script():
     return load_script("claims")
 

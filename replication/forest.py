@@ -14,7 +14,7 @@ import sys
 
 import matplotlib.pyplot as plt
 
-from shipcolav import architecture, labels, plotting, readings, robustness, study
+from shipcolav import architecture, labels, plotting, robustness, study
 from shipcolav.cases import TARGET_CASES, case_label
 
 MARKERS = "osD^vP*X"
@@ -39,8 +39,7 @@ def main(argv: list[str] | None = None) -> None:
         for k, name in enumerate(names):
             for i, (method, level) in enumerate(lines):
                 g = gains[name].get((case, method, level))
-                if g is None or (name != "reference"
-                                 and case not in readings.READINGS[name].cases):
+                if g is None or not robustness.runs_cases(name, {case}):
                     continue  # a case the reading reuses: the reference's own runs
                 y = i + (k - (len(names) - 1) / 2) * step
                 ax.errorbar(g.estimate, y, xerr=[[g.estimate - g.low], [g.high - g.estimate]],

@@ -344,8 +344,8 @@ def _across(ctx: Context, claim_id: str) -> str:
     if row is None:
         raise ProseError(f"no version-2 claim {claim_id!r}")
     cases = robustness.claim_cases(next(c for c in paper_claims.CLAIMS_V2 if c.id == claim_id))
-    tested = [n for n in row.verdicts  # a reading that reuses every case it reads repeats its runs
-              if n == readings.REFERENCE or cases & set(readings.READINGS[n].cases)]
+    # a reading that reuses every case the claim reads repeats the reference's runs
+    tested = [n for n in row.verdicts if robustness.runs_cases(n, cases)]
     by_verdict: dict[str, list[str]] = {}
     for name in tested:
         by_verdict.setdefault(row.verdicts[name], []).append(name)

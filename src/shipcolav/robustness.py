@@ -110,7 +110,7 @@ def classify(results: Mapping[str, Sequence[claims.ClaimResult]]) -> list[Row]:
         for name, verdict in verdicts.items():
             if name == readings.REFERENCE or verdict == study_statistics.PENDING:
                 continue
-            if not cases & set(readings.READINGS[name].cases):
+            if not runs_cases(name, cases):
                 continue  # it reads only cases the reading reuses: the same runs, not a test
             base = readings.READINGS[name].compare_with
             against = verdicts.get(base, study_statistics.PENDING)
@@ -124,6 +124,12 @@ def classify(results: Mapping[str, Sequence[claims.ClaimResult]]) -> list[Row]:
         klass = DEPENDENT if flipped else (ROBUST if compared else UNTESTED)
         rows.append(Row(cid, verdicts, klass, tuple(flipped), tuple(reversed_)))
     return rows
+
+
+def runs_cases(name: str, cases: set[str] | frozenset[str]) -> bool:
+    """Whether reading ``name`` trains runs of its own in any of ``cases`` (the reference runs
+    every case; any other reading reuses the reference's runs for the cases it leaves out)."""
+    return name == readings.REFERENCE or bool(set(cases) & set(readings.READINGS[name].cases))
 
 
 def claim_cases(claim: object) -> set[str]:
