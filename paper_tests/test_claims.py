@@ -380,7 +380,15 @@ def test_the_flip_placeholders_count_the_robustness_rows_and_name_a_bad_reading(
         reversed_ = sum({r.verdicts[name], r.verdicts[against]} == {"reproduced", "not reproduced"}
                         for r in flipped)
         assert prose.render(f"{{{{reversals {name}}}}}", ctx) == str(reversed_)
+        # the runs it trains itself: its cases' lines and its own base runs, x seeds
+        definition = readings.READINGS[name]
+        finished = len(list((paths.DATA / "readings" / name / "runs").glob("*/*/*/*/result.json")))
+        per_case = sum(key[0] == "case1" for key in loaded.lines)
+        seeds = len(loaded.grid.seeds)
+        expected = (len(definition.cases) * per_case + (definition.base != "reference")) * seeds
+        assert prose.render(f"{{{{reading_runs {name}}}}}", ctx) == f"{finished} of {expected}"
     for bad, named in (("{{flips no-such-reading}}", "no-such-reading"),
+                       ("{{reading_runs no-such-reading}}", "no-such-reading"),
                        ("{{flips_to bf16 maybe}}", "maybe")):
         with pytest.raises(prose.ProseError, match=named):
             prose.render(bad, ctx)

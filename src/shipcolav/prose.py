@@ -51,6 +51,8 @@ Arguments: a claim is ``ID`` (all its checks) or ``ID:1,2`` (those checks); a li
 ``reversals READING``           those of them that go between reproduced and not reproduced
 ``robust_ids VERDICT``          the robust version-2 claims whose verdict is VERDICT in every
                                 reading, their ids ("5.2.2-e, 5.2.1-j"; "none")
+``reading_runs READING``        the runs READING trains itself (base runs included, reused cases
+                                not), "finished of expected" ("51 of 210")
 ``across CLAIM``                a version-2 claim's verdict in the reference and each reading
                                 with runs that runs its cases, grouped ("reproduced in
                                 reference, bf16; inconclusive in schedule")
@@ -93,6 +95,7 @@ class Context:
 
     _robustness: list[Any] = field(default_factory=list)
     _readings: list[str] = field(default_factory=list)
+    _studies: dict[str, study.Study] = field(default_factory=dict)
 
     def robustness_rows(self) -> list[Any]:
         """``robustness.classify`` over every reading with runs under ``data`` (computed once)."""
@@ -101,6 +104,7 @@ class Context:
 
             self._readings = robustness.readings_with_runs(self.data)
             by_reading = robustness.load_readings(self._readings, self.data)
+            self._studies = by_reading
             self._robustness = robustness.classify(
                 {n: claims.evaluate(lo, paper_claims.CLAIMS_V2) for n, lo in by_reading.items()})
         return self._robustness
@@ -330,6 +334,14 @@ def _reversals(ctx: Context, name: str) -> str:
     return str(sum(name in r.reversed_by for r in ctx.robustness_rows()))
 
 
+def _reading_runs(ctx: Context, name: str) -> str:
+    from shipcolav import robustness
+
+    _flipped(ctx, name)  # names a reading without runs
+    finished, expected = robustness.own_runs(name, ctx._studies[name], ctx.data)
+    return f"{finished} of {expected}"
+
+
 def _robust_ids(ctx: Context, verdict: str) -> str:
     verdict = _verdict(verdict)
     ids = [r.claim_id for r in ctx.robustness_rows()
@@ -392,6 +404,7 @@ FILLERS.update({
     "flips_to": _flipped,
     "reversals": _reversals,
     "robust_ids": _robust_ids,
+    "reading_runs": _reading_runs,
     "across": _across,
 })
 

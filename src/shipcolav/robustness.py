@@ -66,6 +66,17 @@ def run_hours(name: str, root: Path | None = None) -> tuple[float, int]:
     return seconds / 3600.0, runs
 
 
+def own_runs(name: str, loaded: study.Study, root: Path | None = None) -> tuple[int, int]:
+    """(finished, expected): the runs reading ``name`` trains itself, base runs included, the
+    cases it reuses from the reference not (``loaded``: its study, ``study.load_reading``)."""
+    definition = readings.READINGS[name]
+    seeds = len(loaded.grid.seeds)
+    lines = [key for key in loaded.lines if key[0] in definition.cases]
+    expected = len(lines) * seeds + (seeds if definition.base != "reference" else 0)
+    root = readings.results_root(name, paths.PAPER_DATA if root is None else root)
+    return run_seconds(root / "runs")[1], expected
+
+
 def run_seconds(runs: Path) -> tuple[float, int]:
     """(seconds, runs): the summed ``wall_time_s`` (result.json: training, not the greedy
     evaluation or writing the result files) of the finished runs under the runs folder ``runs``."""
