@@ -73,8 +73,7 @@ def own_runs(name: str, loaded: study.Study, root: Path | None = None) -> tuple[
     seeds = len(loaded.grid.seeds)
     lines = [key for key in loaded.lines if key[0] in definition.cases]
     expected = len(lines) * seeds + (seeds if definition.base != "reference" else 0)
-    root = readings.results_root(name, paths.PAPER_DATA if root is None else root)
-    return run_seconds(root / "runs")[1], expected
+    return run_hours(name, root)[1], expected
 
 
 def run_seconds(runs: Path) -> tuple[float, int]:
