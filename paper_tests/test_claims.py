@@ -241,6 +241,31 @@ def test_claims_needing_a_missing_line_are_pending_the_others_are_measured(tmp_p
         assert complete[claim_id] == verdict[claim_id]
 
 
+def test_claims_reading_a_case_the_reading_leaves_out_are_not_run_not_pending(tmp_path):
+    """A reading that omits cases (template: case2, case3) will never measure a claim reading
+    them: "not run", which wins over pending; claims on the cases it runs are unaffected."""
+    loaded = study.load_study(partial_grid(tmp_path), partial=True)
+    omitting = dataclasses.replace(loaded, omitted=("case3",))
+    before = {r.claim.id: r for r in claims.evaluate(loaded, paper_claims.CLAIMS_V2)}
+    after = {r.claim.id: r for r in claims.evaluate(omitting, paper_claims.CLAIMS_V2)}
+    for cid, cr in after.items():
+        cases = {ln.case for check in cr.claim.checks for ln in check.lines}
+        if "case3" in cases:
+            assert cr.verdict == "not run", cid
+        else:
+            assert cr.verdict == before[cid].verdict, cid
+    # A check reading a still-training case-2 line and the omitted case 3 (5.2.1-j compares the
+    # two cases) is not run, never pending.
+    both = [tr for cr in after.values() for tr in cr.checks
+            if tr.verdict == "not run" and tr.lines_missing and
+            {ln.case for ln in tr.check.lines} >= {"case2", "case3"}]
+    assert both
+    assert claims.measured(both[0]) == "not run: its reading leaves out case3"
+    assert claims.summary(list(after.values()))["not run"] == sum(
+        cr.verdict == "not run" for cr in after.values()) > 0
+    assert study_statistics.combine(["pending", "not run", "reproduced"]) == "not run"
+
+
 def test_the_report_script_writes_a_partial_grid_and_says_so(tmp_path, monkeypatch):
     data = partial_grid(tmp_path / "data")
     report = tmp_path / "REPORT.md"

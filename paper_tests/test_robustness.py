@@ -48,6 +48,10 @@ def test_classes_by_hand(monkeypatch) -> None:
                                                                                   "bf16"])
     only_reference = robustness.classify({"reference": ref})
     assert {r.klass for r in only_reference} == {"untested"}
+    # a claim a reading will never measure (it leaves out a case the claim reads) is no flip
+    never = robustness.classify({"reference": ref, "bf16": _results(
+        a="not run", b="inconclusive", c="not reproduced", d="reproduced")})
+    assert (never[0].klass, never[0].flipped_by) == ("untested", ())
 
 
 def test_a_claim_on_cases_a_reading_reuses_is_not_tested_by_it() -> None:
@@ -87,6 +91,22 @@ def test_the_stored_robustness_table_is_what_data_gives() -> None:
     text = paths.REPORT.read_text(encoding="utf-8")
     section = text.split(begin, 1)[1].split(end, 1)[0].strip("\n")
     assert section == script.robustness_section(by_reading, per_reading)
+
+
+def test_the_stored_table_is_complete_and_template_runs_no_claim_on_the_cases_it_omits() -> None:
+    """Every reading is complete, so nothing is pending; under template (cases 1 and 4 only)
+    exactly the claims that read case 2 or case 3 are "not run"."""
+    import csv
+
+    with open(paths.PAPER_DATA / "robustness.csv", newline="", encoding="utf-8") as f:
+        rows = {r["claim_id"]: r for r in csv.DictReader(f)}
+    assert rows and not any("pending" in row.values() for row in rows.values())
+    omitted = set(readings.READINGS["template"].omitted)
+    assert omitted == {"case2", "case3"}
+    for claim in paper_claims.CLAIMS_V2:
+        reads_omitted = bool(robustness.claim_cases(claim) & omitted)
+        assert (rows[claim.id]["template"] == "not run") == reads_omitted, claim.id
+    assert rows["5.2-a.finetune"]["template"] == "not run"
 
 
 def test_base_goals_count_each_reading_s_own_base_runs(tmp_path) -> None:

@@ -399,8 +399,8 @@ def test_the_study_expects_the_reading_s_episodes_and_reuses_no_case(tmp_path,
 
 def test_with_runs_of_its_two_cases_the_claims_and_robustness_tables_still_work(
         tmp_path, monkeypatch) -> None:
-    """A claim reading an omitted case is pending for the reading, not an error; the reading's
-    Figs. 7-8 rows are its own cases."""
+    """A claim reading an omitted case is "not run" for the reading (never measured there, not
+    merely pending), not an error; the reading's Figs. 7-8 rows are its own cases."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -420,7 +420,9 @@ def test_with_runs_of_its_two_cases_the_claims_and_robustness_tables_still_work(
                for name, loaded in by_reading.items()}
     for result in results["template"]:
         if robustness.claim_cases(result.claim) & {"case2", "case3"}:
-            assert result.verdict == "pending", result.claim.id
+            assert result.verdict == "not run", result.claim.id
+        else:
+            assert result.verdict != "pending", result.claim.id
     rows = robustness.classify(results)
     assert len(rows) == len(paper_claims.CLAIMS_V2)
     for case in TEMPLATE.cases:

@@ -278,7 +278,8 @@ def robustness_section(by_reading: dict[str, study.Study],
         "measured it gives the verdict of the reading it is compared with (the reference; for "
         "readings in bf16, the `bf16` reading), **reading-dependent** when one flips it, and "
         "**untested** while no other reading has measured it. A pending verdict: that "
-        "reading's runs for it are not in data/ yet.",
+        "reading's runs for it are not in data/ yet; not run: the claim reads a case that "
+        "reading leaves out, so it will never measure it.",
         "",
         f"- **Readings with runs**: {progress}.",
         f"- **Registered, no runs yet**: {registered or 'none'}.",

@@ -15,6 +15,9 @@ happen to exist: its verdict is "pending" (runs not yet in data/: the grid has n
 its measurement says how many of the runs it needs are in data/. A claim with any pending check
 is pending, whatever its other checks say (``study_statistics.combine``); the other checks keep
 their measured verdicts, for the reader. A claim whose lines are all complete gets its real verdict.
+
+**Not run** (a reading that leaves cases out, ``Study.omitted``): a check that reads such a case
+will never be measured under that reading, so it is "not run", not pending, and so is its claim.
 """
 
 from __future__ import annotations
@@ -167,6 +170,8 @@ class CheckResult:
     """Runs the test reads: its distinct lines x the grid's seeds."""
     lines_missing: int = 0
     """Distinct lines of the test that are incomplete."""
+    omitted: tuple[str, ...] = ()
+    """The cases it reads that its reading leaves out (then its verdict is "not run")."""
 
     @property
     def pending(self) -> bool:
@@ -237,7 +242,11 @@ def evaluate(loaded: study.Study, claims: Sequence[Claim]) -> list[ClaimResult]:
         lines = list(dict.fromkeys(check.lines))
         present = sum(loaded.runs_present(*_key(ln)) for ln in lines)
         needed = len(lines) * len(loaded.grid.seeds)
-        incomplete = sum(_key(ln) not in loaded.curves for ln in lines)  # or Reading.omitted
+        incomplete = sum(_key(ln) not in loaded.curves for ln in lines)
+        omitted = tuple(sorted({ln.case for ln in lines} & set(loaded.omitted)))
+        if omitted:
+            return CheckResult(check, (), None, study_statistics.NOT_RUN, present, needed,
+                               incomplete, omitted)
         if incomplete:
             return CheckResult(check, (), None, study_statistics.PENDING, present, needed,
                                incomplete)
@@ -312,7 +321,10 @@ def _fmt(x: float, signed: bool = False) -> str:
 
 def measured(tr: CheckResult) -> str:
     """One test's measurement in words, e.g. "812.3 vs 689.1: Δ +123.2 [45.0, 201.4] (95 % CI)";
-    pending: "pending: 14 of 30 needed runs in data/ (2 of 3 lines incomplete)"."""
+    pending: "pending: 14 of 30 needed runs in data/ (2 of 3 lines incomplete)"; not run:
+    "not run: its reading leaves out case2"."""
+    if tr.verdict == study_statistics.NOT_RUN:
+        return f"not run: its reading leaves out {', '.join(tr.omitted)}"
     if tr.result is None:
         n_lines = len(dict.fromkeys(tr.check.lines))
         return (f"pending: {tr.runs_present} of {tr.runs_needed} needed runs in data/ "

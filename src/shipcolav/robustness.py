@@ -26,6 +26,8 @@ from shipcolav.cases import TARGET_CASES
 ROBUST, DEPENDENT, UNTESTED = "robust", "reading-dependent", "untested"
 DECIDED = frozenset({"reproduced", "not reproduced"})
 """The verdicts that decide a claim; a flip between them is a reversal."""
+UNMEASURED = frozenset({study_statistics.PENDING, study_statistics.NOT_RUN})
+"""The verdicts of a claim a reading has not measured (yet: pending; ever: not run)."""
 
 
 def readings_with_runs(root: Path | None = None) -> list[str]:
@@ -118,13 +120,13 @@ def classify(results: Mapping[str, Sequence[claims.ClaimResult]]) -> list[Row]:
         cases = claim_cases(cr.claim)
         flipped, reversed_, compared = [], [], 0
         for name, verdict in verdicts.items():
-            if name == readings.REFERENCE or verdict == study_statistics.PENDING:
+            if name == readings.REFERENCE or verdict in UNMEASURED:
                 continue
             if not runs_cases(name, cases):
                 continue  # it reads only cases the reading reuses: the same runs, not a test
             base = readings.READINGS[name].compare_with
             against = verdicts.get(base, study_statistics.PENDING)
-            if against == study_statistics.PENDING:
+            if against in UNMEASURED:
                 continue
             compared += 1
             if verdict != against:

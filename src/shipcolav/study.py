@@ -99,6 +99,9 @@ class Study:
     ignored: tuple[str, ...] = ()
     """Run directories of seeds outside the grid, left out."""
     missing: Mapping[tuple[str, str, str], tuple[str, ...]] = field(default_factory=dict)
+    omitted: tuple[str, ...] = ()
+    """Target cases the study's reading leaves out (``readings.Reading.omitted``): neither run
+    nor reused, so the claims reading them are "not run" rather than pending."""
     """Only with ``load_study(partial=True)``: (case, method, level) -> the runs that line lacks,
     each as ``"{case}/{method}/layers={level}/seed={seed} ({why})"``. Such a line is in neither
     ``curves`` nor ``runs``."""
@@ -403,9 +406,10 @@ def load_reading(name: str, partial: bool = False,
         grid = dataclasses.replace(grid, episodes=definition.dqn["episodes"])
     own = load_study(root, cases=definition.cases, partial=partial, base_config_path=kept_base,
                      grid=grid)
+    own = dataclasses.replace(own, omitted=tuple(definition.omitted))
     reused = definition.reused_cases()  # not the omitted ones: a reading may skip a case
     if not reused:
         return own
     kept = load_study(reference, cases=reused, grid=own.grid, partial=partial)
     return Study(own.grid, {**kept.curves, **own.curves}, {**kept.runs, **own.runs}, own.base,
-                 own.ignored + kept.ignored, {**kept.missing, **own.missing})
+                 own.ignored + kept.ignored, {**kept.missing, **own.missing}, own.omitted)

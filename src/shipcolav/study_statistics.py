@@ -192,10 +192,12 @@ EQUIVALENCE_MARGIN = 100.0
 """Reward units within which two configurations count as equivalent (our choice, fixed before any
 transfer run): a tenth of R_goal = 1000, a twentieth of the goal-collision gap."""
 
-VERDICTS = ("reproduced", "not reproduced", "inconclusive", "pending")
+VERDICTS = ("reproduced", "not reproduced", "inconclusive", "pending", "not run")
 """Every verdict a comparison or claim can get; "pending": runs not yet in data/: the grid has not
-finished (a line it needs is in ``Study.missing``), so it was not measured."""
+finished (a line it needs is in ``Study.missing``), so it was not measured; "not run": it reads a
+case the study's reading leaves out (``Study.omitted``), so it will never be measured there."""
 PENDING = "pending"
+NOT_RUN = "not run"
 DIFFERENCE_RELATIONS = ("greater", "less", "equivalent", "not_greater")
 TREND_RELATIONS = ("increasing", "decreasing")
 RELATION_SYMBOLS = {"greater": ">", "less": "<", "equivalent": "≈", "not_greater": "≤",
@@ -418,12 +420,14 @@ def p_value(result: Contrast | Trend, relation: str, margin: float = EQUIVALENCE
 
 
 def combine(verdicts: Iterable[str]) -> str:
-    """A claim of several comparisons: pending if any is (its runs are not all in data/ yet,
-    whatever the others say), else reproduced if all are, not reproduced if any is not, else
-    inconclusive."""
+    """A claim of several comparisons: not run if any is (it reads a case its reading leaves
+    out), else pending if any is (its runs are not all in data/ yet, whatever the others say),
+    else reproduced if all are, not reproduced if any is not, else inconclusive."""
     verdicts = list(verdicts)
     if not verdicts:
         raise ValueError("a claim needs at least one comparison")
+    if NOT_RUN in verdicts:
+        return NOT_RUN
     if PENDING in verdicts:
         return PENDING
     if all(v == "reproduced" for v in verdicts):
