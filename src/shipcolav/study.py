@@ -99,12 +99,12 @@ class Study:
     ignored: tuple[str, ...] = ()
     """Run directories of seeds outside the grid, left out."""
     missing: Mapping[tuple[str, str, str], tuple[str, ...]] = field(default_factory=dict)
-    omitted: tuple[str, ...] = ()
-    """Target cases the study's reading leaves out (``readings.Reading.omitted``): neither run
-    nor reused, so the claims reading them are "not run" rather than pending."""
     """Only with ``load_study(partial=True)``: (case, method, level) -> the runs that line lacks,
     each as ``"{case}/{method}/layers={level}/seed={seed} ({why})"``. Such a line is in neither
     ``curves`` nor ``runs``."""
+    omitted: tuple[str, ...] = ()
+    """Target cases the study's reading leaves out (``readings.Reading.omitted``): neither run
+    nor reused, so the claims reading them are "not run" rather than pending."""
 
     def rewards(self, case: str, method: str, level: str) -> np.ndarray:
         """Rewards of one configuration, shape ``(n_seeds, n_episodes)``.
