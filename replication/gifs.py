@@ -13,6 +13,16 @@ script). Which run per case, fixed by configuration rather than by result:
   cases 1-3 and to port in case 4 (the baseline of seed 0 first turns to port in case 1). We chose
   it after looking at both sets of four; seed 0 is the first seed, not the best one.
 
+Three of Imazu's situations, from the similarity study's runs (``data/imazu``, docs/imazu_study.md),
+fixed by configuration before any of their runs existed: ``imazu-01`` (one target ship, head-on),
+``imazu-05`` (two: head-on and a crossing from starboard) and ``imazu-17`` (three: overtaken, from
+port and from starboard), one, two and three target ships each with a rule-abiding escape
+(data/imazu.md). The network: finetuning 3 conv, seed 1, the study's first seed of the line the
+paper's cases show. A results root without the study (every profile but the stored data) has no
+``imazu`` folder and gets no Imazu GIFs; a situation whose runs are not there yet is skipped and
+said so; a situation whose runs are there but whose rollout is missing or does not replay stops
+the script, as for the paper's cases.
+
 Frames: ``shipcolav.report.watch.FrameMaker`` at scale 0.75 (672 x 450 px: the scene shrunk with a
 box filter, the overlay drawn at that size), every second simulation step (40 s of simulated time)
 and always the last, 5 frames per second. Each GIF stays well under 1 MB (a test checks the
@@ -20,7 +30,7 @@ committed ones). Every profile trains seed 0 of every configuration, so the runs
 results root; another profile's GIFs go to its own figure folder and show its own (less trained)
 networks. A missing or unreproducible rollout is named and the script exits 1.
 
-Writes figures/watch_{case}.gif.
+Writes figures/watch_{case}.gif and figures/watch_imazu-NN.gif.
 
     python replication/gifs.py [--data DIR] [--figures DIR]
 """
@@ -35,7 +45,7 @@ from shipcolav.report import plotting, watch
 from shipcolav.runs import stored_rollout
 from shipcolav.runs.results import GREEDY_FILE, run_dir
 from shipcolav.sim import rollout
-from shipcolav.sim.scenarios import get_case
+from shipcolav.sim.encounters import builtin_case
 
 RUNS = {
     "base": ("baseline", "0", "the base network"),
@@ -44,13 +54,33 @@ RUNS = {
     "case3": ("finetune", "3", "finetune 3 conv, seed 0"),
     "case4": ("finetune", "3", "finetune 3 conv, seed 0"),
 }
+IMAZU = {
+    "imazu-01": ("finetune", "3", "imazu-01: finetune 3 conv, seed 1"),
+    "imazu-05": ("finetune", "3", "imazu-05: finetune 3 conv, seed 1"),
+    "imazu-17": ("finetune", "3", "imazu-17: finetune 3 conv, seed 1"),
+}
+IMAZU_SEED = 1
 SCALE, EVERY, FPS = 0.75, 2, 5.0
 
 
 def greedy_file(data: Path, case: str) -> Path:
-    """The rollout animated for ``case``."""
+    """The rollout animated for ``case`` (a paper's case or one of ``IMAZU``)."""
+    if case in IMAZU:
+        method, level, _ = IMAZU[case]
+        return run_dir(data / "imazu", case, method, level, IMAZU_SEED) / GREEDY_FILE
     method, level, _ = RUNS[case]
     return run_dir(data, case, method, level, 0) / GREEDY_FILE
+
+
+def imazu_landed(data: Path) -> list[str]:
+    """The situations of ``IMAZU`` whose runs are under ``data/imazu`` (each said when not)."""
+    if not (data / "imazu" / "runs").is_dir():
+        return []
+    found = [case for case in IMAZU if (data / "imazu" / "runs" / case).is_dir()]
+    for case in IMAZU:
+        if case not in found:
+            print(f"gifs: {case}: the study's runs are not in {data / 'imazu'} yet; skipped")
+    return found
 
 
 def frames_of(moments: list[rollout.Moment]) -> list[rollout.Moment]:
@@ -63,7 +93,9 @@ def main(argv: list[str] | None = None) -> None:
     args = plotting.arguments(__doc__).parse_args(argv)
     data = args.data
     episodes, problems = {}, []
-    for case in RUNS:
+    labels = {case: label for case, (_, _, label) in RUNS.items()}
+    labels |= {case: IMAZU[case][2] for case in imazu_landed(data)}
+    for case in labels:
         try:
             stored = stored_rollout.read_rollout(greedy_file(data, case), case)
             episodes[case] = stored_rollout.replay(stored)
@@ -73,7 +105,7 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit("gifs: cannot make them:\n  " + "\n  ".join(problems))
     for case, moments in episodes.items():
         target = args.figures / f"watch_{case}.gif"
-        make_frame = watch.FrameMaker(get_case(case), RUNS[case][2], scale=SCALE)
+        make_frame = watch.FrameMaker(builtin_case(case), labels[case], scale=SCALE)
         start = time.perf_counter()
         count = watch.save(frames_of(moments), make_frame, target, fps=FPS, progress=False)
         last = moments[-1]
