@@ -30,6 +30,7 @@ from shipcolav.analysis.imazu_similarity import (
     SituationMeasures,
 )
 from shipcolav.runs import atomic, results
+from shipcolav.runs.run_config import config_hash
 
 REPS = 400
 """Resamples in these tests: enough for a planted effect to decide, a fifth of the registered
@@ -391,3 +392,55 @@ def test_the_descriptors_are_the_registered_ones():
     assert imazu_similarity.read_descriptors() == registered
     assert sum(d.escape for d in registered.values()) == 13
     assert sum(d.breaks_rule for d in registered.values()) == 22 - 9
+
+
+def _stored_study_runs() -> list[Path]:
+    from shipcolav import paths
+
+    return sorted((paths.PAPER_DATA / "imazu" / "runs").glob("*/*/layers=*/seed=*"))
+
+
+@pytest.mark.data
+def test_every_stored_run_of_the_study_is_a_registered_one():
+    """Each run under data/imazu/runs is one the registered profile plans, with the
+    configuration hash the runner gives it now, trained from a clean tree; none is foreign."""
+    from shipcolav.study import imazu_study
+
+    plan = {results.run_dir(Path("."), c.case, c.method, c.level, c.seed): c
+            for c in imazu_study.prepared_plan(imazu_study.PROFILES["registered"])}
+    assert len(plan) == imazu_similarity.N_RUNS == 660
+    wrong = []
+    for directory in _stored_study_runs():
+        key = directory.relative_to(directory.parents[4])
+        config = json.loads((directory / results.CONFIG_FILE).read_text(encoding="utf-8"))
+        if key not in plan:
+            wrong.append(f"{key}: not a run of the registered study")
+        elif config["config_hash"] != config_hash(plan[key]) or config["git_dirty"]:
+            wrong.append(f"{key}: hash {config['config_hash']}, dirty {config['git_dirty']}")
+        elif not results.is_complete(directory):
+            wrong.append(f"{key}: not complete")
+    assert not wrong, "\n".join(wrong)
+
+
+@pytest.mark.data
+def test_the_registration_precedes_every_run_of_the_study():
+    """The commit that added docs/imazu_study.md is an ancestor of (and not) every commit that
+    trained a stored run of the study (checked where the clone has the history)."""
+    import subprocess
+
+    from shipcolav import paths
+
+    def git(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run(["git", "-C", str(paths.REPO_ROOT), *args], capture_output=True,
+                              text=True, check=False)
+
+    if git("rev-parse", "--is-shallow-repository").stdout.strip() != "false":
+        pytest.skip("no full git history here (a shallow clone or no git)")
+    added = git("log", "--diff-filter=A", "--format=%H", "--", "docs/imazu_study.md")
+    registration = added.stdout.split()[-1]
+    assert registration.startswith("8ffd6b5")
+    commits = {json.loads((d / results.CONFIG_FILE).read_text(encoding="utf-8"))["git_commit"]
+               for d in _stored_study_runs()}
+    for commit in commits:
+        assert commit != registration
+        assert git("merge-base", "--is-ancestor", registration, commit).returncode == 0, commit

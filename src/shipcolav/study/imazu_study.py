@@ -92,25 +92,35 @@ def _train_one(cfg: Any, out: Path) -> tuple[str, str]:
     return label, "trained"
 
 
+def prepared_plan(profile: Profile, base: Path = BASE) -> list[Any]:
+    """``planned``'s configurations as they are trained and hashed: each transfer run carrying
+    the base network's configuration hash (read from the checkpoint once; ``train`` checks it
+    again against the checkpoint)."""
+    from shipcolav.agent.checkpoint import prepare_config
+
+    plan, base_hash = [], None
+    for cfg in planned(profile, base):
+        if cfg.checkpoint is not None and base_hash is None:
+            base_hash = prepare_config(cfg).base_config_hash
+        plan.append(cfg if cfg.checkpoint is None
+                    else dataclasses.replace(cfg, base_config_hash=base_hash))
+    return plan
+
+
 def run(profile: Profile, out: Path = OUT, jobs: int = 1, base: Path = BASE) -> dict[str, str]:
     """Train every run of ``profile`` not yet complete under ``out``; returns label -> status
     (``done`` when skipped, ``trained``, or ``failed: ...``)."""
     from joblib import Parallel, delayed
 
-    from shipcolav.agent.checkpoint import prepare_config
     from shipcolav.runs.run_config import config_hash
 
-    status, todo, base_hash = {}, [], None
-    for cfg in planned(profile, base):
-        if cfg.checkpoint is not None and base_hash is None:  # the base network, checked once
-            base_hash = prepare_config(cfg).base_config_hash
-        prepared = cfg if cfg.checkpoint is None else dataclasses.replace(
-            cfg, base_config_hash=base_hash)  # train checks it again against the checkpoint
+    status, todo = {}, []
+    for cfg in prepared_plan(profile, base):
         run_path = results.run_dir(out, cfg.case, cfg.method, cfg.level, cfg.seed)
-        if _done(run_path, config_hash(prepared)):
+        if _done(run_path, config_hash(cfg)):
             status[results.run_label(cfg.case, cfg.method, cfg.level, cfg.seed)] = "done"
         else:
-            todo.append(prepared)
+            todo.append(cfg)
     out.mkdir(parents=True, exist_ok=True)
     for label, outcome in Parallel(n_jobs=jobs, backend="loky")(
             delayed(_train_one)(cfg, out) for cfg in todo):
