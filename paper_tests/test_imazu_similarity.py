@@ -8,6 +8,7 @@ per module."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import shutil
@@ -318,7 +319,10 @@ def test_the_section_and_sentence_carry_the_verdicts(written, tmp_path):
     text = script.section(a)
     r = a.primary.measures["cka"]
     assert f"**{a.n_runs} of {a.n_expected} runs.**" in text
-    assert f"(a) mean deep rho {script.fmt_est(r.a)}: **{r.a.verdict}**" in text
+    assert not a.complete  # 90 of 396 runs of this grid: interim, every verdict pending
+    assert f"**Interim: {a.n_runs} of {a.n_expected} runs, 5 of 22 situations.**" in text
+    assert f"(a) mean deep rho {script.fmt_est(r.a)}: **pending**" in text
+    assert f"**{r.a.verdict}**" not in text
     assert "Normalisation undefined (scripted - random below 100; left out of the zero-shot " \
            "measure and the partial correlation): imazu-04." in text
     assert "imazu-02/baseline/layers=0/seed=2 (network not measured)" in text
@@ -326,8 +330,14 @@ def test_the_section_and_sentence_carry_the_verdicts(written, tmp_path):
     for s in FILE_CASES:
         assert f"| {s} |" in text
     sentence = script.verdict_sentence(a)
+    assert "under way: 90 of 396 runs, 5 of 22 situations measured" in sentence
+    assert "**pending**" in sentence and f"**{r.a.verdict}**" not in sentence
+    done = dataclasses.replace(a, n_runs=a.n_expected, missing=())  # as if every run were in
+    assert done.complete
+    text, sentence = script.section(done), script.verdict_sentence(done)
+    assert "Interim" not in text and "pending" not in text + sentence
+    assert f"(a) mean deep rho {script.fmt_est(r.a)}: **{r.a.verdict}**" in text
     assert f"is **{r.a.verdict}**" in sentence and f"is **{r.b.verdict}**" in sentence
-    assert "so far" in sentence  # 90 of 396 runs of this grid
     paper = [imazu_similarity.PaperPoint("case1", line, m, 0.5, 10.0)
              for line in TRANSFER_LINES for m in imazu_similarity.MEASURES]
     written_files = script.figure(a, paper, tmp_path)

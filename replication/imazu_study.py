@@ -84,12 +84,22 @@ def not_run_texts(n_expected: int = imazu.N_RUNS) -> tuple[str, str]:
 # --- The section -----------------------------------------------------------------------------
 
 
+PENDING = "pending"
+"""What (a) and (b) read while the study is incomplete: the registered rule reads them over all
+22 situations, so an interval from fewer is interim and no verdict."""
+
+
 def verdict_sentence(a: imazu.Analysis) -> str:
-    """README's sentence, from the primary measure's verdicts."""
+    """README's sentence, from the primary measure's verdicts (``PENDING`` until complete)."""
     r = a.primary.measures[imazu.PRIMARY]
-    so_far = "" if a.n_runs == a.n_expected else " so far"
+    if not a.complete:
+        return (f"The pre-registered similarity study over Imazu's 22 situations "
+                f"([docs/imazu_study.md](docs/imazu_study.md)) is under way: {a.n_runs} of "
+                f"{a.n_expected} runs, {len(a.situations)} of 22 situations measured; its "
+                f"verdicts on (a) and (b) are **{PENDING}** until every run is in (REPORT.md, "
+                "\"The Imazu similarity study\", shows the interim intervals).")
     return (f"Over Imazu's 22 situations ([docs/imazu_study.md](docs/imazu_study.md), "
-            f"{a.n_runs} of {a.n_expected} runs{so_far}), hypothesis (a), that the deep lines' "
+            f"{a.n_runs} of {a.n_expected} runs), hypothesis (a), that the deep lines' "
             f"gain over the baseline rises with the similarity of the situation to the base "
             f"case ({MEASURE_NAMES[imazu.PRIMARY]}), is **{r.a.verdict}** (mean Spearman rho "
             f"{fmt_est(r.a)}), and (b), that this dependence is stronger than for the shallow "
@@ -142,13 +152,15 @@ def rho_table(result: object) -> str:
                                               for m in imazu.MEASURES), "partial rho: CKA"], rows)
 
 
-def hypotheses(result: object, verdicts: bool = True) -> list[str]:
+def hypotheses(result: object, verdicts: bool = True, complete: bool = True) -> list[str]:
+    """One line per measure: (a), (b) and the partial rho; ``verdicts`` False gives none (the
+    sensitivity analyses), ``complete`` False gives ``PENDING`` for each (an interim study)."""
     out = []
     for m in imazu.MEASURES:
         r = result.measures[m]  # type: ignore[attr-defined]
         kind = "primary" if m == imazu.PRIMARY else "secondary"
-        a_v = f": **{r.a.verdict}**" if verdicts else ""
-        b_v = f": **{r.b.verdict}**" if verdicts else ""
+        a_v = f": **{r.a.verdict if complete else PENDING}**" if verdicts else ""
+        b_v = f": **{r.b.verdict if complete else PENDING}**" if verdicts else ""
         out.append(f"- **{MEASURE_NAMES[m]}** ({kind}): (a) mean deep rho {fmt_est(r.a)}{a_v}; "
                    f"(b) deep less shallow {fmt_est(r.b)}{b_v}; beside them, not a verdict: "
                    f"mean partial rho (baseline's normalised AUC partialled out) "
@@ -207,7 +219,12 @@ def section(a: imazu.Analysis) -> str:
         f"{a.primary.reps} resamples of `default_rng({a.primary.seed})`, situations, then "
         "within each its baseline's seeds (AUC and network together) and each line's]. "
         "Supported: the interval above 0; contradicted: below 0; else not decided by the data.",
-        "", *hypotheses(a.primary), "",
+        *([] if a.complete else [
+            "", f"**Interim: {a.n_runs} of {a.n_expected} runs, {len(a.situations)} of 22 "
+            f"situations.** The registered rule reads (a) and (b) over all 22 situations, so "
+            f"each verdict below is {PENDING} and its interval is the interim one over the "
+            "situations there."]),
+        "", *hypotheses(a.primary, complete=a.complete), "",
         "### Per line", "", rho_table(a.primary), "",
         "### Situations", "",
         "Similarity of the base network to the situation's baselines (mean over the measured "
@@ -319,8 +336,9 @@ def main(argv: list[str] | None = None) -> int:
     update_section(args.report, section(a), MARKERS)
     update_section(args.readme, verdict_sentence(a), README_MARKERS)
     primary = a.primary.measures[imazu.PRIMARY]
-    print(f"imazu_study: {a.n_runs} of {a.n_expected} runs; (a) {primary.a.verdict}, (b) "
-          f"{primary.b.verdict}; wrote {args.report.name}, "
+    a_v, b_v = (primary.a.verdict, primary.b.verdict) if a.complete else (PENDING, PENDING)
+    print(f"imazu_study: {a.n_runs} of {a.n_expected} runs; (a) {a_v}, (b) {b_v}; wrote "
+          f"{args.report.name}, "
           f"{args.readme.name}, " + ", ".join(p.name for p in written))
     return 0
 

@@ -300,6 +300,13 @@ class Analysis:
     by_descriptor: Mapping[str, Mapping[tuple[str, str], float]]
     """Descriptor value ("1 ship", ..., "rule break: yes") -> line -> mean gain."""
 
+    @property
+    def complete(self) -> bool:
+        """Whether every registered run finished and every baseline network was measured: the
+        registered rule reads (a) and (b) over all 22 situations, so before that their
+        intervals are interim and give no verdict."""
+        return self.n_runs == self.n_expected and not self.missing
+
 
 def analyse(root: str | os.PathLike = ROOT, base_config: str | os.PathLike = BASE_CONFIG,
             reps: int | None = None, seed: int | None = None, grid: load.Grid = GRID
