@@ -356,16 +356,25 @@ def gifs_script():
 
 
 @pytest.mark.data
-@pytest.mark.parametrize("case", ["base", "case1", "case2", "case3", "case4"])
+@pytest.mark.parametrize("case", ["base", "case1", "case2", "case3", "case4",
+                                  "imazu-01", "imazu-05", "imazu-17"])
 def test_readme_gifs_are_small_current_and_shown(case) -> None:
+    """Each GIF is the stored rollout drawn now; an Imazu situation's exactly when the study's
+    runs of it are in data/imazu (before, there is no GIF of it)."""
     from PIL import Image
+
+    from shipcolav.sim.encounters import builtin_case
 
     gifs = gifs_script()
     path = paths.REPO_ROOT / "figures" / f"watch_{case}.gif"
+    if case in gifs.IMAZU and case not in gifs.imazu_landed(paths.PAPER_DATA):
+        assert not path.exists(), f"{path}: a GIF of a situation whose runs are not landed"
+        return
     stored = stored_rollout.read_rollout(gifs.greedy_file(paths.PAPER_DATA, case), case)
     moments = stored_rollout.replay(stored)
     shown = gifs.frames_of(moments)
-    make_frame = watch.FrameMaker(get_case(case), gifs.RUNS[case][2], scale=gifs.SCALE)
+    label = (gifs.RUNS | gifs.IMAZU)[case][2]
+    make_frame = watch.FrameMaker(builtin_case(case), label, scale=gifs.SCALE)
     with Image.open(path) as gif:
         assert gif.n_frames == len(shown)
         assert gif.size == make_frame.size
