@@ -368,7 +368,10 @@ def test_the_measures_are_made_from_the_networks_and_read_back(tmp_path, monkeyp
     from shipcolav.study import imazu_measures, imazu_study
 
     imazu_study.run(imazu_study.PROFILES["tiny"], tmp_path)
-    imazu_measures.measure(tmp_path, imazu_study.BASE, ["imazu-01"])
+    imazu_measures.measure(tmp_path, imazu_study.BASE, ["imazu-01"])  # 2 of 30 runs: waits
+    assert not (tmp_path / imazu_similarity.MEASURES_FILE).exists()
+    assert imazu_measures.complete_runs("imazu-01", tmp_path) == 2
+    imazu_measures.measure(tmp_path, imazu_study.BASE, ["imazu-01"], partial=True)
     m = imazu_similarity.read_situations(tmp_path / imazu_similarity.MEASURES_FILE)["imazu-01"]
     assert m.seeds == (1,) and m.n_frames == 400
     assert 0.0 <= m.agreement[1] <= 1.0 and all(0.0 <= m.cka[lay][1] <= 1.0 + 1e-9
@@ -383,7 +386,7 @@ def test_the_measures_are_made_from_the_networks_and_read_back(tmp_path, monkeyp
         raise AssertionError("a situation measured over the same networks was measured again")
 
     monkeypatch.setattr(imazu_measures, "measure_situation", again)
-    imazu_measures.measure(tmp_path, imazu_study.BASE, ["imazu-01"])
+    imazu_measures.measure(tmp_path, imazu_study.BASE, ["imazu-01"], partial=True)
 
 
 @pytest.mark.data

@@ -19,8 +19,11 @@ the situation's own baselines (seeds 1-5 under ``data/imazu/runs``):
   network; each baseline's model.pt checked against its result.json's ``model_sha256``;
 * the task descriptors (``imazu_similarity.Descriptors``, from data/imazu.json).
 
-Resumable: a situation whose stored entry covers the same baseline runs (configuration hash and
-model sha256) is kept; ``SITUATION ...`` measures only those. A baseline without a finished run or
+A situation is measured once all 30 of its runs are complete, so that its probe set is the
+registered one (every run's greedy episode); before, it is listed as waiting (``partial``, for the
+tests' smaller studies, measures what is there). Resumable: a situation whose stored entry covers
+the same baseline runs (configuration hash and model sha256) is kept; ``SITUATION ...`` measures
+only those. A baseline without a finished run or
 its model.pt is listed under ``missing`` and measured when it is there.
 
     python -m shipcolav.study.imazu_measures [--out data/imazu] [SITUATION ...]
@@ -157,7 +160,14 @@ def _current(entry: dict[str, Any] | None, case: str, out: Path) -> bool:
     return all(have.get(s) == v for s, v in found.items()) and set(have) >= set(found)
 
 
-def measure(out: Path = OUT, base: Path = BASE, cases: list[str] | None = None) -> Path:
+def complete_runs(case: str, out: Path) -> int:
+    """How many of the situation's registered runs (``LINES`` x seeds) are complete."""
+    return sum(results.is_complete(results.run_dir(out, case, m, lv, s))
+               for m, lv in LINES for s in imazu.SEEDS)
+
+
+def measure(out: Path = OUT, base: Path = BASE, cases: list[str] | None = None,
+            partial: bool = False) -> Path:
     """Bring ``out/similarity.json`` up to date (module docstring); returns its path."""
     import torch
 
@@ -169,6 +179,10 @@ def measure(out: Path = OUT, base: Path = BASE, cases: list[str] | None = None) 
         encoding="utf-8"))}
     for case in cases or imazu.SITUATIONS:
         if _current(situations.get(case), case, out):
+            continue
+        done, planned = complete_runs(case, out), len(LINES) * len(imazu.SEEDS)
+        if done < planned and not partial:
+            print(f"{case}: waiting, {done} of {planned} runs complete", flush=True)
             continue
         situations[case] = measure_situation(case, out, base, rows[case])
         print(f"{case}: baseline seeds {sorted(int(s) for s in situations[case]['baselines'])}"
@@ -193,7 +207,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     try:
-        print(f"wrote {measure(args.out, BASE, list(args.situations) or None)}")
+        print(f"up to date: {measure(args.out, BASE, list(args.situations) or None)}")
     except (ValueError, RuntimeError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
