@@ -276,3 +276,18 @@ def test_run_all_refuses_a_fresh_folder_that_is_not_new(tmp_path) -> None:
         done = subprocess.run(["bash", str(paths.REPO_ROOT / "run_all.sh"), *argv],
                               capture_output=True, text=True, timeout=60, check=False)
         assert done.returncode == 2 and message in done.stderr, done.stderr
+
+
+def test_the_imazu_study_s_runs_are_in_the_sample(tmp_path) -> None:
+    """The runs of every results root are drawn from: data/runs, each reading's and the Imazu
+    study's (data/imazu/runs)."""
+    data = tmp_path / "data"
+    made = []
+    for root in ("", "readings/bf16/", "imazu/"):
+        run = data / f"{root}runs/imazu-01/baseline/layers=0/seed=1"
+        run.mkdir(parents=True)
+        (run / results.RESULT_FILE).write_text("{}", encoding="utf-8")
+        made.append(run)
+    (data / "imazu/runs/imazu-01/finetune/layers=3/seed=1").mkdir(parents=True)  # in flight
+    assert verify.stored_runs(data) == sorted(made)
+    assert verify.stored_runs(data, "bf16") == [made[1]]

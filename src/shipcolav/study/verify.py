@@ -1,8 +1,9 @@
 """Check us, do not trust us: stored runs retrained and compared byte for byte.
 
 ``python -m shipcolav verify`` retrains a random sample of the stored runs (numpy
-``default_rng(--seed)`` over every complete run of ``data/runs/`` and ``data/readings/*/runs/``,
-the base runs and every reading included; ``--reading`` keeps one) from their config.json, in a
+``default_rng(--seed)`` over every complete run of ``data/runs/``, ``data/readings/*/runs/``
+and ``data/imazu/runs/`` (the Imazu study), the base runs and every reading included;
+``--reading`` keeps one reading's) from their config.json, in a
 temporary folder, never over the stored run, and compares curve.csv and the greedy episode
 (greedy.json, made as the grid makes it: ``grid.write_greedy``) byte for byte with the stored
 ones. One line per run: ``same``, ``differs (first differing episode K)`` (or ``differs
@@ -46,6 +47,7 @@ from shipcolav import paths
 from shipcolav.design import readings
 from shipcolav.design.options import non_negative_int, option, positive_int, switch
 from shipcolav.runs import provenance, results, stored_paths
+from shipcolav.study import imazu_study
 
 SAME, DIFFERS, CANNOT = "same", "differs", "cannot repeat here"
 LIBRARIES = ("torch", "numpy", "gymnasium", "pygame")
@@ -85,10 +87,12 @@ def cpu_flags() -> set[str]:
 
 
 def stored_runs(data: Path, reading: str | None = None) -> list[Path]:
-    """Every complete run (result.json present) under ``data/runs`` and ``data/readings/*/runs``
-    (``reading``: that reading's only, ``reference`` = ``data/runs``), sorted by name."""
+    """Every complete run (result.json present) under ``data/runs``, ``data/readings/*/runs``
+    and ``data/imazu/runs`` (``reading``: that reading's only, ``reference`` = ``data/runs``),
+    sorted by name."""
     if reading is None:
-        roots = [data, *sorted(p.parent for p in (data / "readings").glob("*/runs"))]
+        roots = [data, *sorted(p.parent for p in (data / "readings").glob("*/runs")),
+                 data / imazu_study.OUT.name]
     else:
         roots = [readings.results_root(reading, data)]
     return sorted(p.parent for root in roots
