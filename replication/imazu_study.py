@@ -236,7 +236,8 @@ def section(a: imazu.Analysis) -> str:
         short_probes(a), "",
         missing_summary(a), "",
         "### Sensitivity (registered, no verdict)", "",
-        f"On the {len(esc)} situations where a scripted manoeuvre reaches the waypoint "
+        f"On the {len(esc)} situation{'s' if len(esc) != 1 else ''} where a scripted "
+        "manoeuvre reaches the waypoint "
         f"({', '.join(esc) or 'none'}):", "", *hypotheses(a.sensitivity, verdicts=False), "",
         "Mean gain of each line per descriptor:", "", descriptor_table(a), "",
         "The figure: each line's gain against each measure; circles the situations (Welch "
@@ -282,6 +283,9 @@ def figure(a: imazu.Analysis, paper: Sequence[imazu.PaperPoint], figures: Path) 
                 handles.append(h)
                 names.append(n)
     fig.legend(handles, names, loc="lower center", ncol=2, fontsize=6, frameon=False)
+    if not a.complete:
+        fig.suptitle(f"interim: {a.n_runs} of {a.n_expected} runs, {len(a.situations)} of 22 "
+                     f"situations; no verdict until every run is in", fontsize=7)
     fig.tight_layout(rect=(0, 0.04, 1, 1))
     return plotting.save(fig, FIGURE, figures)
 
