@@ -349,12 +349,14 @@ def test_report_and_readme_say_what_the_runs_give_now():
     """REPORT's section and README's sentence are what replication/imazu_study.py writes from
     data/imazu/ now (rerun it when runs land)."""
     from shipcolav import paths
+    from shipcolav.analysis import imazu_cpu_check
 
     if imazu_similarity.load_runs().n_runs == 0:
         section, sentence = script.not_run_texts()
     else:
         a = imazu_similarity.analyse()
-        section, sentence = script.section(a), script.verdict_sentence(a)
+        section = script.section(a, imazu_cpu_check.compare())
+        sentence = script.verdict_sentence(a)
     report = paths.REPORT.read_text(encoding="utf-8")
     readme = (paths.REPO_ROOT / "README.md").read_text(encoding="utf-8")
     assert f"{script.MARKERS[0]}\n{section}\n{script.MARKERS[1]}" in report
@@ -457,3 +459,138 @@ def test_the_registration_precedes_every_run_of_the_study():
     for commit in commits:
         assert commit != registration
         assert git("merge-base", "--is-ancestor", registration, commit).returncode == 0, commit
+
+
+# --- Two CPUs (docs/imazu_study_cpu.md): which made what, the sensitivity and the check -----------
+
+XEON = {"model": "Xeon", "flags": ["avx2", "avx512f", "avx512_bf16", "amx_tile", "amx_bf16"]}
+EPYC = {"model": "EPYC", "flags": ["avx2", "avx512f", "avx512_bf16"]}
+
+
+def _made_on(root: Path, cases: tuple[str, ...], cpu: dict) -> None:
+    """Rewrite the CPU that the runs of ``cases`` under ``root`` record."""
+    for case in cases:
+        for path in (root / "runs" / case).glob("*/layers=*/seed=*/" + results.CONFIG_FILE):
+            record = json.loads(path.read_text(encoding="utf-8"))
+            record["cpu"] = cpu
+            path.write_text(json.dumps(record), encoding="utf-8")
+
+
+def test_the_cpu_label_names_the_model_and_its_bf16_kernels():
+    from shipcolav.runs import provenance
+
+    assert provenance.cpu_label(XEON) == "Xeon (AMX-BF16)"
+    assert provenance.cpu_label(EPYC) == "EPYC (AVX512-BF16)"
+    assert provenance.cpu_label({"model": None, "flags": ["avx2"]}) == \
+        "unknown CPU (no bf16 kernels)"
+    assert provenance.cpu_label(None) == "not recorded"
+
+
+def test_situations_on_two_cpus_get_the_registered_one_cpu_sensitivity(written, tmp_path):
+    root, base = _copy(written, tmp_path)
+    _made_on(root, FILE_CASES, XEON)
+    one = imazu_similarity.analyse(root, base, reps=30, grid=GRID)
+    assert set(one.cpus.values()) == {("Xeon (AMX-BF16)",)} and one.cpu_sensitivity is None
+    _made_on(root, FILE_CASES[3:], EPYC)
+    two = imazu_similarity.analyse(root, base, reps=30, grid=GRID)
+    assert two.first_cpu == "Xeon (AMX-BF16)"
+    assert two.cpus["imazu-04"] == ("EPYC (AVX512-BF16)",)
+    assert tuple(two.cpu_sensitivity.situations) == FILE_CASES[:3]
+    alone = imazu_bootstrap.run([s for s in two.situations if s.case in FILE_CASES[:3]], 30, 0)
+    assert two.cpu_sensitivity.measures["cka"].a == alone.measures["cka"].a
+    assert two.primary.measures["cka"].a == one.primary.measures["cka"].a  # all 5 still in
+    text = script.section(two)
+    assert ("EPYC (AVX512-BF16): imazu-04, imazu-05 (2 situations)" in text
+            and "On the 3 situations made on Xeon (AMX-BF16) alone:" in text)
+
+
+def _check_root(written: tuple[Path, Path], to: Path) -> tuple[Path, Path, Path]:
+    """The planted study (on the Xeon) and imazu-01 retrained on the EPYC: the same runs but the
+    baseline's seed 2, whose rewards are 100 higher; returns (study, check, base config)."""
+    from shipcolav.analysis import imazu_cpu_check
+
+    study, base = _copy(written, to)
+    _made_on(study, FILE_CASES, XEON)
+    check = to / "check"
+    shutil.copytree(study / "runs" / imazu_cpu_check.CASE, check / "runs" / imazu_cpu_check.CASE)
+    shutil.copy(study / imazu_similarity.MEASURES_FILE, check / imazu_similarity.MEASURES_FILE)
+    shifted = results.load_run(results.run_dir(study, "imazu-01", "baseline", "0", 2))
+    write_run(check, "imazu-01", "baseline", "0", 2, shifted.curve["reward"] + 100.0)
+    _made_on(check, (imazu_cpu_check.CASE,), EPYC)
+    return study, check, base
+
+
+def test_the_cpu_check_compares_the_situation_seed_by_seed(written, tmp_path):
+    from shipcolav.analysis import imazu_cpu_check
+
+    study, check, base = _check_root(written, tmp_path)
+    c = imazu_cpu_check.compare(study, check, base, GRID)
+    assert c.complete and c.n_runs == c.n_expected == 6 * 3
+    assert c.study_cpus == ("Xeon (AMX-BF16)",) and c.check_cpus == ("EPYC (AVX512-BF16)",)
+    by = {lc.line: lc for lc in c.lines}
+    base_line = by[imazu_similarity.BASELINE]
+    assert base_line.difference.value == pytest.approx(100.0 / 3)
+    assert base_line.same_curve == 2
+    assert all(by[line].same_curve == 3 and by[line].difference.value == 0.0
+               for line in TRANSFER_LINES)
+    for study_gain, check_gain in c.gains().values():
+        assert check_gain == pytest.approx(study_gain - 100.0 / 3)
+    assert c.similarity["cka"][SHALLOW][0] == c.similarity["cka"][SHALLOW][1]
+    text = "\n".join(script.cpu_section(imazu_similarity.analyse(study, base, reps=5,
+                                                                 grid=GRID), c))
+    assert "**The check: imazu-01 retrained on EPYC (AVX512-BF16)** (18 of 18 runs" in text
+    assert "| baseline | " in text or "| Baseline | " in text
+
+
+def test_an_unfinished_cpu_check_shows_no_comparison(written, tmp_path):
+    from shipcolav.analysis import imazu_cpu_check
+
+    study, check, base = _check_root(written, tmp_path)
+    assert imazu_cpu_check.compare(study, tmp_path / "none", base, GRID) is None
+    shutil.rmtree(results.run_dir(check, "imazu-01", "finetune", "3", 1))
+    c = imazu_cpu_check.compare(study, check, base, GRID)
+    assert not c.complete and c.n_runs == 17 and c.lines == ()
+    text = "\n".join(script.cpu_section(imazu_similarity.analyse(study, base, reps=5,
+                                                                 grid=GRID), c))
+    assert "(17 of 18 runs" in text and "shown once all of its runs are in" in text
+
+
+def test_the_cpu_check_profile_is_the_registered_runs_of_its_situation():
+    from shipcolav.analysis import imazu_cpu_check
+    from shipcolav.study import imazu_study
+
+    check = imazu_study.prepared_plan(imazu_study.PROFILES["cpu_check"])
+    registered = [c for c in imazu_study.prepared_plan(imazu_study.PROFILES["registered"])
+                  if c.case == imazu_cpu_check.CASE]
+    assert len(check) == 30
+    assert [config_hash(c) for c in check] == [config_hash(c) for c in registered]
+
+
+@pytest.mark.data
+def test_every_stored_run_of_the_cpu_check_is_a_registered_one_made_on_another_cpu():
+    """Each run under data/imazu/cpu_check is one of the registered study's, trained from a clean
+    tree, on another CPU than the study's run of the same name (docs/imazu_study_cpu.md)."""
+    from shipcolav import paths
+    from shipcolav.analysis import imazu_cpu_check
+    from shipcolav.runs import provenance
+    from shipcolav.study import imazu_study
+
+    plan = {results.run_dir(Path("."), c.case, c.method, c.level, c.seed): c
+            for c in imazu_study.prepared_plan(imazu_study.PROFILES["cpu_check"])}
+    root = paths.PAPER_DATA / "imazu" / "cpu_check"
+    wrong = []
+    for directory in sorted((root / "runs").glob("*/*/layers=*/seed=*")):
+        key = directory.relative_to(root)
+        config = json.loads((directory / results.CONFIG_FILE).read_text(encoding="utf-8"))
+        study = paths.PAPER_DATA / "imazu" / key / results.CONFIG_FILE
+        if key not in plan:
+            wrong.append(f"{key}: not a run of the check")
+        elif config["config_hash"] != config_hash(plan[key]) or config["git_dirty"]:
+            wrong.append(f"{key}: hash {config['config_hash']}, dirty {config['git_dirty']}")
+        elif not results.is_complete(directory):
+            wrong.append(f"{key}: not complete")
+        elif provenance.bf16_kernels(config.get("cpu")) == provenance.bf16_kernels(
+                json.loads(study.read_text(encoding="utf-8")).get("cpu")):
+            wrong.append(f"{key}: made on the same kernels as the study's run")
+    assert not wrong, "\n".join(wrong)
+    assert imazu_cpu_check.CASE == "imazu-01"

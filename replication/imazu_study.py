@@ -30,8 +30,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from shipcolav import paths
+from shipcolav.analysis import imazu_cpu_check, load, similarity, similarity_measures
 from shipcolav.analysis import imazu_similarity as imazu
-from shipcolav.analysis import load, similarity, similarity_measures
 from shipcolav.analysis.estimates import Estimate
 from shipcolav.design import labels
 from shipcolav.report import markdown, plotting
@@ -202,8 +202,68 @@ def missing_summary(a: imazu.Analysis) -> str:
         + "; ".join(parts) + "."
 
 
-def section(a: imazu.Analysis) -> str:
-    """REPORT.md's Imazu section from the analysis."""
+def _runs(situations: Sequence[str]) -> str:
+    return ", ".join(situations) + f" ({len(situations)} situation{'s' * (len(situations) != 1)})"
+
+
+def cpu_section(a: imazu.Analysis, check: imazu_cpu_check.Check | None) -> list[str]:
+    """Which CPU made which situations' runs, and, where they are two, the registered check and
+    sensitivity of docs/imazu_study_cpu.md (reported, no verdict)."""
+    made: dict[str, list[str]] = {}
+    for case, cpus in a.cpus.items():
+        made.setdefault(" and ".join(cpus), []).append(case)
+    out = ["### The CPUs", "",
+           "A bf16 run repeats bit for bit only on its CPU's kernels (`config.json`'s `cpu`). "
+           "The situations' runs were made on: "
+           + "; ".join(f"{cpu}: {_runs(cases)}" for cpu, cases in made.items()) + "."]
+    if a.cpu_sensitivity is None and check is None:
+        return out
+    out += ["", "Registered in [docs/imazu_study_cpu.md](docs/imazu_study_cpu.md) before those "
+            "runs; reported beside the verdicts, not a verdict."]
+    if a.cpu_sensitivity is not None:
+        alone = a.cpu_sensitivity.situations
+        out += ["", f"On the {len(alone)} situations made on {a.first_cpu} alone:", "",
+                *hypotheses(a.cpu_sensitivity, verdicts=False)]
+    if check is None:
+        return out
+    out += ["", f"**The check: {imazu_cpu_check.CASE} retrained on {', '.join(check.check_cpus)}** "
+            f"({check.n_runs} of {check.n_expected} runs, `data/imazu/cpu_check/`), against "
+            f"the study's runs on {', '.join(check.study_cpus)}, seed by seed "
+            "(`shipcolav.analysis.imazu_cpu_check`)."]
+    if not check.complete:
+        return [*out, "", "The comparison is shown once all of its runs are in."]
+    gains = check.gains()
+    rows = []
+    for c in check.lines:
+        g = gains.get(c.line)
+        rows.append([line_label(c.line), fmt(c.study_auc.mean(), 1), fmt(c.check_auc.mean(), 1),
+                     f"{fmt(c.difference.value, 1)} [{fmt(c.difference.low, 1)}, "
+                     f"{fmt(c.difference.high, 1)}]", fmt(c.seed_sd, 1),
+                     "-" if g is None else fmt(g[0], 1), "-" if g is None else fmt(g[1], 1),
+                     f"{c.same_outcomes} of {c.study_auc.size}",
+                     f"{c.same_curve} of {c.study_auc.size}"])
+    out += ["", "AUC: mean over the seeds; difference: the check's CPU less the study's, same "
+            "seed, mean and 95 % t interval; SD: across the study's seeds; gain: the line's mean "
+            "AUC less the baseline's on the same CPU; same outcomes / curve: seeds ending with "
+            "the same outcome counts / the identical reward curve.", "",
+            markdown.table(["line", "AUC (study's CPU)", "AUC (check's CPU)", "difference",
+                            "SD across seeds", "gain (study's CPU)", "gain (check's CPU)",
+                            "same outcomes", "same curve"], rows)]
+    if check.similarity:
+        rows = [[line_label(line), *(f"{fmt(check.similarity[m][line][0], 3)} / "
+                                     f"{fmt(check.similarity[m][line][1], 3)}"
+                                     for m in imazu.MEASURES)]
+                for line in imazu.TRANSFER_LINES]
+        out += ["", "Similarity on the study's CPU / on the check's:", "",
+                markdown.table(["line", *(MEASURE_NAMES[m] for m in imazu.MEASURES)], rows)]
+    else:
+        out += ["", "Its similarity measures are not yet made (`python -m "
+                "shipcolav.study.imazu_measures --out data/imazu/cpu_check`)."]
+    return out
+
+
+def section(a: imazu.Analysis, check: imazu_cpu_check.Check | None = None) -> str:
+    """REPORT.md's Imazu section from the analysis (and the CPU check, where it exists)."""
     deep = ", ".join(line_label(ln) for ln in imazu.DEEP)
     esc = a.sensitivity.situations
     return "\n".join([
@@ -243,7 +303,8 @@ def section(a: imazu.Analysis) -> str:
         "The figure: each line's gain against each measure; circles the situations (Welch "
         "95 % CI), squares the paper's cases 1-4 (the `bf16` reading's gains, seeds 0-9; the "
         "four-case study's measures of the reference's base network), in no statistic.", "",
-        f"![Gain against similarity](figures/{FIGURE}.png)",
+        f"![Gain against similarity](figures/{FIGURE}.png)", "",
+        *cpu_section(a, check),
     ])
 
 
@@ -330,6 +391,7 @@ def main(argv: list[str] | None = None) -> int:
             subprocess.run([sys.executable, "-m", "shipcolav.study.imazu_measures", "--out",
                             str(args.data), *stale], check=True)
         a = imazu.analyse(args.data)
+        check = imazu_cpu_check.compare(args.data, args.data / "cpu_check")
         m = similarity_measures.read_measures(strict=True)
         paper = imazu.paper_points(m, load.load_reading("bf16", partial=True))
     except (load.StudyDataError, similarity_measures.MeasuresError,
@@ -337,7 +399,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"imazu_study: {exc}", file=sys.stderr)
         return 1
     written = figure(a, paper, args.figures)
-    update_section(args.report, section(a), MARKERS)
+    update_section(args.report, section(a, check), MARKERS)
     update_section(args.readme, verdict_sentence(a), README_MARKERS)
     primary = a.primary.measures[imazu.PRIMARY]
     a_v, b_v = (primary.a.verdict, primary.b.verdict) if a.complete else (PENDING, PENDING)

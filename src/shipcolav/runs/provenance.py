@@ -8,6 +8,7 @@ from __future__ import annotations
 import os
 import platform
 import subprocess
+from collections.abc import Mapping
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -59,6 +60,28 @@ def environment_info() -> dict[str, Any]:
 CPU_FLAGS = ("avx2", "avx512f", "avx512_bf16", "amx_tile", "amx_bf16")
 """The instruction sets that choose torch's CPU kernels (``cpu_info``): a run repeats bit for bit
 only on kernels of the same kind (``shipcolav.study.verify``)."""
+
+
+BF16_INSTRUCTIONS = {"amx_bf16": "AMX-BF16", "avx512_bf16": "AVX512-BF16"}
+"""The bf16 instructions oneDNN's kernels use, in its order of preference (flag -> name): a bf16
+run repeats bit for bit only where its kernels do."""
+
+
+def bf16_kernels(cpu: Mapping[str, Any] | None) -> str | None:
+    """The flag of ``BF16_INSTRUCTIONS`` whose kernels a CPU recorded by ``cpu_info`` runs bf16
+    on (AMX-BF16 before AVX512-BF16), or None: none, or no CPU recorded."""
+    flags = () if cpu is None else cpu.get("flags", ())
+    return next((flag for flag in BF16_INSTRUCTIONS if flag in flags), None)
+
+
+def cpu_label(cpu: Mapping[str, Any] | None) -> str:
+    """A CPU recorded by ``cpu_info`` as a report names it: the model and its bf16 kernels,
+    e.g. "AMD EPYC (AVX512-BF16)"; "not recorded" for a run older than the record."""
+    if cpu is None:
+        return "not recorded"
+    kernels = bf16_kernels(cpu)
+    return (f"{cpu.get('model') or 'unknown CPU'} "
+            f"({BF16_INSTRUCTIONS[kernels] if kernels else 'no bf16 kernels'})")
 
 
 def cpu_info(cpuinfo: str | os.PathLike = "/proc/cpuinfo") -> dict[str, Any]:

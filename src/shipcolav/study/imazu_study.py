@@ -8,9 +8,13 @@ six ``LINES`` for seeds 1-5, at the reference's schedule in bf16: 660 runs into 
 Resumable as the grid is: a run whose ``result.json`` exists with the configuration hash expected
 is skipped; any other run directory is retrained. Runs go out in parallel on joblib's ``loky``
 (one run per core, one torch thread each); a failed run is reported and does not stop the others.
-``tiny`` is a profile for the tests (two situations, two lines, one seed, two episodes).
+``cpu_check`` is the registered CPU check (docs/imazu_study_cpu.md): imazu-01's 30 runs of the
+registered profile, the same configurations, into ``data/imazu/cpu_check/`` (its default out), to
+be trained on another CPU than the study's first. ``tiny`` is a profile for the tests (two
+situations, two lines, one seed, two episodes).
 
     python -m shipcolav.study.imazu_study --profile registered --jobs 2     # the study (hours)
+    python -m shipcolav.study.imazu_study --profile cpu_check --jobs 2      # the CPU check
     python -m shipcolav.study.imazu_study --profile tiny --out /tmp/imazu   # seconds
 """
 
@@ -54,6 +58,7 @@ class Profile:
 
 PROFILES = {
     "registered": Profile("registered", tuple(imazu.CASES), LINES, (1, 2, 3, 4, 5), 400),
+    "cpu_check": Profile("cpu_check", ("imazu-01",), LINES, (1, 2, 3, 4, 5), 400),
     "tiny": Profile("tiny", ("imazu-01", "imazu-19"), (LINES[0], LINES[2]), (1,), 2,
                     learning_starts=4),
 }
@@ -131,11 +136,13 @@ def run(profile: Profile, out: Path = OUT, jobs: int = 1, base: Path = BASE) -> 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--profile", choices=sorted(PROFILES), required=True)
-    parser.add_argument("--out", type=Path, default=OUT, help=f"results root (default {OUT})")
+    parser.add_argument("--out", type=Path, default=None,
+                        help=f"results root (default {OUT}; {OUT / 'cpu_check'} for cpu_check)")
     parser.add_argument("--jobs", type=int, default=1, help="runs in parallel (default 1)")
     args = parser.parse_args(argv)
     try:
-        status = run(PROFILES[args.profile], args.out, args.jobs)
+        out = args.out or (OUT / "cpu_check" if args.profile == "cpu_check" else OUT)
+        status = run(PROFILES[args.profile], out, args.jobs)
     except ValueError as exc:
         print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2

@@ -53,7 +53,7 @@ SAME, DIFFERS, CANNOT = "same", "differs", "cannot repeat here"
 LIBRARIES = ("torch", "numpy", "gymnasium", "pygame")
 """The libraries whose versions must be the run's (config.json's ``versions``)."""
 
-BF16_FLAGS = {"amx_bf16": "AMX-BF16", "avx512_bf16": "AVX512-BF16"}
+BF16_FLAGS = provenance.BF16_INSTRUCTIONS
 ASSUMED_BF16_FLAG = "amx_bf16"
 """The bf16 instructions of a stored bf16 run that records no CPU (module docstring)."""
 
@@ -147,7 +147,7 @@ def repeat_obstacle(record: dict[str, Any], flags: set[str]) -> str | None:
     if cpu is None:
         needed, source = ASSUMED_BF16_FLAG, "made on the project's AMX-BF16 Xeon (not recorded)"
     else:
-        needed = next((f for f in BF16_FLAGS if f in cpu.get("flags", ())), ASSUMED_BF16_FLAG)
+        needed = provenance.bf16_kernels(cpu) or ASSUMED_BF16_FLAG
         source = f"made on {cpu.get('model') or 'a CPU'} with {BF16_FLAGS[needed]}"
     if needed in flags:
         return None

@@ -1,0 +1,141 @@
+"""The Imazu study's CPU check (docs/imazu_study_cpu.md): what a second CPU changes in a situation.
+
+The study's runs were made on two CPUs, whose bf16 kernels sum and round differently; the check
+retrains the 30 runs of ``CASE`` (the six lines, seeds 1-5, the registered configurations) on the
+second CPU into ``data/imazu/cpu_check/`` (runs and ``similarity.json``) and compares them run by
+run with the study's: per line the AUC on each CPU and their paired difference beside the
+across-seed spread, the gains, the similarity measures, and how many runs end with the same
+outcome counts or the same curve. Reported beside the verdicts, not a verdict.
+
+Reads files only (``imazu_similarity``'s loaders), numpy and scipy, so figure scripts may use it.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from shipcolav.analysis import imazu_similarity as imazu
+from shipcolav.analysis import load, study_statistics
+from shipcolav.analysis.estimates import Estimate
+from shipcolav.runs import provenance, results
+
+CASE = "imazu-01"
+"""Registered: the situation retrained on the second CPU (the study's first)."""
+ROOT = imazu.ROOT / "cpu_check"
+
+Line = tuple[str, str]
+
+
+@dataclass(frozen=True)
+class LineCheck:
+    """One line of ``CASE`` on both CPUs, per seed (the grid's seeds, in order)."""
+
+    line: Line
+    study_auc: np.ndarray
+    check_auc: np.ndarray
+    same_outcomes: int
+    """Seeds whose run ends its episodes with the same outcome counts on both CPUs."""
+    same_curve: int
+    """Seeds whose reward curve is identical on both CPUs."""
+
+    @property
+    def difference(self) -> Estimate:
+        """Mean paired AUC difference (the check's CPU less the study's, same seed), 95 % t."""
+        return Estimate.of(self.check_auc - self.study_auc)
+
+    @property
+    def seed_sd(self) -> float:
+        """The across-seed standard deviation (ddof 1) of the study's AUC."""
+        return float(np.std(self.study_auc, ddof=1))
+
+
+@dataclass(frozen=True)
+class Check:
+    """``compare``'s result."""
+
+    n_runs: int
+    n_expected: int
+    study_cpus: tuple[str, ...]
+    check_cpus: tuple[str, ...]
+    lines: tuple[LineCheck, ...]
+    """Every line complete in both (the baseline first); empty until the check is complete."""
+    similarity: Mapping[str, Mapping[Line, tuple[float, float]]]
+    """Measure -> transfer line -> (the study's, the check's) similarity; empty until both
+    are measured."""
+
+    @property
+    def complete(self) -> bool:
+        return self.n_runs == self.n_expected and len(self.lines) == len(imazu.LINES)
+
+    def gains(self) -> dict[Line, tuple[float, float]]:
+        """Transfer line -> (the study's, the check's) gain: its mean AUC less the baseline's."""
+        by = {c.line: c for c in self.lines}
+        base = by[imazu.BASELINE]
+        return {line: (float(c.study_auc.mean() - base.study_auc.mean()),
+                       float(c.check_auc.mean() - base.check_auc.mean()))
+                for line, c in by.items() if line != imazu.BASELINE}
+
+
+def _by_seed(runs: tuple[results.Run, ...]) -> dict[int, results.Run]:
+    return {int(run.config["seed"]): run for run in runs}
+
+
+def _cpus(loaded: load.Study) -> tuple[str, ...]:
+    return tuple(sorted({provenance.cpu_label(run.provenance.get("cpu"))
+                         for key in loaded.lines if key[0] == CASE
+                         for run in loaded.runs.get(key, ())}))
+
+
+def _similarities(study_root: Path, check_root: Path, study: load.Study, check: load.Study
+                  ) -> dict[str, dict[Line, tuple[float, float]]]:
+    pair = []
+    for root, loaded in ((study_root, study), (check_root, check)):
+        path = root / imazu.MEASURES_FILE
+        measured = imazu.read_situations(path) if path.exists() else {}
+        found = [s for s in imazu.situations(measured, loaded) if s.case == CASE]
+        if not found:
+            return {}
+        pair.append(found[0])
+    every = np.arange(len(study.grid.seeds))
+    return {m: {line: (pair[0].similarity(m, line, every), pair[1].similarity(m, line, every))
+                for line in imazu.TRANSFER_LINES} for m in imazu.MEASURES}
+
+
+def compare(study_root: str | os.PathLike = imazu.ROOT, check_root: str | os.PathLike = ROOT,
+            base_config: str | os.PathLike = imazu.BASE_CONFIG, grid: load.Grid = imazu.GRID
+            ) -> Check | None:
+    """``CASE`` in the study under ``study_root`` against its retraining under ``check_root``;
+    None where the check has no run.
+
+    Raises:
+        load.StudyDataError: a foreign or inconsistent run in either.
+        MeasuresError: a ``similarity.json`` that is there but unreadable.
+    """
+    study_root, check_root = Path(study_root), Path(check_root)
+    check = imazu.load_runs(check_root, base_config, grid)
+    if check.n_runs == 0:
+        return None
+    study = imazu.load_runs(study_root, base_config, grid)
+    n_runs = sum(check.runs_present(CASE, *line) for line in imazu.LINES)
+    lines = []
+    if all((CASE, *line) in check.curves and (CASE, *line) in study.curves
+           for line in imazu.LINES):
+        for line in imazu.LINES:
+            mine, theirs = _by_seed(study.runs[(CASE, *line)]), _by_seed(check.runs[(CASE, *line)])
+            seeds = grid.seeds
+            lines.append(LineCheck(
+                line, study_statistics.auc(study.rewards(CASE, *line)),
+                study_statistics.auc(check.rewards(CASE, *line)),
+                same_outcomes=sum(mine[s].result["outcomes"] == theirs[s].result["outcomes"]
+                                  for s in seeds),
+                same_curve=sum(all(np.array_equal(mine[s].curve[k], theirs[s].curve[k])
+                                   for k in mine[s].curve) for s in seeds)))
+    sims = _similarities(study_root, check_root, study, check) if lines else {}
+    return Check(n_runs, len(imazu.LINES) * len(grid.seeds), _cpus(study), _cpus(check),
+                 tuple(lines), sims)
+
