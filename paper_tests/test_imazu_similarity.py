@@ -421,20 +421,29 @@ def test_every_stored_run_of_the_study_is_a_registered_one():
     configuration hash the runner gives it now, trained from a clean tree; none is foreign."""
     from shipcolav.study import imazu_study
 
+    assert len(imazu_study.prepared_plan(imazu_study.PROFILES["registered"])) == 660
+    wrong = _unplanned(_stored_study_runs(), "registered")
+    assert not wrong, "\n".join(wrong)
+
+
+def _unplanned(directories: list[Path], profile: str) -> list[str]:
+    """What is wrong, run by run, with each stored run of ``directories`` that is not one
+    ``profile`` plans, with the hash the runner gives it now, from a clean tree, complete."""
+    from shipcolav.study import imazu_study
+
     plan = {results.run_dir(Path("."), c.case, c.method, c.level, c.seed): c
-            for c in imazu_study.prepared_plan(imazu_study.PROFILES["registered"])}
-    assert len(plan) == imazu_similarity.N_RUNS == 660
-    wrong = []
-    for directory in _stored_study_runs():
+            for c in imazu_study.prepared_plan(imazu_study.PROFILES[profile])}
+    out = []
+    for directory in directories:
         key = directory.relative_to(directory.parents[4])
         config = json.loads((directory / results.CONFIG_FILE).read_text(encoding="utf-8"))
         if key not in plan:
-            wrong.append(f"{key}: not a run of the registered study")
+            out.append(f"{key}: not a run of the {profile} profile")
         elif config["config_hash"] != config_hash(plan[key]) or config["git_dirty"]:
-            wrong.append(f"{key}: hash {config['config_hash']}, dirty {config['git_dirty']}")
+            out.append(f"{key}: hash {config['config_hash']}, dirty {config['git_dirty']}")
         elif not results.is_complete(directory):
-            wrong.append(f"{key}: not complete")
-    assert not wrong, "\n".join(wrong)
+            out.append(f"{key}: not complete")
+    return out
 
 
 @pytest.mark.data
@@ -569,28 +578,21 @@ def test_the_cpu_check_profile_is_the_registered_runs_of_its_situation():
 @pytest.mark.data
 def test_every_stored_run_of_the_cpu_check_is_a_registered_one_made_on_another_cpu():
     """Each run under data/imazu/cpu_check is one of the registered study's, trained from a clean
-    tree, on another CPU than the study's run of the same name (docs/imazu_study_cpu.md)."""
+    tree, on another CPU's bf16 kernels than the study's run of the same name
+    (docs/imazu_study_cpu.md)."""
     from shipcolav import paths
     from shipcolav.analysis import imazu_cpu_check
     from shipcolav.runs import provenance
-    from shipcolav.study import imazu_study
 
-    plan = {results.run_dir(Path("."), c.case, c.method, c.level, c.seed): c
-            for c in imazu_study.prepared_plan(imazu_study.PROFILES["cpu_check"])}
-    root = paths.PAPER_DATA / "imazu" / "cpu_check"
-    wrong = []
-    for directory in sorted((root / "runs").glob("*/*/layers=*/seed=*")):
-        key = directory.relative_to(root)
-        config = json.loads((directory / results.CONFIG_FILE).read_text(encoding="utf-8"))
+    stored = sorted((paths.PAPER_DATA / "imazu" / "cpu_check" / "runs").glob(
+        "*/*/layers=*/seed=*"))
+    wrong = _unplanned(stored, "cpu_check")
+    for directory in stored:
+        key = directory.relative_to(directory.parents[4])
+        mine = json.loads((directory / results.CONFIG_FILE).read_text(encoding="utf-8"))
         study = paths.PAPER_DATA / "imazu" / key / results.CONFIG_FILE
-        if key not in plan:
-            wrong.append(f"{key}: not a run of the check")
-        elif config["config_hash"] != config_hash(plan[key]) or config["git_dirty"]:
-            wrong.append(f"{key}: hash {config['config_hash']}, dirty {config['git_dirty']}")
-        elif not results.is_complete(directory):
-            wrong.append(f"{key}: not complete")
-        elif provenance.bf16_kernels(config.get("cpu")) == provenance.bf16_kernels(
-                json.loads(study.read_text(encoding="utf-8")).get("cpu")):
+        theirs = json.loads(study.read_text(encoding="utf-8"))
+        if provenance.bf16_kernels(mine.get("cpu")) == provenance.bf16_kernels(theirs.get("cpu")):
             wrong.append(f"{key}: made on the same kernels as the study's run")
     assert not wrong, "\n".join(wrong)
     assert imazu_cpu_check.CASE == "imazu-01"
