@@ -511,6 +511,10 @@ def test_situations_on_two_cpus_get_the_registered_one_cpu_sensitivity(written, 
     text = script.section(two)
     assert ("EPYC (AVX512-BF16): imazu-04, imazu-05 (2 situations)" in text
             and "On the 3 situations made on Xeon (AMX-BF16) alone:" in text)
+    done = dataclasses.replace(two, n_runs=two.n_expected, missing=())
+    assert "Its runs were made on two CPUs" in script.verdict_sentence(done)
+    assert "two CPUs" not in script.verdict_sentence(
+        dataclasses.replace(one, n_runs=one.n_expected, missing=()))
 
 
 def _check_root(written: tuple[Path, Path], to: Path) -> tuple[Path, Path, Path]:

@@ -104,7 +104,9 @@ def verdict_sentence(a: imazu.Analysis) -> str:
             f"case ({MEASURE_NAMES[imazu.PRIMARY]}), is **{r.a.verdict}** (mean Spearman rho "
             f"{fmt_est(r.a)}), and (b), that this dependence is stronger than for the shallow "
             f"control, is **{r.b.verdict}** (difference {fmt_est(r.b)}); REPORT.md, \"The Imazu "
-            "similarity study\".")
+            "similarity study\"." + ("" if a.cpu_sensitivity is None else
+                                     " Its runs were made on two CPUs, which REPORT compares "
+                                     "([docs/imazu_study_cpu.md](docs/imazu_study_cpu.md))."))
 
 
 def layer_mean(s: imazu.Situation, layer: str) -> float:
