@@ -303,8 +303,9 @@ def section(a: imazu.Analysis, check: imazu_cpu_check.Check | None = None) -> st
         f"({', '.join(esc) or 'none'}):", "", *hypotheses(a.sensitivity, verdicts=False), "",
         "Mean gain of each line per descriptor:", "", descriptor_table(a), "",
         "The figure: each line's gain against each measure; circles the situations (Welch "
-        "95 % CI), squares the paper's cases 1-4 (the `bf16` reading's gains, seeds 0-9; the "
-        "four-case study's measures of the reference's base network), in no statistic.", "",
+        "95 % CI; diamonds those whose runs were made on a second CPU, \"The CPUs\" below), "
+        "squares the paper's cases 1-4 (the `bf16` reading's gains, seeds 0-9; the four-case "
+        "study's measures of the reference's base network), in no statistic.", "",
         f"![Gain against similarity](figures/{FIGURE}.png)", "",
         *cpu_section(a, check),
     ])
@@ -315,7 +316,8 @@ def section(a: imazu.Analysis, check: imazu_cpu_check.Check | None = None) -> st
 
 def figure(a: imazu.Analysis, paper: Sequence[imazu.PaperPoint], figures: Path) -> list[Path]:
     """Gain against similarity: a row per measure, a column per transfer line; 22 situations
-    (circles, Welch 95 % CI) and the paper's four cases (squares, in no statistic)."""
+    (circles, Welch 95 % CI; diamonds those whose runs were made on a second CPU) and the paper's
+    four cases (squares, in no statistic)."""
     rows, cols = imazu.MEASURES, imazu.TRANSFER_LINES
     fig, axes = plt.subplots(len(rows), len(cols), figsize=(plotting.WIDTH_DOUBLE, 5.4),
                              sharey=True, squeeze=False)
@@ -329,8 +331,11 @@ def figure(a: imazu.Analysis, paper: Sequence[imazu.PaperPoint], figures: Path) 
                 x = s.similarity(measure, line, np.arange(s.base_auc.size))
                 if g is None or not math.isfinite(x):
                     continue
+                other = a.cpu_sensitivity is not None and a.cpus.get(s.case) != (a.first_cpu,)
                 ax.errorbar(x, g.estimate, yerr=[[g.estimate - g.low], [g.high - g.estimate]],
-                            fmt="o", ms=2.5, color="k", lw=0.5, label="Imazu situation")
+                            fmt="D" if other else "o", ms=2.5, color="#0072B2" if other else "k",
+                            lw=0.5, label="Imazu situation" + (
+                                " (runs on the second CPU)" if other else ""))
             for p in paper:
                 if p.line == line and p.measure == measure:
                     ax.plot(p.similarity, p.gain, "s", ms=4, mfc="none", color="#D55E00",
@@ -345,7 +350,7 @@ def figure(a: imazu.Analysis, paper: Sequence[imazu.PaperPoint], figures: Path) 
             if n not in names:
                 handles.append(h)
                 names.append(n)
-    fig.legend(handles, names, loc="lower center", ncol=2, fontsize=6, frameon=False)
+    fig.legend(handles, names, loc="lower center", ncol=3, fontsize=6, frameon=False)
     if not a.complete:
         fig.suptitle(f"interim: {a.n_runs} of {a.n_expected} runs, {len(a.situations)} of 22 "
                      f"situations; no verdict until every run is in", fontsize=7)
