@@ -279,11 +279,11 @@ def test_run_all_refuses_a_fresh_folder_that_is_not_new(tmp_path) -> None:
 
 
 def test_the_imazu_study_s_runs_are_in_the_sample(tmp_path) -> None:
-    """The runs of every results root are drawn from: data/runs, each reading's and the Imazu
-    study's (data/imazu/runs)."""
+    """The runs of every results root are drawn from: data/runs, each reading's, the Imazu
+    study's (data/imazu/runs) and its CPU check's (data/imazu/cpu_check/runs)."""
     data = tmp_path / "data"
     made = []
-    for root in ("", "readings/bf16/", "imazu/"):
+    for root in ("", "readings/bf16/", "imazu/", "imazu/cpu_check/"):
         run = data / f"{root}runs/imazu-01/baseline/layers=0/seed=1"
         run.mkdir(parents=True)
         (run / results.RESULT_FILE).write_text("{}", encoding="utf-8")

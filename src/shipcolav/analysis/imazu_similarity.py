@@ -17,12 +17,11 @@ its nested bootstrap (situations, then seeds). Numpy only, so figure scripts may
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -300,7 +299,7 @@ class Analysis:
     """Runs not finished and networks not measured."""
     by_descriptor: Mapping[str, Mapping[tuple[str, str], float]]
     """Descriptor value ("1 ship", ..., "rule break: yes") -> line -> mean gain."""
-    cpus: Mapping[str, tuple[str, ...]] = dataclasses.field(default_factory=dict)
+    cpus: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     """Situation -> the CPUs its runs record (``situation_cpus``; docs/imazu_study_cpu.md)."""
     first_cpu: str | None = None
     """The CPU that made the first situation's runs (the study's first CPU)."""

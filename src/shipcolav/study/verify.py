@@ -87,12 +87,13 @@ def cpu_flags() -> set[str]:
 
 
 def stored_runs(data: Path, reading: str | None = None) -> list[Path]:
-    """Every complete run (result.json present) under ``data/runs``, ``data/readings/*/runs``
-    and ``data/imazu/runs`` (``reading``: that reading's only, ``reference`` = ``data/runs``),
-    sorted by name."""
+    """Every complete run (result.json present) under ``data/runs``, ``data/readings/*/runs``,
+    ``data/imazu/runs`` and ``data/imazu/cpu_check/runs`` (``reading``: that reading's only,
+    ``reference`` = ``data/runs``), sorted by name."""
     if reading is None:
+        imazu = data / imazu_study.OUT.name
         roots = [data, *sorted(p.parent for p in (data / "readings").glob("*/runs")),
-                 data / imazu_study.OUT.name]
+                 imazu, imazu / "cpu_check"]
     else:
         roots = [readings.results_root(reading, data)]
     return sorted(p.parent for root in roots
