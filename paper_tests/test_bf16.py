@@ -275,14 +275,22 @@ def test_bf16_is_equivalent_to_fp32_in_the_base_case_recomputed_from_the_stored_
 @needs_bf16
 def test_retraining_bf16_seed_0_gives_the_stored_bf16_run(tmp_path):
     """The bf16 golden replay: the stored bf16 base runs are what this code makes (about 60 s).
-    bf16 sums are only reproducible on the same kernels: run on a CPU of the stored runs' kind
-    (AMX-BF16, torch 2.13.0)."""
+    bf16 sums are only reproducible on the same kernels: on a CPU of the stored runs' kind
+    (AMX-BF16, torch 2.13.0) the stored run, elsewhere this CPU's recorded replay
+    (``shipcolav.study.golden``)."""
+    from shipcolav.study import golden
+
     stored_dir = paths.PAPER_DATA / "bf16_base" / "runs" / "base" / "baseline" / "layers=0" / \
         "seed=0"
     stored = json.loads((stored_dir / results.CONFIG_FILE).read_text(encoding="utf-8"))
     cfg = DQNConfig.from_dict(stored["config"])
     assert cfg.precision == "bf16" and config_hash(cfg) == stored["config_hash"]
+    assert stored_dir == golden.REPLAYS["bf16"]
     run = dqn.train(cfg, tmp_path, progress=False)
+    own = golden.recorded("bf16")
+    if own is not None:  # this CPU's bf16 kernels: its own recorded replay
+        assert golden.digests(run) == own, f"the bf16 replay drifted here ({golden.identity()})"
+        return
     assert (run / results.CURVE_FILE).read_bytes() == (stored_dir / results.CURVE_FILE).read_bytes()
     # model.pt is not committed (.gitignore); result.json keeps its digest
     stored_result = json.loads((stored_dir / results.RESULT_FILE).read_text(encoding="utf-8"))

@@ -3,7 +3,8 @@
 This is the test that catches any behavioural drift of the environment, the reward, the renderer,
 the network or the learner: the committed ``data/base/curve.csv`` (every episode's reward,
 decisions, outcome and COLREG terms) and ``data/base/model.pt`` (the network every transfer run
-starts from) must come out of ``dqn.train`` identical, byte for byte. It must pass before and after
+starts from) must come out of ``dqn.train`` identical, byte for byte; on a CPU whose kernels sum
+otherwise, its own replay recorded by ``shipcolav.study.golden`` must. It must pass before and after
 any refactor; a change of behaviour is made on purpose, as a new reading
 (docs/decisions.md#readings).
 
@@ -21,8 +22,11 @@ from shipcolav import paths
 from shipcolav.agent import dqn
 from shipcolav.runs import results
 from shipcolav.runs.run_config import DQNConfig, config_hash
+from shipcolav.study import golden
 
 BASE = paths.PAPER_DATA / "base"
+ELSEWHERE = ("on a CPU whose kernels cannot repeat the committed run, record its own replay from "
+             "a commit that passed it elsewhere: python -m shipcolav.study.golden --record")
 
 
 @pytest.mark.data
@@ -37,13 +41,20 @@ def test_retraining_base_seed_0_gives_the_committed_curve_and_network(tmp_path) 
         "the code's configuration hash for the base run differs from the committed one: a "
         "constant or a setting changed")
     run = dqn.train(cfg, tmp_path, progress=False)
+    own = golden.recorded("fp32")
+    if own is not None:  # this CPU's kernels sum otherwise: its own recorded replay
+        assert golden.digests(run) == own, (
+            f"the fp32 replay drifted from this CPU's recorded one ({golden.FILE.name}, "
+            f"{golden.identity()})")
+        return
 
     new_curve = (run / results.CURVE_FILE).read_bytes().splitlines()
     old_curve = (BASE / results.CURVE_FILE).read_bytes().splitlines()
     first = next((i for i, (a, b) in enumerate(zip(new_curve, old_curve, strict=False)) if a != b),
                  None)
     assert first is None and len(new_curve) == len(old_curve), (
-        f"curve.csv drifted; first differing line {first}:\n  committed {old_curve[first]!r}\n"
+        f"curve.csv drifted ({ELSEWHERE}); first differing line {first}:\n"
+        f"  committed {old_curve[first]!r}\n"
         f"  retrained {new_curve[first]!r}" if first is not None else
         f"curve.csv has {len(new_curve)} lines, the committed one {len(old_curve)}")
 

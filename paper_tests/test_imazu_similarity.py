@@ -499,14 +499,18 @@ def test_situations_on_two_cpus_get_the_registered_one_cpu_sensitivity(written, 
     root, base = _copy(written, tmp_path)
     _made_on(root, FILE_CASES, XEON)
     one = imazu_similarity.analyse(root, base, reps=30, grid=GRID)
-    assert set(one.cpus.values()) == {("Xeon (AMX-BF16)",)} and one.cpu_sensitivity is None
+    from shipcolav.analysis import imazu_cpu_check
+
+    assert set(one.cpus.values()) == {("Xeon (AMX-BF16)",)}
+    assert imazu_cpu_check.one_cpu_sensitivity(one) is None
     _made_on(root, FILE_CASES[3:], EPYC)
     two = imazu_similarity.analyse(root, base, reps=30, grid=GRID)
-    assert two.first_cpu == "Xeon (AMX-BF16)"
+    assert imazu_cpu_check.first_cpu(two) == "Xeon (AMX-BF16)"
     assert two.cpus["imazu-04"] == ("EPYC (AVX512-BF16)",)
-    assert tuple(two.cpu_sensitivity.situations) == FILE_CASES[:3]
+    sensitivity = imazu_cpu_check.one_cpu_sensitivity(two)
+    assert tuple(sensitivity.situations) == FILE_CASES[:3]
     alone = imazu_bootstrap.run([s for s in two.situations if s.case in FILE_CASES[:3]], 30, 0)
-    assert two.cpu_sensitivity.measures["cka"].a == alone.measures["cka"].a
+    assert sensitivity.measures["cka"].a == alone.measures["cka"].a
     assert two.primary.measures["cka"].a == one.primary.measures["cka"].a  # all 5 still in
     text = script.section(two)
     assert ("EPYC (AVX512-BF16): imazu-04, imazu-05 (2 situations)" in text

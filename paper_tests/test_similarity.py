@@ -228,8 +228,10 @@ def test_the_stored_probe_set_and_untrained_cka_recompute():
     for layer in similarity_measures.MEASURE_LAYERS:
         for a, b in ((similarity_measures.BASE_ID, similarity_measures.init_id(0)),
                      (similarity_measures.init_id(0), similarity_measures.init_id(1))):
+            # fp32 sums: another CPU's kernels sum in another order and move the 7th digit
+            # (4.5e-7 relative on an AMD EPYC of family 26); a change of code moves far more
             assert cka.cka_from_grams(grams[a][layer], grams[b][layer]) == pytest.approx(
-                m.cases[case].pair(layer, a, b), abs=1e-8)
+                m.cases[case].pair(layer, a, b), rel=1e-5, abs=1e-8)
 
 
 # --- The report sections, recomputed --------------------------------------------------------------

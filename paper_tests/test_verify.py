@@ -17,7 +17,7 @@ import subprocess
 import pytest
 
 from shipcolav import cli, paths
-from shipcolav.runs import atomic, identity, repath, results, stored_paths
+from shipcolav.runs import atomic, identity, provenance, repath, results, stored_paths
 from shipcolav.study import grid, grid_plan, verify
 
 DATA = paths.PAPER_DATA
@@ -241,6 +241,11 @@ def test_a_bf16_run_on_a_cpu_without_bf16_kernels_cannot_repeat(stored, tmp_path
     assert "AVX512-BF16" in verify.repeat_obstacle(recorded, set())
     older = {**record, "versions": {**record["versions"], "torch": "0.1"}}
     assert verify.repeat_obstacle(older, {"amx_bf16"}).startswith("trained with torch 0.1")
+    fp32 = {**record, "config": {**record["config"], "precision": "fp32"}}
+    assert verify.repeat_obstacle(fp32, set()) is None
+    assert "fp32 kernels sum otherwise" in verify.repeat_obstacle(fp32, set(), fp32_repeats=False)
+    here = {**fp32, "cpu": provenance.cpu_info()}
+    assert verify.repeat_obstacle(here, set(), fp32_repeats=False) is None
 
 
 def test_a_fresh_grid_compared_against_the_stored_one(stored, tmp_path, capsys) -> None:

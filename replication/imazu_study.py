@@ -104,7 +104,7 @@ def verdict_sentence(a: imazu.Analysis) -> str:
             f"case ({MEASURE_NAMES[imazu.PRIMARY]}), is **{r.a.verdict}** (mean Spearman rho "
             f"{fmt_est(r.a)}), and (b), that this dependence is stronger than for the shallow "
             f"control, is **{r.b.verdict}** (difference {fmt_est(r.b)}); REPORT.md, \"The Imazu "
-            "similarity study\"." + ("" if a.cpu_sensitivity is None else
+            "similarity study\"." + ("" if not imazu_cpu_check.several_cpus(a) else
                                      " Its runs were made on two CPUs, which REPORT compares "
                                      "([docs/imazu_study_cpu.md](docs/imazu_study_cpu.md))."))
 
@@ -218,14 +218,15 @@ def cpu_section(a: imazu.Analysis, check: imazu_cpu_check.Check | None) -> list[
            "A bf16 run repeats bit for bit only on its CPU's kernels (`config.json`'s `cpu`). "
            "The situations' runs were made on: "
            + "; ".join(f"{cpu}: {_runs(cases)}" for cpu, cases in made.items()) + "."]
-    if a.cpu_sensitivity is None and check is None:
+    sensitivity = imazu_cpu_check.one_cpu_sensitivity(a)
+    if sensitivity is None and check is None:
         return out
     out += ["", "Registered in [docs/imazu_study_cpu.md](docs/imazu_study_cpu.md) before those "
             "runs; reported beside the verdicts, not a verdict."]
-    if a.cpu_sensitivity is not None:
-        alone = a.cpu_sensitivity.situations
-        out += ["", f"On the {len(alone)} situations made on {a.first_cpu} alone:", "",
-                *hypotheses(a.cpu_sensitivity, verdicts=False)]
+    if sensitivity is not None:
+        alone = sensitivity.situations
+        out += ["", f"On the {len(alone)} situations made on {imazu_cpu_check.first_cpu(a)} "
+                "alone:", "", *hypotheses(sensitivity, verdicts=False)]
     if check is None:
         return out
     out += ["", f"**The check: {imazu_cpu_check.CASE} retrained on {', '.join(check.check_cpus)}** "
@@ -319,6 +320,7 @@ def figure(a: imazu.Analysis, paper: Sequence[imazu.PaperPoint], figures: Path) 
     (circles, Welch 95 % CI; diamonds those whose runs were made on a second CPU) and the paper's
     four cases (squares, in no statistic)."""
     rows, cols = imazu.MEASURES, imazu.TRANSFER_LINES
+    several, first = imazu_cpu_check.several_cpus(a), imazu_cpu_check.first_cpu(a)
     fig, axes = plt.subplots(len(rows), len(cols), figsize=(plotting.WIDTH_DOUBLE, 5.4),
                              sharey=True, squeeze=False)
     for i, measure in enumerate(rows):
@@ -331,7 +333,7 @@ def figure(a: imazu.Analysis, paper: Sequence[imazu.PaperPoint], figures: Path) 
                 x = s.similarity(measure, line, np.arange(s.base_auc.size))
                 if g is None or not math.isfinite(x):
                     continue
-                other = a.cpu_sensitivity is not None and a.cpus.get(s.case) != (a.first_cpu,)
+                other = several and a.cpus.get(s.case) != (first,)
                 ax.errorbar(x, g.estimate, yerr=[[g.estimate - g.low], [g.high - g.estimate]],
                             fmt="D" if other else "o", ms=2.5, color="#0072B2" if other else "k",
                             lw=0.5, label="Imazu situation" + (

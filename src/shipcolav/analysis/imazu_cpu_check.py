@@ -16,13 +16,14 @@ import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from shipcolav.analysis import imazu_similarity as imazu
 from shipcolav.analysis import load, study_statistics
 from shipcolav.analysis.estimates import Estimate
-from shipcolav.runs import provenance, results
+from shipcolav.runs import results
 
 CASE = "imazu-01"
 """Registered: the situation retrained on the second CPU (the study's first)."""
@@ -81,14 +82,29 @@ class Check:
                 for line, c in by.items() if line != imazu.BASELINE}
 
 
+def first_cpu(a: imazu.Analysis) -> str | None:
+    """The CPU that made the first situation's runs (``Analysis.cpus``, in situation order)."""
+    return next(iter(a.cpus.values()), (None,))[0]
+
+
+def several_cpus(a: imazu.Analysis) -> bool:
+    """Whether some situation's runs were made on another CPU than ``first_cpu``."""
+    return bool(set(a.cpus.values()) - {(first_cpu(a),)})
+
+
+def one_cpu_sensitivity(a: imazu.Analysis) -> Any:
+    """Registered (docs/imazu_study_cpu.md), no verdict: (a) and (b) by the registered bootstrap
+    on the situations made on ``first_cpu`` alone (``imazu_bootstrap.Result``); None on one CPU."""
+    from shipcolav.analysis import imazu_bootstrap
+
+    if not several_cpus(a):
+        return None
+    alone = [s for s in a.situations if a.cpus.get(s.case) == (first_cpu(a),)]
+    return imazu_bootstrap.run(alone, a.primary.reps, a.primary.seed)
+
+
 def _by_seed(runs: tuple[results.Run, ...]) -> dict[int, results.Run]:
     return {int(run.config["seed"]): run for run in runs}
-
-
-def _cpus(loaded: load.Study) -> tuple[str, ...]:
-    return tuple(sorted({provenance.cpu_label(run.provenance.get("cpu"))
-                         for key in loaded.lines if key[0] == CASE
-                         for run in loaded.runs.get(key, ())}))
 
 
 def _similarities(study_root: Path, check_root: Path, study: load.Study, check: load.Study
@@ -136,6 +152,6 @@ def compare(study_root: str | os.PathLike = imazu.ROOT, check_root: str | os.Pat
                 same_curve=sum(all(np.array_equal(mine[s].curve[k], theirs[s].curve[k])
                                    for k in mine[s].curve) for s in seeds)))
     sims = _similarities(study_root, check_root, study, check) if lines else {}
-    return Check(n_runs, len(imazu.LINES) * len(grid.seeds), _cpus(study), _cpus(check),
-                 tuple(lines), sims)
+    return Check(n_runs, len(imazu.LINES) * len(grid.seeds), study.cpus().get(CASE, ()),
+                 check.cpus().get(CASE, ()), tuple(lines), sims)
 

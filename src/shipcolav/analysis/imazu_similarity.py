@@ -36,7 +36,7 @@ from shipcolav.analysis.similarity_measures import (
     read_measures_json,
 )
 from shipcolav.design.architecture import BASELINE_LEVEL
-from shipcolav.runs import provenance, results
+from shipcolav.runs import results
 from shipcolav.sim import imazu
 
 SITUATIONS: tuple[str, ...] = tuple(imazu.CASES)
@@ -300,12 +300,7 @@ class Analysis:
     by_descriptor: Mapping[str, Mapping[tuple[str, str], float]]
     """Descriptor value ("1 ship", ..., "rule break: yes") -> line -> mean gain."""
     cpus: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
-    """Situation -> the CPUs its runs record (``situation_cpus``; docs/imazu_study_cpu.md)."""
-    first_cpu: str | None = None
-    """The CPU that made the first situation's runs (the study's first CPU)."""
-    cpu_sensitivity: Any = None
-    """The registered analysis on the situations made wholly on ``first_cpu`` (no verdict);
-    None while every situation's runs were made on one CPU."""
+    """Situation -> the CPUs its runs record (``load.Study.cpus``; ``imazu_cpu_check``)."""
 
     @property
     def complete(self) -> bool:
@@ -335,10 +330,6 @@ def analyse(root: str | os.PathLike = ROOT, base_config: str | os.PathLike = BAS
     sits = situations(measures, loaded)
     gains = {(g.case, g.method, g.level): g for g in robustness.gains(loaded)}
     escaped = [s for s in sits if s.measures.descriptors.escape]
-    cpus = situation_cpus(loaded)
-    first = next(iter(cpus.values()), (None,))[0]
-    one_cpu = [s for s in sits if cpus.get(s.case) == (first,)]
-    several = len({c for made in cpus.values() for c in made}) > 1
     return Analysis(
         n_runs=loaded.n_runs, n_expected=len(SITUATIONS) * len(LINES) * len(grid.seeds),
         situations=tuple(sits), gains=gains,
@@ -346,19 +337,7 @@ def analyse(root: str | os.PathLike = ROOT, base_config: str | os.PathLike = BAS
         sensitivity=imazu_bootstrap.run(escaped, reps, seed),
         undefined=tuple(s.case for s in sits if not s.measures.normalisable),
         missing=tuple(missing_runs(loaded) + missing_networks(measures, loaded)),
-        by_descriptor=descriptor_gains(sits, gains), cpus=cpus, first_cpu=first,
-        cpu_sensitivity=imazu_bootstrap.run(one_cpu, reps, seed) if several else None)
-
-
-def situation_cpus(loaded: load.Study) -> dict[str, tuple[str, ...]]:
-    """Situation -> the CPUs its loaded runs record (``provenance.cpu_label``), sorted; in
-    ``SITUATIONS`` order. A bf16 run repeats bit for bit only on its CPU's kernels, so the report
-    says which situations were made where (docs/imazu_study_cpu.md)."""
-    made: dict[str, set[str]] = {}
-    for (case, *_), runs in loaded.runs.items():
-        made.setdefault(case, set()).update(
-            provenance.cpu_label(run.provenance.get("cpu")) for run in runs)
-    return {case: tuple(sorted(made[case])) for case in SITUATIONS if case in made}
+        by_descriptor=descriptor_gains(sits, gains), cpus=loaded.cpus())
 
 
 def descriptor_gains(sits: Sequence[Situation],

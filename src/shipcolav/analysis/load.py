@@ -43,6 +43,7 @@ import numpy as np
 from shipcolav import paths
 from shipcolav.design.architecture import CONFIGURATIONS
 from shipcolav.runs import identity
+from shipcolav.runs.provenance import cpu_label
 from shipcolav.runs.results import (
     CONFIG_FILE,
     GRID_FILE,
@@ -98,6 +99,15 @@ class Study:
     omitted: tuple[str, ...] = ()
     """Target cases the study's reading leaves out (``readings.Reading.omitted``): neither run
     nor reused, so the claims reading them are "not run" rather than pending."""
+
+    def cpus(self) -> dict[str, tuple[str, ...]]:
+        """Case -> the CPUs its loaded runs record (``provenance.cpu_label``), both sorted: a
+        bf16 run repeats bit for bit only on its CPU's kernels."""
+        made: dict[str, set[str]] = {}
+        for (case, *_), runs in self.runs.items():
+            made.setdefault(case, set()).update(cpu_label(run.provenance.get("cpu"))
+                                                for run in runs)
+        return {case: tuple(sorted(made[case])) for case in sorted(made)}
 
     def rewards(self, case: str, method: str, level: str) -> np.ndarray:
         """Rewards of one configuration, shape ``(n_seeds, n_episodes)``.

@@ -84,6 +84,28 @@ def cpu_label(cpu: Mapping[str, Any] | None) -> str:
             f"({BF16_INSTRUCTIONS[kernels] if kernels else 'no bf16 kernels'})")
 
 
+def cpu_identity(cpuinfo: str | os.PathLike = "/proc/cpuinfo") -> dict[str, Any]:
+    """This machine's CPU as precisely as /proc/cpuinfo names it (vendor, family, model,
+    stepping, model name; None where unknown): ``cpu_info``'s model name and flags do not tell
+    two generations of one vendor's CPUs apart, and their kernels may sum otherwise
+    (``shipcolav.study.golden``)."""
+    keys = {"vendor_id": "vendor", "cpu family": "family", "model": "model",
+            "stepping": "stepping", "model name": "model_name"}
+    out: dict[str, Any] = dict.fromkeys(keys.values())
+    try:
+        text = Path(cpuinfo).read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        text = ""
+    for line in text.splitlines():
+        key, _, value = line.partition(":")
+        name = keys.get(key.strip())
+        if name is not None and out[name] is None:
+            out[name] = value.strip()
+        elif not key.strip():
+            break  # the first processor's block ends
+    return out
+
+
 def cpu_info(cpuinfo: str | os.PathLike = "/proc/cpuinfo") -> dict[str, Any]:
     """This machine's CPU as config.json records it: ``model`` (the model name; None where
     unknown) and ``flags``, those of ``CPU_FLAGS`` it has (empty where /proc/cpuinfo is not

@@ -20,8 +20,10 @@ What cannot repeat bit for bit on this machine is named with the reason and is n
   run was made on the project's Intel Xeon with AMX-BF16 (docs/decisions.md#the-machines: the
   bf16 readings came after the move from the AMD EPYC), so such a run needs AMX-BF16 here: oneDNN's
   AVX512-BF16 kernels sum in another order and round otherwise. A run that records its CPU needs
-  the bf16 instructions that CPU had (AMX-BF16, else AVX512-BF16). fp32 runs are retrained on any
-  CPU, and a difference there is reported as one;
+  the bf16 instructions that CPU had (AMX-BF16, else AVX512-BF16);
+* an fp32 run made on another CPU, where this CPU's fp32 kernels do not repeat the committed runs
+  either: where it has its own golden replay (``shipcolav.study.golden``; an AMD EPYC of family
+  26). Elsewhere fp32 runs are retrained on any CPU, and a difference is reported as one;
 * a transfer run whose base checkpoint is not here. The checkpoint is named relative to the
   run's results root (``stored_paths.relative_path``) with its sha256
   (``results.CHECKPOINT_SHA256``); a base run committed without its model.pt (the ``per-seed``
@@ -47,7 +49,7 @@ from shipcolav import paths
 from shipcolav.design import readings
 from shipcolav.design.options import non_negative_int, option, positive_int, switch
 from shipcolav.runs import provenance, results, stored_paths
-from shipcolav.study import imazu_study
+from shipcolav.study import golden, imazu_study
 
 SAME, DIFFERS, CANNOT = "same", "differs", "cannot repeat here"
 LIBRARIES = ("torch", "numpy", "gymnasium", "pygame")
@@ -130,8 +132,11 @@ def compare(stored: Path, new: Path, label: str) -> Outcome:
     return Outcome(label, SAME, "curve.csv; no greedy.json is stored")
 
 
-def repeat_obstacle(record: dict[str, Any], flags: set[str]) -> str | None:
-    """Why the run of config.json ``record`` cannot repeat bit for bit here; None if it can."""
+def repeat_obstacle(record: dict[str, Any], flags: set[str], fp32_repeats: bool = True
+                    ) -> str | None:
+    """Why the run of config.json ``record`` cannot repeat bit for bit here; None if it can.
+    ``fp32_repeats`` False: this CPU's fp32 kernels do not repeat the committed runs (it has its
+    own golden replay, ``golden.recorded``), so an fp32 run made on another CPU cannot either."""
     from importlib import metadata
 
     for lib in LIBRARIES:
@@ -142,9 +147,13 @@ def repeat_obstacle(record: dict[str, Any], flags: set[str]) -> str | None:
             here = None
         if made is not None and made != here:
             return f"trained with {lib} {made}, this is {lib} {here}"
-    if record["config"].get("precision", "fp32") != "bf16":
-        return None
     cpu = record.get("cpu")
+    if record["config"].get("precision", "fp32") != "bf16":
+        if fp32_repeats or cpu == provenance.cpu_info():
+            return None
+        return (f"fp32 run made on {provenance.cpu_label(cpu)}; this CPU's fp32 kernels sum "
+                "otherwise than the committed runs' (its own golden replay is in "
+                f"{golden.FILE.name})")
     if cpu is None:
         needed, source = ASSUMED_BF16_FLAG, "made on the project's AMX-BF16 Xeon (not recorded)"
     else:
@@ -164,6 +173,7 @@ class Retrainer:
     def __init__(self, work: Path, flags: set[str]) -> None:
         self.work = work
         self.flags = flags
+        self.fp32_repeats = golden.recorded("fp32") is None
         self._bases: dict[Path, Path] = {}
 
     def checkpoint(self, stored: Path, record: dict[str, Any]) -> str:
@@ -193,7 +203,7 @@ class Retrainer:
         from shipcolav.study import grid
 
         record = json.loads((stored / results.CONFIG_FILE).read_text(encoding="utf-8"))
-        obstacle = repeat_obstacle(record, self.flags)
+        obstacle = repeat_obstacle(record, self.flags, self.fp32_repeats)
         if obstacle is not None:
             raise CannotRepeat(obstacle)
         config = dict(record["config"])

@@ -1,0 +1,132 @@
+"""The golden replays on every CPU: base seed 0 retrained bit for bit, in fp32 and in bf16.
+
+The golden replays (``paper_tests/test_golden.py``, ``test_bf16.py``) retrain a committed base
+run, ``REPLAYS``: ``fp32`` the reference's (``data/base``), ``bf16`` the bf16 reading's base run.
+A run repeats bit for bit only where torch's kernels sum and round as they did when it was made.
+The committed fp32 run repeats on the project's first AMD EPYC and on the Intel Xeon with
+AMX-BF16; the bf16 run, made on that Xeon, needs its AMX-BF16 kernels. On an AMD EPYC of family
+26 the fp32 kernels sum otherwise too (the retrained curve leaves the committed one at episode 69),
+and the model name and flags that runs record (``provenance.cpu_info``) do not tell that CPU from
+the first EPYC.
+
+So a CPU whose kernels cannot repeat a committed run gets its own replay, ``FILE``: the digests of
+curve.csv and model.pt that the code made there, keyed by ``provenance.cpu_identity`` (vendor,
+family, model, stepping) and the torch version. It is recorded (``record``) only from a commit
+whose training code has passed the committed replays on a CPU they repeat on, and the entry names
+that commit, so it pins the same behaviour. A replay then compares a retraining with this CPU's
+recorded digests where it has them, else with the committed run: drift is caught on every CPU
+that has either, and a CPU with neither fails, naming itself.
+
+    python -m shipcolav.study.golden --record   # retrain both here and record this CPU's replays
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from shipcolav import paths
+from shipcolav.runs import atomic, provenance, results
+
+REPLAYS = {
+    "fp32": paths.PAPER_DATA / "base",
+    "bf16": paths.PAPER_DATA / "bf16_base" / "runs" / "base" / "baseline" / "layers=0" / "seed=0",
+}
+"""Replay name -> the committed run it retrains."""
+FILE = paths.PAPER_DATA / "golden_replays.json"
+
+
+def identity() -> dict[str, Any]:
+    """What a recorded replay is keyed by: this CPU (``provenance.cpu_identity``) and torch."""
+    import torch
+
+    cpu = provenance.cpu_identity()
+    return {"cpu": {k: cpu[k] for k in ("vendor", "family", "model", "stepping")},
+            "torch": torch.__version__}
+
+
+def digests(run: Path) -> dict[str, str]:
+    """The sha256 of a run's curve.csv and model.pt."""
+    return {"curve_sha256": results.file_sha256(run / results.CURVE_FILE),
+            "model_sha256": results.file_sha256(run / results.MODEL_FILE)}
+
+
+def committed(name: str) -> dict[str, str]:
+    """The committed run's digests (its model.pt's from result.json where it is not committed)."""
+    run = REPLAYS[name]
+    if (run / results.MODEL_FILE).is_file():
+        return digests(run)
+    stored = json.loads((run / results.RESULT_FILE).read_text(encoding="utf-8"))
+    return {"curve_sha256": results.file_sha256(run / results.CURVE_FILE),
+            "model_sha256": stored["model_sha256"]}
+
+
+def _entries(path: Path = FILE) -> list[dict[str, Any]]:
+    if not path.is_file():
+        return []
+    return json.loads(path.read_text(encoding="utf-8"))["replays"]
+
+
+def recorded(name: str, path: Path = FILE) -> dict[str, str] | None:
+    """This CPU's recorded digests of replay ``name``, or None where it has none."""
+    key = identity()
+    for entry in _entries(path):
+        if entry["name"] == name and entry["identity"] == key:
+            return entry["digests"]
+    return None
+
+
+def retrain(name: str, out: Path) -> Path:
+    """Retrain the committed run of replay ``name`` into ``out``; returns the new run's folder."""
+    from shipcolav.agent import dqn
+    from shipcolav.runs.run_config import DQNConfig, config_hash
+
+    stored = json.loads((REPLAYS[name] / results.CONFIG_FILE).read_text(encoding="utf-8"))
+    cfg = DQNConfig.from_dict(stored["config"])
+    if config_hash(cfg) != stored["config_hash"]:
+        raise ValueError(f"the code's configuration hash for the {name} replay differs from the "
+                         "committed one: a constant or a setting changed")
+    return dqn.train(cfg, out, progress=False)
+
+
+def record(names: tuple[str, ...], commit: str, path: Path = FILE) -> dict[str, str]:
+    """Retrain each replay here and record this CPU's digests where they differ from the
+    committed run's (replacing an earlier entry of this CPU); returns name -> what was done."""
+    done, entries, key = {}, _entries(path), identity()
+    for name in names:
+        with tempfile.TemporaryDirectory() as work:
+            made = digests(retrain(name, Path(work)))
+        entries = [e for e in entries if not (e["name"] == name and e["identity"] == key)]
+        if made == committed(name):
+            done[name] = "repeats the committed run here: nothing recorded"
+            continue
+        entries.append({"name": name, "identity": key, "digests": made, "commit": commit,
+                        "cpu_label": provenance.cpu_label(provenance.cpu_info())})
+        done[name] = f"recorded this CPU's replay ({made['curve_sha256'][:12]})"
+    atomic.write_json(path, {"about": "shipcolav.study.golden: the golden replays of CPUs whose "
+                             "kernels cannot repeat the committed runs", "replays": entries})
+    return done
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--record", action="store_true", required=True,
+                        help="retrain both replays here and record this CPU's digests")
+    parser.add_argument("--only", choices=sorted(REPLAYS), help="one replay only")
+    args = parser.parse_args(argv)
+    commit, dirty = provenance.git_commit()
+    if commit is None or dirty:
+        print(f"error: record from a clean checkout of a commit (commit {commit}, dirty {dirty})",
+              file=sys.stderr)
+        return 2
+    for name, outcome in record((args.only,) if args.only else tuple(REPLAYS), commit).items():
+        print(f"{name}: {outcome}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
