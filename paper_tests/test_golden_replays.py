@@ -28,13 +28,15 @@ cpu family\t: 6
 """
 
 
-def test_the_cpu_identity_is_the_first_processor_s(tmp_path):
+def test_the_cpu_identity_and_info_are_the_first_processor_s(tmp_path):
     path = tmp_path / "cpuinfo"
     path.write_text(CPUINFO, encoding="utf-8")
     assert provenance.cpu_identity(path) == {
         "vendor": "AuthenticAMD", "family": "26", "model": "2", "stepping": "1",
         "model_name": "AMD EPYC"}
     assert set(provenance.cpu_identity(tmp_path / "none").values()) == {None}
+    assert provenance.cpu_info(path) == {"model": "AMD EPYC",
+                                         "flags": ["avx2", "avx512f", "avx512_bf16"]}
 
 
 def _planted(monkeypatch, tmp_path, *, same_as_committed: bool) -> Path:

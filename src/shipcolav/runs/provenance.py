@@ -84,42 +84,37 @@ def cpu_label(cpu: Mapping[str, Any] | None) -> str:
             f"({BF16_INSTRUCTIONS[kernels] if kernels else 'no bf16 kernels'})")
 
 
+def _first_processor(cpuinfo: str | os.PathLike) -> dict[str, str]:
+    """The fields of the first processor's block of /proc/cpuinfo (empty where unreadable)."""
+    try:
+        text = Path(cpuinfo).read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return {}
+    fields: dict[str, str] = {}
+    for line in text.splitlines():
+        key, _, value = line.partition(":")
+        if not key.strip():
+            break  # the first processor's block ends
+        fields.setdefault(key.strip(), value.strip())
+    return fields
+
+
 def cpu_identity(cpuinfo: str | os.PathLike = "/proc/cpuinfo") -> dict[str, Any]:
     """This machine's CPU as precisely as /proc/cpuinfo names it (vendor, family, model,
     stepping, model name; None where unknown): ``cpu_info``'s model name and flags do not tell
     two generations of one vendor's CPUs apart, and their kernels may sum otherwise
     (``shipcolav.study.golden``)."""
-    keys = {"vendor_id": "vendor", "cpu family": "family", "model": "model",
-            "stepping": "stepping", "model name": "model_name"}
-    out: dict[str, Any] = dict.fromkeys(keys.values())
-    try:
-        text = Path(cpuinfo).read_text(encoding="utf-8", errors="replace")
-    except OSError:
-        text = ""
-    for line in text.splitlines():
-        key, _, value = line.partition(":")
-        name = keys.get(key.strip())
-        if name is not None and out[name] is None:
-            out[name] = value.strip()
-        elif not key.strip():
-            break  # the first processor's block ends
-    return out
+    fields = _first_processor(cpuinfo)
+    return {name: fields.get(key) for key, name in (
+        ("vendor_id", "vendor"), ("cpu family", "family"), ("model", "model"),
+        ("stepping", "stepping"), ("model name", "model_name"))}
 
 
 def cpu_info(cpuinfo: str | os.PathLike = "/proc/cpuinfo") -> dict[str, Any]:
     """This machine's CPU as config.json records it: ``model`` (the model name; None where
     unknown) and ``flags``, those of ``CPU_FLAGS`` it has (empty where /proc/cpuinfo is not
     readable)."""
-    model, flags = None, set()
-    try:
-        text = Path(cpuinfo).read_text(encoding="utf-8", errors="replace")
-    except OSError:
-        text = ""
-    for line in text.splitlines():
-        key, _, value = line.partition(":")
-        if key.strip() == "model name" and model is None:
-            model = value.strip()
-        elif key.strip() == "flags" and not flags:
-            flags = set(value.split())
-    return {"model": model or platform.processor() or None,
+    fields = _first_processor(cpuinfo)
+    flags = set(fields.get("flags", "").split())
+    return {"model": fields.get("model name") or platform.processor() or None,
             "flags": [flag for flag in CPU_FLAGS if flag in flags]}
