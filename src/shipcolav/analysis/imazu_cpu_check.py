@@ -133,17 +133,20 @@ def compare(study_root: str | os.PathLike = imazu.ROOT, check_root: str | os.Pat
         MeasuresError: a ``similarity.json`` that is there but unreadable.
     """
     study_root, check_root = Path(study_root), Path(check_root)
-    check = imazu.load_runs(check_root, base_config, grid)
+
+    def situation(root: Path) -> load.Study:  # CASE alone, as imazu.load_runs loads each
+        return load.load_study(root, cases=(CASE,), configurations=imazu.LINES, grid=grid,
+                               partial=True, base_config_path=base_config)
+
+    check = situation(check_root)
     if check.n_runs == 0:
         return None
-    study = imazu.load_runs(study_root, base_config, grid)
-    n_runs = sum(check.runs_present(CASE, *line) for line in imazu.LINES)
-    lines = []
-    if all((CASE, *line) in check.curves and (CASE, *line) in study.curves
-           for line in imazu.LINES):
+    study = situation(study_root)
+    n_runs = check.n_runs
+    lines, seeds = [], grid.seeds
+    if check.complete and study.complete:
         for line in imazu.LINES:
             mine, theirs = _by_seed(study.runs[(CASE, *line)]), _by_seed(check.runs[(CASE, *line)])
-            seeds = grid.seeds
             lines.append(LineCheck(
                 line, study_statistics.auc(study.rewards(CASE, *line)),
                 study_statistics.auc(check.rewards(CASE, *line)),
