@@ -1,6 +1,9 @@
 """Provenance: what a run's config.json records of the code and the machine that made it, the
 shipcolav version, the git commit (and whether the tree was dirty), the versions of Python and of
-the libraries that matter, and the CPU's model and instruction sets.
+the libraries that matter, the CPU's model and instruction sets (``cpu``), and, since runs are
+compared across CPUs, its kind (``machine``: vendor, family, model, stepping and the instruction
+sets torch's kernels effectively run on, after ``ONEDNN_MAX_CPU_ISA`` and
+``ATEN_CPU_CAPABILITY``).
 """
 
 from __future__ import annotations
@@ -54,6 +57,7 @@ def environment_info() -> dict[str, Any]:
         "git_dirty": dirty,
         "versions": versions,
         "cpu": cpu_info(),
+        "machine": machine_kind(),
     }
 
 
@@ -118,3 +122,50 @@ def cpu_info(cpuinfo: str | os.PathLike = "/proc/cpuinfo") -> dict[str, Any]:
     flags = set(fields.get("flags", "").split())
     return {"model": fields.get("model name") or platform.processor() or None,
             "flags": [flag for flag in CPU_FLAGS if flag in flags]}
+
+
+ONEDNN_ISAS = ("SSE41", "AVX", "AVX2", "AVX2_VNNI", "AVX2_VNNI_2", "AVX512_CORE",
+               "AVX512_CORE_VNNI", "AVX512_CORE_BF16", "AVX10_1_512", "AVX512_CORE_FP16",
+               "AVX10_1_512_AMX", "AVX512_CORE_AMX", "AVX10_1_512_AMX_FP16",
+               "AVX512_CORE_AMX_FP16")
+"""oneDNN's instruction-set names, lowest first, as ``ONEDNN_MAX_CPU_ISA`` takes them."""
+
+_ONEDNN_BY_FLAGS = (  # the highest of ONEDNN_ISAS a CPU's flags allow, first match wins
+    ("AVX512_CORE_AMX", ("amx_tile", "amx_bf16", "avx512_bf16")),
+    ("AVX512_CORE_BF16", ("avx512_bf16",)),
+    ("AVX512_CORE", ("avx512f",)),
+    ("AVX2", ("avx2",)),
+)
+
+
+def effective_isa(cpu: Mapping[str, Any] | None = None,
+                  environ: Mapping[str, str] | None = None) -> dict[str, str]:
+    """The instruction sets torch's kernels run on here, after the emulation variables: oneDNN's
+    (the CPU's best, capped by ``ONEDNN_MAX_CPU_ISA``) and ATen's (``ATEN_CPU_CAPABILITY``, as
+    torch reports it). Two machines repeat each other's runs bit for bit only where both agree
+    (and the CPU is of one kind: ``cpu_identity``), so an emulated CPU is a kind of its own.
+    ``cpu``: ``cpu_info``'s record (default: this machine's)."""
+    environ = os.environ if environ is None else environ
+    flags = set((cpu_info() if cpu is None else cpu).get("flags", ()))
+    best = next((isa for isa, need in _ONEDNN_BY_FLAGS if flags.issuperset(need)), "SSE41")
+    cap = environ.get("ONEDNN_MAX_CPU_ISA", "").strip().upper()
+    onednn = best
+    if cap in ONEDNN_ISAS and ONEDNN_ISAS.index(cap) < ONEDNN_ISAS.index(best):
+        onednn = cap
+    return {"onednn": onednn, "aten": _aten_capability(environ)}
+
+
+def _aten_capability(environ: Mapping[str, str]) -> str:
+    try:
+        import torch
+    except ImportError:  # pragma: no cover - torch is a dependency
+        return environ.get("ATEN_CPU_CAPABILITY", "unknown").upper()
+    return str(torch.backends.cpu.get_cpu_capability())
+
+
+def machine_kind() -> dict[str, Any]:
+    """What a CPU kind is for bit-for-bit repetition: ``cpu_identity``'s vendor, family, model
+    and stepping and the ``effective_isa``."""
+    cpu = cpu_identity()
+    return {"cpu": {k: cpu[k] for k in ("vendor", "family", "model", "stepping")},
+            "isa": effective_isa()}
