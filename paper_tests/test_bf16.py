@@ -286,15 +286,16 @@ def test_retraining_bf16_seed_0_gives_the_stored_bf16_run(tmp_path):
     cfg = DQNConfig.from_dict(stored["config"])
     assert cfg.precision == "bf16" and config_hash(cfg) == stored["config_hash"]
     assert stored_dir == golden.REPLAYS["bf16"]
+    expected = golden.expected("bf16")
+    if expected is None:  # a CPU kind known to no bf16 replay: one line
+        pytest.skip(golden.unknown("bf16"))
     run = dqn.train(cfg, tmp_path, progress=False)
-    own = golden.recorded("bf16")
-    if own is not None:  # this CPU's bf16 kernels: its own recorded replay
-        assert golden.digests(run) == own, f"the bf16 replay drifted here ({golden.identity()})"
+    if expected != golden.committed("bf16"):  # this CPU's bf16 kernels: its own recorded replay
+        assert golden.digests(run) == expected, f"the bf16 replay drifted here ({golden.describe()})"
         return
     assert (run / results.CURVE_FILE).read_bytes() == (stored_dir / results.CURVE_FILE).read_bytes()
     # model.pt is not committed (.gitignore); result.json keeps its digest
-    stored_result = json.loads((stored_dir / results.RESULT_FILE).read_text(encoding="utf-8"))
-    assert results.file_sha256(run / results.MODEL_FILE) == stored_result["model_sha256"]
+    assert golden.digests(run)["model_sha256"] == expected["model_sha256"]
 
 
 def test_a_reading_in_bf16_is_refused_in_one_line_too(no_bf16_cpu, tmp_path, capsys):

@@ -141,6 +141,32 @@ def test_a_training_run_explores_at_its_epsilon(tmp_path, monkeypatch) -> None:
     assert low <= decisions - len(calls) <= high, (decisions, len(calls))
 
 
+# --- Truncation ---------------------------------------------------------------------------------
+
+
+def test_a_time_limit_truncation_is_stored_as_not_terminal(tmp_path, monkeypatch) -> None:
+    """A timeout ends the episode but not the task: its transition goes into the replay memory as
+    not terminal, so its target bootstraps from s' (``train``'s ``replay.add``). The time limit
+    is cut to 40 s so that every episode times out, whatever the CPU's kernels make of a run."""
+    from shipcolav.agent.replay import ReplayBuffer
+    from shipcolav.sim import config as sim_config
+
+    monkeypatch.setattr(sim_config, "TIME_LIMIT", 40.0)
+    stored: list[bool] = []
+    real_add = ReplayBuffer.add
+
+    def spy(self, obs, action, reward, next_obs, terminated):
+        stored.append(bool(terminated))
+        return real_add(self, obs, action, reward, next_obs, terminated)
+
+    monkeypatch.setattr(ReplayBuffer, "add", spy)
+    cfg = DQNConfig(episodes=2, learning_starts=10_000)
+    run = dqn.train(cfg, tmp_path, progress=False)
+    rows = (run / results.CURVE_FILE).read_text(encoding="utf-8").splitlines()[1:]
+    assert [row.split(",")[4] for row in rows] == ["timeout", "timeout"]
+    assert stored and not any(stored), "a truncated transition was stored as terminal"
+
+
 # --- The target network -------------------------------------------------------------------------
 
 

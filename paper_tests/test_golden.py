@@ -4,7 +4,9 @@ This is the test that catches any behavioural drift of the environment, the rewa
 the network or the learner: the committed ``data/base/curve.csv`` (every episode's reward,
 decisions, outcome and COLREG terms) and ``data/base/model.pt`` (the network every transfer run
 starts from) must come out of ``dqn.train`` identical, byte for byte; on a CPU whose kernels sum
-otherwise, its own replay recorded by ``shipcolav.study.golden`` must. It must pass before and after
+otherwise, its own replay recorded by ``shipcolav.study.golden`` must. On a CPU kind known to no
+replay (an emulated CPU is a kind of its own) it skips in one line naming the kind, and the
+portable check (``test_portable.py``) guards the learner there. It must pass before and after
 any refactor; a change of behaviour is made on purpose, as a new reading
 (docs/decisions.md#readings).
 
@@ -40,12 +42,14 @@ def test_retraining_base_seed_0_gives_the_committed_curve_and_network(tmp_path) 
     assert config_hash(cfg) == stored["config_hash"], (
         "the code's configuration hash for the base run differs from the committed one: a "
         "constant or a setting changed")
+    expected = golden.expected("fp32")
+    if expected is None:  # a CPU kind known to no replay: one line, and test_portable guards
+        pytest.skip(golden.unknown("fp32"))
     run = dqn.train(cfg, tmp_path, progress=False)
-    own = golden.recorded("fp32")
-    if own is not None:  # this CPU's kernels sum otherwise: its own recorded replay
-        assert golden.digests(run) == own, (
-            f"the fp32 replay drifted from this CPU's recorded one ({golden.FILE.name}, "
-            f"{golden.identity()})")
+    if expected != golden.committed("fp32"):  # this CPU's kernels sum otherwise: its own replay
+        assert golden.digests(run) == expected, (
+            f"the fp32 replay drifted from this CPU kind's recorded one ({golden.FILE.name}, "
+            f"{golden.describe()})")
         return
 
     new_curve = (run / results.CURVE_FILE).read_bytes().splitlines()

@@ -89,3 +89,47 @@ def test_the_committed_digests_are_the_committed_files():
     assert golden.committed("fp32") == golden.digests(golden.REPLAYS["fp32"])
     stored = json.loads((golden.REPLAYS["bf16"] / results.RESULT_FILE).read_text(encoding="utf-8"))
     assert golden.committed("bf16")["model_sha256"] == stored["model_sha256"]
+
+
+def test_the_effective_instruction_set_is_the_cpu_s_best_capped_by_the_emulation():
+    zen5 = {"flags": ["avx2", "avx512f", "avx512_bf16"]}
+    xeon = {"flags": ["avx2", "avx512f", "avx512_bf16", "amx_tile", "amx_bf16"]}
+    assert provenance.effective_isa(zen5, {})["onednn"] == "AVX512_CORE_BF16"
+    assert provenance.effective_isa(xeon, {})["onednn"] == "AVX512_CORE_AMX"
+    assert provenance.effective_isa({"flags": ["avx2"]}, {})["onednn"] == "AVX2"
+    capped = {"ONEDNN_MAX_CPU_ISA": "avx2"}
+    assert provenance.effective_isa(xeon, capped)["onednn"] == "AVX2"
+    assert provenance.effective_isa({"flags": ["avx2"]}, {"ONEDNN_MAX_CPU_ISA": "AVX512_CORE"}
+                                    )["onednn"] == "AVX2"  # a cap above the CPU changes nothing
+    assert set(provenance.machine_kind()) == {"cpu", "isa"}
+
+
+def test_an_emulated_cpu_is_a_kind_of_its_own(monkeypatch, tmp_path):
+    key = golden.identity()
+    path = tmp_path / "golden_replays.json"
+    old_style = {"cpu": key["cpu"], "torch": key["torch"]}  # recorded before the ISA was keyed
+    other_isa = {**key, "isa": {"onednn": "SSE41", "aten": "DEFAULT"}}
+    path.write_text(json.dumps({"replays": [
+        {"name": "fp32", "identity": old_style, "digests": {"curve_sha256": "old"}},
+        {"name": "bf16", "identity": other_isa, "digests": {"curve_sha256": "sse"}}]}))
+    for name in golden.EMULATION_VARIABLES:
+        monkeypatch.delenv(name, raising=False)
+    assert golden.recorded("fp32", path) == {"curve_sha256": "old"}  # unemulated: this kind's
+    assert golden.recorded("bf16", path) is None  # another instruction set
+    monkeypatch.setenv("ONEDNN_MAX_CPU_ISA", "AVX2")
+    assert golden.recorded("fp32", path) is None  # emulated: not the entry recorded natively
+    assert "python -m shipcolav.study.golden --record" in golden.unknown("fp32")
+    assert golden.describe() in golden.unknown("fp32")
+
+
+def test_the_committed_run_is_expected_only_on_the_kinds_it_repeats_on(monkeypatch, tmp_path):
+    none = tmp_path / "none.json"
+    for name in golden.EMULATION_VARIABLES:
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setattr(provenance, "cpu_info", lambda *a: dict(golden.COMMITTED_KINDS[0]))
+    assert golden.expected("fp32", none) == golden.committed("fp32")
+    monkeypatch.setenv("ATEN_CPU_CAPABILITY", "avx2")
+    assert golden.expected("fp32", none) is None
+    monkeypatch.delenv("ATEN_CPU_CAPABILITY")
+    monkeypatch.setattr(provenance, "cpu_info", lambda *a: {"model": "AMD EPYC", "flags": ["avx2"]})
+    assert golden.expected("fp32", none) is None

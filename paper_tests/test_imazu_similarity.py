@@ -366,8 +366,13 @@ def test_report_and_readme_say_what_the_runs_give_now():
 @pytest.mark.slow
 def test_the_measures_are_made_from_the_networks_and_read_back(tmp_path, monkeypatch):
     """The runner's tiny profile (4 two-episode runs, seconds), then the measures of imazu-01:
-    written as the analysis reads them, a greedy.json added to each run, and kept on a rerun."""
+    written as the analysis reads them, a greedy.json added to each run, and kept on a rerun.
+    The study trains in bf16 (the ``bf16`` reading), so it needs a CPU with bf16 kernels."""
+    from shipcolav.agent.bf16 import bf16_unavailable
     from shipcolav.study import imazu_measures, imazu_study
+
+    if bf16_unavailable() is not None:
+        pytest.skip(f"the Imazu study trains in bf16, and {bf16_unavailable()}")
 
     imazu_study.run(imazu_study.PROFILES["tiny"], tmp_path)
     imazu_measures.measure(tmp_path, imazu_study.BASE, ["imazu-01"])  # 2 of 30 runs: waits

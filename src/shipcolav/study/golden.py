@@ -10,12 +10,16 @@ and the model name and flags that runs record (``provenance.cpu_info``) do not t
 the first EPYC.
 
 So a CPU whose kernels cannot repeat a committed run gets its own replay, ``FILE``: the digests of
-curve.csv and model.pt that the code made there, keyed by ``provenance.cpu_identity`` (vendor,
-family, model, stepping) and the torch version. It is recorded (``record``) only from a commit
+curve.csv and model.pt that the code made there, keyed by ``provenance.machine_kind`` (vendor,
+family, model, stepping, and the instruction sets the kernels effectively run on, so that a CPU
+emulated with ``ONEDNN_MAX_CPU_ISA`` / ``ATEN_CPU_CAPABILITY`` is a kind of its own) and the torch
+version. It is recorded (``record``) only from a commit
 whose training code has passed the committed replays on a CPU they repeat on, and the entry names
-that commit, so it pins the same behaviour. A replay then compares a retraining with this CPU's
-recorded digests where it has them, else with the committed run: drift is caught on every CPU
-that has either, and a CPU with neither fails, naming itself.
+that commit, so it pins the same behaviour. A replay then compares a retraining with this CPU kind's
+recorded digests where it has them, else, on a CPU the committed run is known to repeat on
+(``COMMITTED_KINDS``), with the committed run. On a CPU kind known to neither it cannot run: the
+test skips in one line that names the kind and says how to record it, and the portable check
+(``shipcolav.study.portable``), which needs no recorded replay, guards the learner there.
 
     python -m shipcolav.study.golden --record   # retrain both here and record this CPU's replays
 """
@@ -24,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import tempfile
 from pathlib import Path
@@ -40,13 +45,48 @@ REPLAYS = {
 FILE = paths.PAPER_DATA / "golden_replays.json"
 
 
+EMULATION_VARIABLES = ("ONEDNN_MAX_CPU_ISA", "ATEN_CPU_CAPABILITY")
+"""The variables that cap torch's kernels below the CPU's own (an emulated CPU)."""
+
+COMMITTED_KINDS = ({"model": "Intel(R) Xeon(R) Processor",
+                    "flags": ["avx2", "avx512f", "avx512_bf16", "amx_tile", "amx_bf16"]},)
+"""The CPUs (``provenance.cpu_info``, unemulated) the committed replay runs are known to repeat on:
+the Intel Xeon with AMX-BF16 that made the bf16 base run and repeated the fp32 one. (The project's
+first AMD EPYC repeated the fp32 run too, but no run of it records its identity.)"""
+
+
+def emulated() -> bool:
+    """Whether an emulation variable (``EMULATION_VARIABLES``) is set for this process."""
+    return any(os.environ.get(name) for name in EMULATION_VARIABLES)
+
+
 def identity() -> dict[str, Any]:
-    """What a recorded replay is keyed by: this CPU (``provenance.cpu_identity``) and torch."""
+    """What a recorded replay is keyed by: this CPU (``provenance.cpu_identity``), the instruction
+    sets torch's kernels effectively run on (``provenance.effective_isa``: an emulated CPU is a
+    kind of its own) and torch."""
     import torch
 
-    cpu = provenance.cpu_identity()
-    return {"cpu": {k: cpu[k] for k in ("vendor", "family", "model", "stepping")},
-            "torch": torch.__version__}
+    kind = provenance.machine_kind()
+    return {**kind, "torch": torch.__version__}
+
+
+def _same_kind(entry: dict[str, Any], key: dict[str, Any]) -> bool:
+    """Whether a recorded entry's identity is this machine's ``key``. Entries recorded before the
+    instruction sets were part of the key name none: they were recorded unemulated, so they are
+    this machine's only where no emulation variable is set."""
+    if "isa" not in entry:
+        return not emulated() and entry == {k: key[k] for k in ("cpu", "torch")}
+    return entry == key
+
+
+def describe(key: dict[str, Any] | None = None) -> str:
+    """A machine kind in words: "AuthenticAMD family 23 model 1 stepping 2, oneDNN AVX2, ATen
+    AVX2, torch 2.13.0+cpu"."""
+    key = identity() if key is None else key
+    cpu, isa = key["cpu"], key.get("isa", {})
+    return (f"{cpu['vendor']} family {cpu['family']} model {cpu['model']} stepping "
+            f"{cpu['stepping']}, oneDNN {isa.get('onednn', '?')}, ATen {isa.get('aten', '?')}, "
+            f"torch {key['torch']}")
 
 
 def digests(run: Path) -> dict[str, str]:
@@ -72,12 +112,32 @@ def _entries(path: Path = FILE) -> list[dict[str, Any]]:
 
 
 def recorded(name: str, path: Path = FILE) -> dict[str, str] | None:
-    """This CPU's recorded digests of replay ``name``, or None where it has none."""
+    """This CPU kind's recorded digests of replay ``name``, or None where it has none."""
     key = identity()
     for entry in _entries(path):
-        if entry["name"] == name and entry["identity"] == key:
+        if entry["name"] == name and _same_kind(entry["identity"], key):
             return entry["digests"]
     return None
+
+
+def expected(name: str, path: Path = FILE) -> dict[str, str] | None:
+    """The digests replay ``name`` must give on this machine: its kind's recorded ones, else the
+    committed run's on a CPU the committed run is known to repeat on (``COMMITTED_KINDS``,
+    unemulated); None on a CPU kind that is known to neither (``unknown``)."""
+    own = recorded(name, path)
+    if own is not None:
+        return own
+    if not emulated() and provenance.cpu_info() in COMMITTED_KINDS:
+        return committed(name)
+    return None
+
+
+def unknown(name: str) -> str:
+    """The one line a replay prints where this CPU kind has no replay (``expected`` None)."""
+    return (f"the {name} golden replay cannot run here: no replay is recorded for this CPU kind "
+            f"({describe()}); record one from a clean checkout of a commit whose training code "
+            "passed it elsewhere with python -m shipcolav.study.golden --record (until then "
+            "the portable check, shipcolav.study.portable, guards the learner here)")
 
 
 def retrain(name: str, out: Path) -> Path:
@@ -100,7 +160,8 @@ def record(names: tuple[str, ...], commit: str, path: Path = FILE) -> dict[str, 
     for name in names:
         with tempfile.TemporaryDirectory() as work:
             made = digests(retrain(name, Path(work)))
-        entries = [e for e in entries if not (e["name"] == name and e["identity"] == key)]
+        entries = [e for e in entries
+                   if not (e["name"] == name and _same_kind(e["identity"], key))]
         if made == committed(name):
             done[name] = "repeats the committed run here: nothing recorded"
             continue
