@@ -2,8 +2,9 @@
 were frozen on the base case before any transfer run. Every stored paper run must still be what the
 current code would make:
 
-* its identity: a change to any simulator constant (``identity.simulator_constants``: the paper's
-  constants, ``SUBSTEPS``, ``MAX_PIECE``, the case geometry, the frame's colours) or a DQN setting
+* its identity: a change to any declared simulator constant (``identity.IDENTITY_CONSTANTS``: the
+  paper's constants, ``SUBSTEPS``, ``MAX_PIECE``, the case geometry, the frame's colours; see
+  ``test_identity.py``) or a DQN setting
   changes the configuration hash, and this test then names every stored run it would make stale;
 * its behaviour: scripted and seeded random episodes in every case give the returns, outcomes,
   actions and frames recorded in FREEZE.json (``identity.behaviour_fingerprint``), so a changed
@@ -50,7 +51,6 @@ def test_the_freeze_is_recorded_beside_the_base_network() -> None:
     assert len(freeze["freeze_commit"]) == 40
     assert freeze["base_config_hash"] == base["config_hash"]
     assert freeze["hash_version"] == identity.HASH_VERSION
-    assert freeze["base_config_hash_v1"] == identity.config_hash_v1(base["config"])
 
 
 def test_the_simulator_behaves_as_at_the_freeze() -> None:

@@ -44,7 +44,7 @@ TOP_MODULES = {"__init__": {"sim"}, "paths": set(), "__main__": {"cli"},
 # replication/ reads results; it never trains (docs/decisions.md#layers).
 TRAINING_MODULES = {"agent.replay", "agent.dqn", "agent.template_dqn", "agent.bf16",
                     "agent.transfer", "agent.checkpoint", "study.grid",
-                    "study.regeneration", "study.rekey", "study.verify", "cli",
+                    "study.regeneration", "study.verify", "cli",
                     "__main__"}
 
 

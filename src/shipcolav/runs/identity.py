@@ -4,23 +4,24 @@ A stored run is reused only while the code would make the same run again, so its
 cover everything that can change its behaviour:
 
 * ``config_hash``: sha256 over the run's configuration (``run_config.DQNConfig`` as a dict, less
-  the seed and the checkpoint path) and over ``simulator_constants()``, every module-level constant
-  of the simulator's modules (``config``, ``dynamics``, ``colregs``, ``reward``, ``scenarios``,
-  ``render``, ``env``): the paper's constants of ``config.CONSTANTS``, the integrator's
-  ``SUBSTEPS`` and ``MAX_PIECE``, the case geometry of ``scenarios.CASES``, the colours and sizes
-  of the frame.
+  the seed and the checkpoint path) and over ``simulator_constants()``, the values of the
+  simulator constants declared in ``IDENTITY_CONSTANTS``: the paper's constants of
+  ``config.CONSTANTS``, the integrator's ``SUBSTEPS`` and ``MAX_PIECE``, the case geometry of
+  ``scenarios.CASES``, the colours and sizes of the frame. The list is declared, not found by
+  reflection, so a new constant in a simulator module re-keys no stored run until it is declared
+  here on purpose (``paper_tests/test_identity.py`` requires every UPPERCASE name of
+  ``SIMULATOR_MODULES`` to be declared either here or in ``NOT_IDENTITY``).
 * ``behaviour_fingerprint``: what the simulator *does*, which no list of constants can cover (a
   changed line of code): the return, outcome and decisions of scripted and seeded random episodes
   in every case, and a digest of every frame they show the network. It is stored with the freeze
   (``data/base/FREEZE.json``) and checked by ``paper_tests/test_freeze.py``; the learner's own
   drift is caught by the golden replay (``paper_tests/test_golden.py``).
 
-Hash versions: version 1 (until 2026-12) hashed ``config.CONSTANTS`` only, so ``SUBSTEPS`` or the
-case geometry could change without changing any run's identity; version 2 hashes every constant
-above. The stored runs were re-keyed once from version 1 to 2 by ``python -m shipcolav.study.rekey``
-(their version-1 hash is kept as ``config_hash_v1``), which is valid because none of the
-constants added in version 2 changed between the freeze commit and the re-keying (checked there
-against the golden replay and the fingerprint).
+Hash versions: version 1 hashed ``config.CONSTANTS`` only; version 2, which every stored run
+carries, hashes every constant of ``IDENTITY_CONSTANTS``. The one-off re-keying of the stored runs
+from 1 to 2 is in the git history (``shipcolav/study/rekey.py``); their version-1 hash stays in
+their files as ``config_hash_v1`` (data: the regeneration of the similarity networks writes
+their checkpoints with it, as they were trained).
 
 This module imports no learner (no torch): hashing a configuration needs only its dict.
 """
@@ -32,7 +33,6 @@ import hashlib
 import importlib
 import json
 import math
-import types
 from collections.abc import Mapping
 from typing import Any
 
@@ -41,8 +41,51 @@ from shipcolav.design import readings
 HASH_VERSION = 2
 
 SIMULATOR_MODULES = ("config", "dynamics", "colregs", "reward", "scenarios", "render", "env")
-"""The modules whose constants define the simulator (the layers up to env/render of
-docs/decisions.md#layers)."""
+"""The modules of ``shipcolav.sim`` whose constants define the simulator (the layers up to
+env/render of docs/decisions.md#layers)."""
+
+IDENTITY_CONSTANTS: tuple[tuple[str, str], ...] = tuple((module, name) for module, names in (
+    ("colregs", ("TWO_PI", "_HEAD_ON", "_PORT_START", "_STBD_END")),
+    ("config", (
+        "ACTIONS_DEG", "BUMPER_AHEAD_FRACTION", "BUMPER_LENGTH", "BUMPER_WIDTH",
+        "CHART_HALF_SIZE", "COLOUR_BUMPER", "COLOUR_DOMAIN", "COLOUR_OWN", "COLOUR_R",
+        "COLOUR_SEA", "COLOUR_TARGET", "COLOUR_WAYPOINT_LINE", "COLREG_R",
+        "COMPLETION_HEADING_DEG", "COMPLETION_YAW_RATE_DEG_S", "DIST_UNIT", "DOMAIN_HALF_MAJOR",
+        "DOMAIN_HALF_MINOR", "GOAL_RADIUS", "HEAD_ON_HALF_SECTOR_DEG", "IMAZU_DISTANCE",
+        "K1_DIST", "K2_DEV", "KEEP_COURSE_ACTION", "K_BASE", "K_CASE1", "LINE_WIDTH_DIVISOR",
+        "MIN_ACTION_DURATION", "MIN_BUMPER_LENGTH_PX", "MIN_BUMPER_WIDTH_PX",
+        "MIN_DOMAIN_HALF_MAJOR_PX", "MIN_DOMAIN_HALF_MINOR_PX", "MIN_SHIP_BEAM_PX",
+        "MIN_SHIP_LENGTH_PX", "MIN_WAYPOINT_MARKER_PX", "NM", "OBS_SIZE", "PHI1_DEG",
+        "PHI2_DEG", "PORT_SECTOR_START_DEG", "RUDDER_GAIN", "R_COL", "R_COLREG_FOLLOW",
+        "R_COLREG_VIOLATE", "R_GOAL", "SHIP_BEAM_FRACTION", "SHIP_LENGTH", "SIM_DT", "SPEED",
+        "STARBOARD_SECTOR_END_DEG", "TIME_LIMIT", "T_BASE", "T_CASE1", "VIEW_HALF_WIDTH",
+        "WAYPOINT_MARKER_RADIUS", "WINDOW_SIZE")),
+    ("dynamics", (
+        "BASE_SHIP", "CASE1_SHIP", "COMPLETION_HEADING", "COMPLETION_YAW_RATE", "MAX_PIECE",
+        "PHI1", "PHI2", "SUBSTEPS")),
+    ("env", ("ACTIONS", "SUBSTEPS", "TERMS")),
+    ("render", (
+        "LINE_WIDTH_DIVISOR", "MIN_BUMPER_LENGTH_PX", "MIN_BUMPER_WIDTH_PX",
+        "MIN_DOMAIN_HALF_MAJOR_PX", "MIN_DOMAIN_HALF_MINOR_PX", "MIN_SHIP_BEAM_PX",
+        "MIN_SHIP_LENGTH_PX", "MIN_WAYPOINT_MARKER_PX", "SHIP_BEAM_FRACTION",
+        "WAYPOINT_MARKER_RADIUS")),
+    ("reward", ("TERMS",)),
+    ("scenarios", (
+        "BASE_SHIP", "CASE1_SHIP", "CASES", "MEETING_TIME", "_TS1", "_TURN_POINT", "_TURN_TIME")),
+) for name in names)
+"""(module of ``SIMULATOR_MODULES``, name): the simulator constants whose values are a run's
+identity. A constant imported into a second module is declared where it is used too (the same
+value twice: ``env.SUBSTEPS``, ``render.MIN_SHIP_LENGTH_PX``), as the version-2 hash of the stored
+runs was made. Declaring a new constant here, or changing a declared value, re-keys every stored
+run (``paper_tests/test_freeze.py`` then names them); a constant that changes no behaviour goes in
+``NOT_IDENTITY`` instead."""
+
+NOT_IDENTITY: tuple[tuple[str, str], ...] = (
+    ("config", "CONSTANTS"),
+)
+"""(module, name) of the UPPERCASE names of ``SIMULATOR_MODULES`` that are not part of a run's
+identity, each on purpose: ``config.CONSTANTS`` is the table of ``config``'s constants with their
+documentation, whose values are declared one by one above under their own names."""
 
 HASH_EXCLUDED = ("seed", "checkpoint")
 """Left out of ``config_hash``: all seeds of one configuration share it, and the base checkpoint
@@ -66,18 +109,6 @@ DOCUMENTATION_FIELDS = ("description", "note", "source", "unit", "name", "label"
 """Fields of a constant's dataclass that document it and change no behaviour: left out of its
 canonical form, so rewording a case's description does not re-key the stored runs."""
 
-SKIPPED = ("config.CONSTANTS",)
-"""The table of ``config``'s constants with their documentation; its values are hashed one by one
-under their own names."""
-
-
-def _is_constant(name: str, value: Any) -> bool:
-    bare = name.lstrip("_")
-    if not bare or not bare[0].isalpha() or bare.upper() != bare:
-        return False
-    return not isinstance(value, (types.ModuleType, types.FunctionType, type))
-
-
 def _canonical(value: Any) -> str:
     """A behaviour-only text of ``value``: repr, with dataclasses as their non-documentation
     fields (recursively, also inside tuples, lists and dicts)."""
@@ -94,17 +125,11 @@ def _canonical(value: Any) -> str:
 
 
 def simulator_constants() -> list[tuple[str, str]]:
-    """(``module.NAME``, repr(value)) of every constant of ``SIMULATOR_MODULES``, sorted: the
-    simulator's identity. A constant imported from another module counts where it is defined
-    and where it is used (the same value twice, harmless)."""
-    constants = []
-    for module_name in SIMULATOR_MODULES:
-        module = importlib.import_module(f"shipcolav.sim.{module_name}")
-        for name, value in vars(module).items():
-            qualified = f"{module_name}.{name}"
-            if _is_constant(name, value) and qualified not in SKIPPED:
-                constants.append((qualified, _canonical(value)))
-    return sorted(constants)
+    """(``module.NAME``, canonical value) of every constant of ``IDENTITY_CONSTANTS``, sorted: the
+    simulator's identity."""
+    return sorted((f"{module}.{name}",
+                   _canonical(getattr(importlib.import_module(f"shipcolav.sim.{module}"), name)))
+                  for module, name in IDENTITY_CONSTANTS)
 
 
 def config_hash(config: Mapping[str, Any]) -> str:
@@ -118,20 +143,6 @@ def config_hash(config: Mapping[str, Any]) -> str:
     reading = readings.get_reading(config.get("reading", readings.REFERENCE))
     if reading is not None:  # a reading's runs are keyed by what it changes, not by its name only
         payload["reading"] = reading.definition()
-    canonical = json.dumps(payload, sort_keys=True, separators=(",", ":"), allow_nan=False)
-    return hashlib.sha256(canonical.encode("utf-8")).hexdigest()[:12]
-
-
-def config_hash_v1(config: Mapping[str, Any]) -> str:
-    """The version-1 hash (``config.CONSTANTS`` only), as the stored runs were first keyed; used
-    by ``rekey`` to check that a stored run is the configuration it claims to be."""
-    from shipcolav.sim import config as constants
-
-    payload = {
-        "hash_version": 1,
-        "dqn": {k: v for k, v in config.items() if k not in HASH_EXCLUDED},
-        "simulator": [(c.name, repr(c.value)) for c in constants.CONSTANTS],
-    }
     canonical = json.dumps(payload, sort_keys=True, separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(canonical.encode("utf-8")).hexdigest()[:12]
 

@@ -1,5 +1,5 @@
 """The grid of runs: its plan, the grid that trains what is missing (locally or on Dask) and its
-command, the regeneration and probing of the similarity networks, re-keying, the Imazu study's
+command, the regeneration and probing of the similarity networks, the Imazu study's
 runner, and ``verify`` (stored runs retrained and compared).
 
 May import: every layer below: ``sim/``, ``design/``, ``runs/``, ``agent/``, ``analysis/``.

@@ -118,11 +118,11 @@ def _model_check(model: Path, entry: dict[str, Any]) -> dict[str, Any]:
 
     The stored result.json's ``model_sha256`` is the hash of model.pt as the grid wrote it, and a
     checkpoint carries the run's configuration hash. The runs were re-keyed from hash version 1
-    to 2 after training (``rekey.rekey``, FREEZE.json), which rewrote config.json and
-    result.json but not the uncommitted model.pt files: so the regenerated checkpoint is written
-    once more, same tensors and configuration, with the run's version-1 hash
-    (``config_hash_v1``), as it was written at training time, and that file's sha256 must equal
-    the stored one. The base runs' result.json predates ``model_sha256``: for them the curve
+    to 2 after training (once, FREEZE.json; the re-keying is in the git history), which rewrote
+    config.json and result.json but not the uncommitted model.pt files: so the regenerated
+    checkpoint is written once more, same tensors and configuration, with the run's version-1
+    hash (``config_hash_v1``), as it was written at training time, and that file's sha256 must
+    equal the stored one. The base runs' result.json predates ``model_sha256``: for them the curve
     and the greedy episode are the check.
     """
     import tempfile
