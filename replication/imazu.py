@@ -14,32 +14,14 @@ the target ships' paths, the scripted escape's path where there is one).
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any
 
-import matplotlib.pyplot as plt
-from matplotlib.patches import Circle
-
-from shipcolav.report import markdown, plotting
+from shipcolav.report import markdown, plotting, situations
 from shipcolav.runs import atomic
-from shipcolav.sim import case_checks, config, imazu
+from shipcolav.sim import case_checks, imazu
 
-NM = config.NM
-HALF_VIEW = 8.0  # nm around the meeting point
-COLOURS = ("#1a9641", "#7570b3", "#d95f02")
 TABLE_FILE, JSON_FILE, FIGURE = "imazu.md", "imazu.json", "imazu"
-SHORT = {"head-on": "H", "crossing give-way": "GW", "crossing stand-on": "SO",
-         "overtaking": "OT", "overtaken": "OD", "past and clear": "C", None: "-"}
-
-
-UNAVOIDABLE = {True: "yes", False: "no", None: "undecided"}
-
-
-def nearest(name: str) -> float:
-    """The range [nm] from the own ship's start to the nearest target ship's start."""
-    case = imazu.CASES[name]
-    return min(math.dist(case.own_start[:2], (ts.x, ts.y)) for ts in case.target_ships) / NM
 
 
 def rows() -> list[dict[str, Any]]:
@@ -62,29 +44,15 @@ def table(table_rows: list[dict[str, Any]]) -> str:
         "sequence of actions (`case_checks.every_sequence_fails`) proves that none reaches the "
         f"waypoint (yes) or stops undecided after {case_checks.SEARCH_CAP:,} actions.", "",
         markdown.table(
-            ["situation", "courses (deg)", "intended", "judged", "agree", "keep course",
-             "meets every ship", "escape", "rules", "unavoidable", "nearest at start (nm)"],
+            ["situation", "courses (deg)", "intended", *situations.CHECK_HEADERS,
+             "nearest at start (nm)"],
             [[r["case"], ", ".join(f"{c:03.0f}" for c in r["courses"]),
-              " ".join(SHORT[t] for t in r["intended"]), " ".join(SHORT[t] for t in r["judged"]),
-              "yes" if r["types_agree"] else "NO", r["keep_course"],
-              "yes" if r["meets_every_ship"] else "NO", r["escape"] or "none found",
-              {None: "-", True: "follows", False: "breaks"}[r["escape_follows_rules"]],
-              UNAVOIDABLE[r["every_sequence_fails"]], f"{nearest(r['case']):.2f}"]
+              situations.types(r["intended"]), *situations.check_cells(r),
+              f"{situations.nearest(imazu.CASES[r['case']]):.2f}"]
              for r in table_rows]),
     ]
-    agree = sum(r["types_agree"] for r in table_rows)
-    collide = sum(r["keep_course"] == "collision" for r in table_rows)
-    follows = sum(r["escape_follows_rules"] is True for r in table_rows)
-    breaks = sum(r["escape_follows_rules"] is False for r in table_rows)
-    none = sum(r["escape"] is None for r in table_rows)
-    proven = sum(r["every_sequence_fails"] is True for r in table_rows)
     lines += [
-        "", f"Judged types agree with the intended ones in {agree} of {len(table_rows)} "
-        f"situations; keeping course collides in {collide}. A scripted manoeuvre reaches the "
-        f"waypoint following the rules in {follows}, only by breaking a rule in {breaks}, and "
-        f"none of `case_checks.ESCAPES` reaches it in {none} (of which the exhaustive search "
-        f"proves {proven} unavoidable: every sequence of actions collides or fails). These "
-        "situations are reported as they are, not bent to fit.", "",
+        "", situations.summary(table_rows), "",
         "## Sources", "",
         "Courses from TUD_RL's `MMG_Imazu` and a second transcription of Sawada et al. (2021), "
         "Table 4; mapped onto the paper's scale by `shipcolav.sim.imazu`. Where they differ:", ""]
@@ -92,65 +60,15 @@ def table(table_rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def panel(ax: Any, name: str, row: dict[str, Any]) -> None:
-    """One situation: start positions, courses, R, the target ships' paths, the escape's path."""
-    case = imazu.CASES[name]
-    ox, oy, _ = case.own_start
-    ax.add_patch(Circle((oy / NM, ox / NM), config.COLREG_R / NM, fill=False, ls="--",
-                        color=plotting.rgb(config.COLOUR_R), lw=0.8))
-    ax.plot([oy / NM, case.waypoint[1] / NM], [ox / NM, case.waypoint[0] / NM], color="0.6",
-            lw=0.8, ls=":")
-    ax.plot(case.waypoint[1] / NM, case.waypoint[0] / NM, "*", color="black", ms=7)
-    ax.annotate("", xy=(oy / NM, ox / NM + 2.0), xytext=(oy / NM, ox / NM),
-                arrowprops=dict(arrowstyle="-|>", color="black", lw=1.4, mutation_scale=9))
-    for ts, colour in zip(case.target_ships, COLOURS, strict=False):
-        span = 2 * config.IMAZU_DISTANCE
-        end = (ts.x + span * math.cos(ts.course), ts.y + span * math.sin(ts.course))
-        ax.plot([ts.y / NM, end[1] / NM], [ts.x / NM, end[0] / NM], color=colour, lw=0.8,
-                alpha=0.6)
-        ax.annotate("", xy=(ts.y / NM + 2.0 * math.sin(ts.course),
-                            ts.x / NM + 2.0 * math.cos(ts.course)),
-                    xytext=(ts.y / NM, ts.x / NM),
-                    arrowprops=dict(arrowstyle="-|>", color=colour, lw=1.4, mutation_scale=9))
-    if row["escape"] is not None:
-        _, played = case_checks.escape(name)
-        track = played.path
-        ax.plot([p[1] / NM for p in track], [p[0] / NM for p in track], color="black", lw=1.2,
-                ls="-" if not played.violated else "--")
-    types = " ".join(SHORT[t] for t in row["judged"])
-    verdict = {None: "no escape found", True: "escape follows rules",
-               False: "escape breaks a rule"}[row["escape_follows_rules"]]
-    if row["every_sequence_fails"] is True:
-        verdict = "unavoidable (every sequence fails)"
-    ax.set_title(f"{case.label}: {types}\n{verdict}", fontsize=8)
-    ax.set_xlim(-HALF_VIEW, HALF_VIEW)
-    ax.set_ylim(-config.IMAZU_DISTANCE / NM - config.COLREG_R / NM - 0.3, HALF_VIEW)
-    ax.set_aspect("equal")
-    ax.tick_params(labelsize=6)
-
-
 def figure(table_rows: list[dict[str, Any]]) -> Any:
-    """All 22 situations, 4 x 6 panels (east right, north up, in nm)."""
-    fig, axes = plt.subplots(4, 6, figsize=(15, 12.8), constrained_layout=True)
-    for ax, row in zip(axes.flat, table_rows, strict=False):
-        panel(ax, row["case"], row)
-    for ax in axes.flat[len(table_rows):]:
-        ax.axis("off")
-    for ax in axes[:, 0]:
-        ax.set_ylabel("nm north", fontsize=7)
-    for ax in (*axes[-1, :len(table_rows) - 18], *axes[-2, len(table_rows) - 18:]):
-        ax.set_xlabel("nm east", fontsize=7)
-    legend = axes.flat[-1]
-    legend.plot([], [], color="black", lw=1.2, label="escape, following the rules")
-    legend.plot([], [], color="black", lw=1.2, ls="--", label="escape, breaking a rule")
-    legend.plot([], [], ls="--", color=plotting.rgb(config.COLOUR_R), label="R = 5 nm at start")
-    legend.plot([], [], "*", color="black", label="waypoint")
-    for i, colour in enumerate(COLOURS, start=1):
-        legend.plot([], [], color=colour, label=f"target ship {i}")
-    legend.legend(loc="center", fontsize=8, frameon=False)
-    fig.suptitle("Imazu's 22 situations on the paper's scale (own ship north from 6 nm south; "
-                 "types as judged, H GW SO OT)", fontsize=11)
-    return fig
+    """All 22 situations, 4 x 6 panels (east right, north up, in nm;
+    ``shipcolav.report.situations``)."""
+    return situations.figure(
+        [(imazu.CASES[row["case"]], row,
+          case_checks.escape(row["case"])[1] if row["escape"] is not None else None)
+         for row in table_rows],
+        "Imazu's 22 situations on the paper's scale (own ship north from 6 nm south; "
+        "types as judged, H GW SO OT)")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -19,6 +19,7 @@ Examples::
     python -m shipcolav watch --rollout data/base/greedy.json --save base.gif
     python -m shipcolav constants
     python -m shipcolav verify --sample 5          # retrain 5 stored runs, compare byte for byte
+    python -m shipcolav cases generate --n 5 --seed 1 --out my_cases   # docs/cases.md
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from typing import Any
 from shipcolav.design import options, readings
 from shipcolav.design.architecture import TRANSFER_LEVELS
 from shipcolav.design.options import REQUIRED, non_negative_int, option, positive_int, switch
+from shipcolav.report import generated_set
 from shipcolav.runs.run_config import DQNConfig
 from shipcolav.sim import cases
 from shipcolav.study import grid_command, verify
@@ -190,6 +192,13 @@ COMMANDS: dict[str, tuple[type | None, str]] = {
 }
 """Every command: its options (None: it takes none) and its line of ``--help``."""
 
+SUBCOMMANDS: dict[str, dict[str, tuple[type, str]]] = {
+    "cases": {"generate": (generated_set.GenerateArgs, "write N generated encounter situations "
+                           "(case files with their checks, a table and a figure) from a seed")},
+}
+"""Commands that also take a subcommand (``cases generate``): its options and its line of help;
+it runs as ``_RUNS["cases generate"]``."""
+
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``python -m shipcolav`` argument parser, built from ``COMMANDS``."""
@@ -202,6 +211,11 @@ def build_parser() -> argparse.ArgumentParser:
         command = sub.add_parser(name, help=help, description=declared and declared.__doc__)
         if declared is not None:
             options.add_options(command, declared)
+        if name in SUBCOMMANDS:
+            subcommands = command.add_subparsers(dest=f"{name}_command", metavar="SUBCOMMAND")
+            for sub_name, (sub_declared, sub_help) in SUBCOMMANDS[name].items():
+                options.add_options(subcommands.add_parser(
+                    sub_name, help=sub_help, description=sub_declared.__doc__), sub_declared)
     return parser
 
 
@@ -209,6 +223,10 @@ def parse(argv: list[str], parser: argparse.ArgumentParser | None = None) -> tup
     """The command ``argv`` names and its options, as the command's dataclass (None for a
     command without options); argparse exits with status 2 on a bad flag."""
     namespace = (parser or build_parser()).parse_args(argv)
+    subcommand = getattr(namespace, f"{namespace.command}_command", None)
+    if subcommand is not None:
+        return (f"{namespace.command} {subcommand}", options.read_options(
+            SUBCOMMANDS[namespace.command][subcommand][0], namespace))
     declared = COMMANDS[namespace.command][0]
     return namespace.command, None if declared is None else options.read_options(declared,
                                                                                  namespace)
@@ -356,7 +374,8 @@ def _cases_listing() -> str:
 
 
 _RUNS = {"train": _train, "evaluate": _evaluate, "watch": _watch, "constants": _constants,
-         "cases": _cases, "verify": verify.run, "grid": grid_command.run}
+         "cases": _cases, "verify": verify.run, "grid": grid_command.run,
+         "cases generate": generated_set.run}
 """What each command does with its options."""
 
 

@@ -1,6 +1,6 @@
-"""What a case means when simulated: scripted checks of Imazu's situations.
+"""What a case means when simulated: scripted checks of Imazu's situations, or of any case.
 
-For each case (``situation_row``), on the true simulator:
+For each case (``case_row``; ``situation_row`` for an Imazu situation), on the true simulator:
 
 * **judged**: the encounter type the COLREG judge (``colregs.encounter_type``, through
   ``env.ShipEnv``) latches for each target ship when it first comes within R, the own ship keeping
@@ -224,18 +224,14 @@ def every_sequence_fails(case: str | Case, cap: int = SEARCH_CAP) -> bool | None
     return True
 
 
-def situation_row(name: str) -> dict[str, Any]:
-    """One row of the Imazu table for the built-in case ``name`` (see the module doc)."""
-    case = encounters.builtin_case(name)
+def case_row(case: str | Case) -> tuple[dict[str, Any], Played | None]:
+    """The scripted checks of any case (see the module doc): its row, keyed as ``situation_row``'s
+    from ``judged`` on, and the escape's episode (None where no escape is found)."""
+    case = encounters.resolve(case)
     keep = play(case, scripted.keep_course)
     escaped_by, escaped = escape(case)
-    intended = imazu.INTENDED[name]
-    return {
-        "case": name,
-        "courses": [ts.course_deg for ts in case.target_ships],
-        "intended": [e.value for e in intended],
+    row = {
         "judged": list(keep.judged),
-        "types_agree": [e.value for e in intended] == list(keep.judged),
         "keep_course": keep.outcome,
         "meets_every_ship": all(meets_every_ship(case)),
         "escape": escaped_by,
@@ -243,4 +239,15 @@ def situation_row(name: str) -> dict[str, Any]:
         "escape_decisions": None if escaped is None else escaped.decisions,
         "every_sequence_fails": False if escaped is not None else every_sequence_fails(case),
     }
+    return row, escaped
 
+
+def situation_row(name: str) -> dict[str, Any]:
+    """One row of the Imazu table for the built-in case ``name`` (see the module doc)."""
+    case = encounters.builtin_case(name)
+    checked, _ = case_row(case)
+    intended = [e.value for e in imazu.INTENDED[name]]
+    return {"case": name, "courses": [ts.course_deg for ts in case.target_ships],
+            "intended": intended, "judged": checked["judged"],
+            "types_agree": intended == checked["judged"],
+            **{key: value for key, value in checked.items() if key != "judged"}}
