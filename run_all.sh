@@ -22,8 +22,9 @@
 #              reading the clone stores (DIR/readings/NAME), then compare every run with the stored
 #              run of the same name, curve.csv and greedy.json byte for byte (python -m shipcolav
 #              verify --against DIR); exits with verify's status. No figure is redrawn. About a
-#              day on 2 cores for the paper profile; python -m shipcolav verify --sample N
-#              retrains N stored runs and compares them in minutes.
+#              day on 2 cores for the paper profile, under a minute for smoke (whose stored runs,
+#              data/smoke, are committed; quick's are made by --profile quick first);
+#              python -m shipcolav verify --sample N retrains N stored runs in minutes.
 set -euo pipefail
 
 invoked_from=$(pwd)
@@ -110,6 +111,13 @@ else
 fi
 
 if [ -n "$fresh" ]; then  # the study from scratch into $fresh, then compared with the stored one
+  # quick and smoke compare with that profile's stored grid (the clone stores smoke's, data/smoke):
+  # said before anything is retrained, not after
+  if ! compgen -G "$SHIPCOLAV_DATA/runs/*/*/layers=*/seed=*/result.json" > /dev/null; then
+    echo "run_all.sh: --fresh compares with the stored runs in $SHIPCOLAV_DATA, and it holds none;" \
+         "make them first: bash run_all.sh --profile $profile" >&2
+    exit 2
+  fi
   echo "== retraining the grid from scratch (profile $profile, $jobs jobs) into $fresh"
   status=0
   # the paper profile transfers from its own retrained base network; quick and smoke, as their
@@ -121,7 +129,7 @@ if [ -n "$fresh" ]; then  # the study from scratch into $fresh, then compared wi
     for name in $(ls data/readings); do
       [ -d "data/readings/$name/runs" ] || continue
       echo "== retraining reading $name into $fresh/readings/$name"
-      base=$("$PY" -c "import sys; from shipcolav import readings
+      base=$("$PY" -c "import sys; from shipcolav.design import readings
 print('reference' if readings.get_reading(sys.argv[1]).base == 'reference' else '')" "$name")
       "$PY" -m shipcolav grid --profile paper --jobs "$jobs" --reading "$name" \
         --out "$fresh/readings/$name" ${base:+--base "$fresh/base/model.pt"} || status=$?
