@@ -26,8 +26,10 @@ def test_it_trains_only_on_avx512_bf16_without_amx_unemulated() -> None:
 
 
 def test_its_grid_is_the_bf16_reading_s_from_the_stored_base_network() -> None:
-    command, args = cli.parse(mc.grid_argv(2))
-    assert command == "grid" and args.reading == "bf16" and args.profile == "paper"
+    command, args = cli.parse(["grid", "--profile", "paper", "--reading", "bf16", "--out",
+                               str(mc.OUT), "--base", str(mc.BASE), "--jobs", "2"])
+    assert command == "grid" and args == mc.grid_args(2)  # the command line the docs show
+    assert args.reading == "bf16" and args.profile == "paper"
     assert args.base == str(paths.PAPER_DATA / "readings" / "bf16" / "base" / "model.pt")
     assert mc.BASE.is_file(), "the stored bf16 base network every transfer starts from"
     assert args.out == str(mc.OUT) and args.jobs == 2

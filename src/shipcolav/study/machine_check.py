@@ -1,4 +1,4 @@
-"""The machine check (docs/machine_check.md, issue 31): the ``bf16`` reading's 410 runs retrained
+"""The machine check (docs/machine_check.md): the ``bf16`` reading's 410 runs retrained
 on an AMD EPYC with AVX512-BF16 and without AMX, its transfer lines from the stored ``bf16`` base
 network (made on the Xeon), so that only the CPU differs; compared with ``bf16`` by the
 noise-calibrated rule once complete.
@@ -52,11 +52,12 @@ def refusal(cpu: Mapping[str, Any] | None = None,
     return None
 
 
-def grid_argv(jobs: int | None, out: Path = OUT, base: Path = BASE) -> list[str]:
-    """The ``python -m shipcolav grid`` command line of the check."""
-    argv = ["grid", "--profile", "paper", "--reading", READING, "--out", str(out),
-            "--base", str(base)]
-    return argv + ([] if jobs is None else ["--jobs", str(jobs)])
+def grid_args(jobs: int | None, out: Path = OUT, base: Path = BASE) -> Any:
+    """The check's grid: ``python -m shipcolav grid --profile paper --reading bf16 --out OUT
+    --base BASE [--jobs N]``."""
+    from shipcolav.study.grid_command import GridArgs
+
+    return GridArgs(profile="paper", reading=READING, out=str(out), base=str(base), jobs=jobs)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -67,9 +68,9 @@ def main(argv: list[str] | None = None) -> int:
     if why is not None:
         print(f"error: {why}", file=sys.stderr)
         return 2
-    from shipcolav import cli
+    from shipcolav.study import grid_command
 
-    return cli.main(grid_argv(args.jobs))
+    return grid_command.run(grid_args(args.jobs))
 
 
 if __name__ == "__main__":
