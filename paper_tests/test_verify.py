@@ -10,15 +10,18 @@ error line with exit status 2.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 import subprocess
 
+import numpy as np
 import pytest
 
 from shipcolav import cli, paths
+from shipcolav.analysis import claims
 from shipcolav.runs import atomic, identity, provenance, repath, results, stored_paths
-from shipcolav.study import grid, grid_plan, verify
+from shipcolav.study import grid, grid_plan, repeatable, verify, verify_claim, verify_lines
 
 DATA = paths.PAPER_DATA
 
@@ -234,7 +237,9 @@ def test_a_bf16_run_on_a_cpu_without_bf16_kernels_cannot_repeat(stored, tmp_path
     assert status == 3, lines
     assert (f"{RUNS[1]}: cannot repeat here: bf16 run made on the project's AMX-BF16 Xeon (not "
             "recorded) needs AMX-BF16; this CPU has neither AMX-BF16 nor AVX512-BF16") in lines
-    assert lines[-1].startswith("0 of 1 the same; 0 differ; 1 cannot repeat here")
+    assert lines[-2].startswith("0 of 1 the same; 0 differ; 1 cannot repeat here")
+    assert lines[-1].startswith("none of these 1 runs can repeat bit for bit on this CPU")
+    assert "verify --lines 2" in lines[-1] and "verify --claim ID" in lines[-1]
     assert "AVX512-BF16 only" in verify.repeat_obstacle(record, {"avx512_bf16"})
     recorded = {**record, "cpu": {"model": "some EPYC", "flags": ["avx512_bf16"]}}
     assert verify.repeat_obstacle(recorded, {"avx512_bf16"}) is None
@@ -242,8 +247,10 @@ def test_a_bf16_run_on_a_cpu_without_bf16_kernels_cannot_repeat(stored, tmp_path
     older = {**record, "versions": {**record["versions"], "torch": "0.1"}}
     assert verify.repeat_obstacle(older, {"amx_bf16"}).startswith("trained with torch 0.1")
     fp32 = {**record, "config": {**record["config"], "precision": "fp32"}}
+    del fp32["machine"]  # as the stored runs made before the machine kind was recorded
     assert verify.repeat_obstacle(fp32, set()) is None
-    assert "fp32 kernels sum otherwise" in verify.repeat_obstacle(fp32, set(), fp32_repeats=False)
+    assert verify.repeat_obstacle(fp32, set(), fp32_repeats=False).startswith(
+        "fp32 run made on a CPU it does not record; this CPU")
     here = {**fp32, "cpu": provenance.cpu_info()}
     assert verify.repeat_obstacle(here, set(), fp32_repeats=False) is None
 
@@ -296,3 +303,270 @@ def test_the_imazu_study_s_runs_are_in_the_sample(tmp_path) -> None:
     (data / "imazu/runs/imazu-01/finetune/layers=3/seed=1").mkdir(parents=True)  # in flight
     assert verify.stored_runs(data) == sorted(made)
     assert verify.stored_runs(data, "bf16") == [made[1]]
+
+
+def test_every_results_root_under_data_is_in_the_pool(tmp_path) -> None:
+    """The 30-seed lines' extra seeds, bf16_base and the Imazu roots are drawn from; a root's
+    base/ (a copy of its base seed 0) is not; --reading keeps a reading's runs and its extra
+    seeds."""
+    data = tmp_path / "data"
+    made = []
+    for root in ("", "readings/bf16/", "readings/bf16/extra_seeds/", "bf16_base/",
+                 "imazu/", "imazu/cpu_check/"):
+        run = data / f"{root}runs/case2/finetune/layers=3/seed=12"
+        run.mkdir(parents=True)
+        (run / results.RESULT_FILE).write_text("{}", encoding="utf-8")
+        made.append(run)
+    (data / "base").mkdir()
+    (data / "base" / results.RESULT_FILE).write_text("{}", encoding="utf-8")
+    assert verify.stored_runs(data) == sorted(made)
+    assert verify.stored_runs(data, "bf16") == sorted(made[1:3])
+    assert verify.stored_runs(data, "reference") == [made[0]]
+
+
+@pytest.mark.data
+def test_the_pool_holds_every_stored_run() -> None:
+    """Every result.json under data/ but a root's base/ copy (and the smoke runs, which another
+    check owns) is in verify's pool."""
+    found = {p.parent for p in DATA.rglob(f"seed=*/{results.RESULT_FILE}")
+             if not p.relative_to(DATA).as_posix().startswith("smoke/")}
+    assert set(verify.stored_runs(DATA)) == found and len(found) > 3400
+
+
+def _machine(family: str) -> dict:
+    return {"cpu": {"vendor": "AuthenticAMD", "family": family, "model": "1", "stepping": "2"},
+            "isa": {"onednn": "AVX2", "aten": "AVX2"}}
+
+
+def test_against_a_run_made_on_another_machine_kind_cannot_repeat(stored, tmp_path,
+                                                                 capsys) -> None:
+    fresh = _copy(stored, tmp_path, *RUNS)
+    for run, family in ((RUNS[0], "23"), (RUNS[1], "26")):  # RUNS[2] as made here
+        record = json.loads((fresh / run / "config.json").read_text())
+        record["machine"] = _machine(family)
+        atomic.write_json(fresh / run / "config.json", record)
+    kept = tmp_path / "kept"
+    for run in RUNS:
+        shutil.copytree(stored / run, kept / run)
+    record = json.loads((kept / RUNS[1] / "config.json").read_text())
+    record["machine"] = _machine("23")
+    atomic.write_json(kept / RUNS[1] / "config.json", record)
+    record = json.loads((kept / RUNS[2] / "config.json").read_text())
+    record.pop("machine", None)  # an older stored run: unknown kind, compared bit for bit
+    atomic.write_json(kept / RUNS[2] / "config.json", record)
+    curve = fresh / RUNS[2] / "curve.csv"
+    curve.write_bytes(curve.read_bytes().replace(b"\n0,", b"\n0,1", 1))
+    status, lines = _verify(capsys, "--against", fresh, "--data", kept)
+    assert status == 1, lines
+    assert f"{RUNS[0]}: same" in lines  # made on family 23; its stored run records no kind
+    assert (f"{RUNS[1]}: cannot repeat here: made on AuthenticAMD family 26 model 1 stepping 2 "
+            "(oneDNN AVX2, ATen AVX2), stored on AuthenticAMD family 23 model 1 stepping 2 "
+            "(oneDNN AVX2, ATen AVX2)") in lines
+    assert f"{RUNS[2]}: differs (first differing episode 0)" in lines
+
+
+def test_an_fp32_run_of_another_machine_kind_is_not_retrained_to_be_called_differs(
+        stored, tmp_path, capsys, monkeypatch) -> None:
+    data = _copy(stored, tmp_path, RUNS[1])
+    config = data / RUNS[1] / "config.json"
+    record = json.loads(config.read_text())
+    record["machine"] = {**_machine("99"), "isa": {"onednn": "AVX512_CORE_AMX", "aten": "AVX512"}}
+    atomic.write_json(config, record)
+    status, lines = _verify(capsys, "--data", data)
+    assert status == 3, lines
+    assert lines[1].startswith(f"{RUNS[1]}: cannot repeat here: fp32 run made on AuthenticAMD "
+                               "family 99")
+    assert "verify --lines 2" in lines[-1] and "verify --claim ID" in lines[-1], lines
+    # no machine record: repeats only where this CPU is known to repeat the committed fp32 runs
+    del record["machine"]
+    record.pop("cpu", None)
+    monkeypatch.setattr(repeatable.golden, "recorded", lambda name: None)
+    assert repeatable.fp32_repeats_here({"amx_bf16"})
+    assert not repeatable.fp32_repeats_here({"avx2"})
+    assert "is not known to repeat it" in verify.repeat_obstacle(record, {"avx2"},
+                                                                 fp32_repeats=False)
+
+
+# --- By distribution: verify --lines and --claim --------------------------------------------------
+
+SEEDS = np.arange(10)
+
+
+def test_a_paired_difference_far_inside_the_margin_is_equivalent() -> None:
+    stored = 500.0 + 80.0 * np.sin(SEEDS)  # a seed-to-seed spread the pairing removes
+    here = stored + np.array([3.0, -2.0, 1.0, -4.0, 2.0, 0.5, -1.5, 2.5, -3.0, 1.5])
+    (c,) = verify_lines.adjust([verify_lines.compare_seeds("AUC", stored, here)])
+    assert c.verdict == verify_lines.EQUIVALENT and c.q_equivalence < 1e-6
+    sd = float(np.std(here - stored, ddof=1))
+    assert c.mdd == pytest.approx(verify_lines.minimal_detectable_difference(sd, 10))
+    # the noncentral-t answer lies a little above the normal approximation (z 1.96 + 0.84)
+    assert 2.80 * sd / np.sqrt(10) < c.mdd < 3.4 * sd / np.sqrt(10)
+
+
+def test_a_shift_beyond_the_margin_differs_and_a_noisy_one_is_not_decided() -> None:
+    stored = 500.0 + 80.0 * np.sin(SEEDS)
+    shifted = stored + 150.0 + np.cos(SEEDS) * 10.0
+    noisy = stored + np.array([200.0, -180.0, 150.0, -210.0, 90.0, -60.0, 170.0, -140.0,
+                               30.0, 10.0])
+    differs, open_ = verify_lines.adjust([verify_lines.compare_seeds("AUC", stored, shifted),
+                                          verify_lines.compare_seeds("AUC", stored, noisy)])
+    assert differs.verdict == verify_lines.DIFFERS
+    assert open_.verdict == verify_lines.UNDECIDED and open_.mdd > 100.0
+    assert verify_lines.line_verdict([differs, open_]) == verify_lines.DIFFERS
+    assert verify_lines.line_verdict([open_, open_]) == verify_lines.UNDECIDED
+
+
+def test_benjamini_hochberg_runs_over_every_p_value_that_enters() -> None:
+    from statsmodels.stats.multitest import multipletests
+
+    stored = 500.0 + 80.0 * np.sin(SEEDS)
+    alternating = np.array([1.0, -1.0] * 5) * np.linspace(0.5, 1.5, 10)
+    close = stored + 55.0 + 50.0 * alternating  # equivalent alone: TOST p about 0.012
+    noisy = [stored + k * np.array([200.0, -180.0, 150.0, -210.0, 90.0, -60.0, 170.0, -140.0,
+                                    30.0, 10.0]) for k in (2.0, 2.2, 2.4, 2.6, 2.8)]
+    raw = [verify_lines.compare_seeds("AUC", stored, here) for here in (close, *noisy)]
+    adjusted = verify_lines.adjust(raw)
+    ps = [p for c in raw for p in (c.p_difference, c.p_equivalence)]
+    expected = multipletests(ps, method="fdr_bh")[1]
+    got = [q for c in adjusted for q in (c.q_difference, c.q_equivalence)]
+    assert got == pytest.approx(list(expected))
+    assert raw[0].p_equivalence < 0.05
+    assert verify_lines.adjust([raw[0]])[0].verdict == verify_lines.EQUIVALENT
+    # among the twelve p-values that enter together it is no longer decided
+    assert adjusted[0].verdict == verify_lines.UNDECIDED, adjusted[0]
+    assert adjusted[0].q_equivalence > raw[0].p_equivalence
+
+
+def test_identical_seeds_are_equivalent_and_a_constant_offset_is_tested_by_the_margin() -> None:
+    same = verify_lines.compare_seeds("AUC", SEEDS * 1.0, SEEDS * 1.0)
+    assert (same.p_difference, same.p_equivalence, same.mdd) == (1.0, 0.0, 0.0)
+    far = verify_lines.compare_seeds("AUC", SEEDS * 1.0, SEEDS + 150.0)
+    assert (far.p_difference, far.p_equivalence) == (0.0, 1.0)
+    with pytest.raises(ValueError, match="one value per seed"):
+        verify_lines.compare_seeds("AUC", [1.0, 2.0], [1.0])
+
+
+def _line(root: str, level: str, precision: str) -> verify_lines.StoredLine:
+    return verify_lines.StoredLine(root, "case2", "finetune", level, (), precision)
+
+
+def test_lines_are_drawn_seeded_among_those_this_cpu_can_train() -> None:
+    lines = [_line(root, level, precision) for root, precision in
+             (("", "fp32"), ("readings/bf16", "bf16"), ("readings/head-on", "fp32"))
+             for level in ("1", "2", "3", "4")]
+    no_bf16 = "this CPU (AMD EPYC) has neither AMX-BF16 nor AVX512-BF16"
+    drawn = verify_lines.draw(lines, 3, 5, no_bf16)
+    assert len(drawn) == 3 and all(x.precision == "fp32" for x in drawn)
+    assert drawn == verify_lines.draw(lines, 3, 5, no_bf16)  # seeded
+    assert any(verify_lines.draw(lines, 3, s, no_bf16) != drawn for s in range(6, 12))
+    assert len(verify_lines.draw(lines, 50, 0, no_bf16)) == 8  # all that can be trained
+    assert any(x.precision == "bf16" for x in verify_lines.draw(lines, 12, 0, None))
+    with pytest.raises(ValueError, match="no line of the 4 stored can be trained"):
+        verify_lines.draw(lines[4:8], 1, 0, no_bf16)
+
+
+@pytest.mark.data
+def test_the_stored_lines_group_every_seed_of_a_configuration() -> None:
+    lines = {line.label: line for line in verify_lines.stored_lines(DATA)}
+    line = lines["readings/bf16/extra_seeds/runs/case2/finetune/layers=3"]
+    assert [r.name for r in line.runs] == [f"seed={s}" for s in range(10, 30)]
+    assert line.precision == "bf16" and lines["runs/case1/finetune/layers=3"].precision == "fp32"
+    assert len(lines["runs/case1/finetune/layers=3"].runs) == 10
+
+
+@pytest.mark.data
+def test_a_claim_reads_exactly_its_lines_runs() -> None:
+    from shipcolav.analysis import load
+
+    claim = verify_claim.find_claim("5.1.1-e.case2")
+    runs = verify_claim.claim_runs(load.load_reading("reference"), claim)
+    assert {(ln.case, ln.method, ln.level) for ln in runs} == {("case2", "finetune", "4"),
+                                                                ("case2", "finetune", "3")}
+    for line, paths_ in runs.items():
+        assert [p.relative_to(DATA).as_posix() for p in paths_] == [
+            f"runs/{line.case}/{line.method}/layers={line.level}/seed={s}" for s in range(10)]
+    head_on = verify_claim.claim_runs(load.load_reading("head-on"),
+                                      verify_claim.find_claim("5.1.2-c"))
+    assert all(p.is_relative_to(DATA / "readings/head-on/runs")
+               for paths_ in head_on.values() for p in paths_)  # the reading's own case 2
+    with pytest.raises(ValueError, match="unknown claim 'nope'"):
+        verify_claim.find_claim("nope")
+
+
+def test_a_claim_s_checks_are_measured_on_the_curves_given() -> None:
+    claim = verify_claim.find_claim("5.1.1-e.case2")
+    rng = np.random.default_rng(0)
+    lines = claims.required_lines([claim])
+    far = {ln: rng.normal(1000.0 if ln.level == "4" else 0.0, 5.0, (10, 40)) for ln in lines}
+    results_ = verify_claim.evaluate_here(claim, far)
+    assert len(results_) == len(claim.checks)
+    swapped = {ln: far[other] for ln, other in zip(lines, lines[::-1], strict=True)}
+    verdicts = [r.verdict for r in results_]
+    assert verdicts != [r.verdict for r in verify_claim.evaluate_here(claim, swapped)]
+    assert verify_claim.projection([], 2, 0.02) == 0.0
+
+
+def test_the_projection_is_decisions_times_the_time_per_decision_over_the_jobs(stored) -> None:
+    runs = [stored / run for run in RUNS]
+    decisions = verify_lines.stored_decisions(runs)
+    assert decisions > 0
+    assert verify_claim.projection(runs, 2, 0.5) == pytest.approx(decisions * 0.5 / 2)
+    assert verify_claim.projection(runs[:1], 8, 0.5) == pytest.approx(
+        verify_lines.stored_decisions(runs[:1]) * 0.5)
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (("--lines", "0"), "'0' is not a positive integer"),
+    (("--lines", "2", "--reading", "nope"), "unknown reading 'nope'"),
+    (("--lines", "2", "--data", "{empty}"), "holds no complete run"),
+    (("--lines", "2", "--against", "{stored}"), "--against retrains nothing"),
+    (("--claim", "nope"), "unknown claim 'nope'"),
+    (("--lines", "2", "--claim", "5.1.1-c"), "not allowed with"),
+])
+def test_bad_input_to_the_checks_by_distribution_is_one_error_line(argv, message, stored,
+                                                                   tmp_path, capsys) -> None:
+    argv = [a.format(empty=tmp_path, stored=stored) for a in argv]
+    status, lines = _verify(capsys, *argv)
+    errors = [line for line in lines if "error" in line]
+    assert status == 2 and len(errors) == 1 and message in errors[0], lines
+
+
+def test_no_line_this_cpu_can_train_is_one_error_line(stored, tmp_path, capsys,
+                                                      monkeypatch) -> None:
+    data = _copy(stored, tmp_path, RUNS[1])
+    config = data / RUNS[1] / "config.json"
+    record = json.loads(config.read_text())
+    record["config"]["precision"] = "bf16"
+    atomic.write_json(config, record)
+    from shipcolav.agent import bf16
+
+    monkeypatch.setattr(bf16, "bf16_unavailable", lambda: "no bf16 here")
+    status, lines = _verify(capsys, "--lines", 1, "--data", data)
+    errors = [line for line in lines if "error" in line]
+    assert status == 2 and len(errors) == 1 and "can be trained on this CPU" in errors[0], lines
+
+
+@pytest.mark.slow
+def test_lines_retrained_here_are_compared_with_the_stored_seeds(tmp_path, capsys) -> None:
+    """Four seeds of one tiny line, trained here and checked with --lines: the same bits, so
+    equivalent (identical pairs); a planted shift of 150 in every stored reward differs."""
+    out = tmp_path / "data"
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(grid_plan, "CONFIGURATIONS", (("baseline", "0"),))
+        mp.setitem(grid_plan.PROFILES, "smoke",
+                   dataclasses.replace(grid_plan.PROFILES["smoke"], seeds=4))
+        grid.run_grid("smoke", out, jobs=1, cases=("case1",), progress=False)
+    status, lines = _verify(capsys, "--lines", 1, "--data", out, "--jobs", 2)
+    assert status == 0, lines
+    assert lines[1].startswith("runs/case1/baseline/layers=0 (4 seeds, fp32): equivalent: AUC "
+                               "stored "), lines
+    for seed in range(4):
+        curve = out / f"runs/case1/baseline/layers=0/seed={seed}/curve.csv"
+        head, *rows = curve.read_text().splitlines()
+        assert head.split(",")[1] == "reward"
+        rows = [row.split(",") for row in rows]
+        curve.write_text("\n".join([head, *(",".join([r[0], repr(float(r[1]) + 150.0), *r[2:]])
+                                             for r in rows)]) + "\n")
+    status, lines = _verify(capsys, "--lines", 1, "--data", out, "--jobs", 1)
+    assert status == 1 and ": differs: AUC stored " in lines[1], lines
+    assert "-150.0" in lines[1] and lines[-1].startswith("0 equivalent, 1 differs"), lines

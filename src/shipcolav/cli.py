@@ -19,6 +19,8 @@ Examples::
     python -m shipcolav watch --rollout data/base/greedy.json --save base.gif
     python -m shipcolav constants
     python -m shipcolav verify --sample 5          # retrain 5 stored runs, compare byte for byte
+    python -m shipcolav verify --lines 2           # any CPU: 2 lines' seeds retrained, tested
+    python -m shipcolav verify --claim 5.1.1-e.case2   # any CPU: one claim's runs, its verdict
     python -m shipcolav cases generate --n 5 --seed 1 --out my_cases   # docs/cases.md
 """
 

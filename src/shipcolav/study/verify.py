@@ -1,8 +1,10 @@
 """Check us, do not trust us: stored runs retrained and compared byte for byte.
 
 ``python -m shipcolav verify`` retrains a random sample of the stored runs (numpy
-``default_rng(--seed)`` over every complete run of ``data/runs/``, ``data/readings/*/runs/``
-and ``data/imazu/runs/`` (the Imazu study), the base runs and every reading included;
+``default_rng(--seed)`` over every complete run of every results root, ``RESULTS_ROOTS``:
+``data/runs/``, ``data/readings/*/runs/``, the 30-seed lines' ``data/readings/*/extra_seeds/runs``,
+``data/bf16_base/runs``, the Imazu study's ``data/imazu/runs/`` and its CPU check's; the base runs
+and every reading included; a root's ``base/`` is a copy of its base seed 0 and is not drawn twice;
 ``--reading`` keeps one reading's) from their config.json, in a
 temporary folder, never over the stored run, and compares curve.csv and the greedy episode
 (greedy.json, made as the grid makes it: ``grid.write_greedy``) byte for byte with the stored
@@ -21,22 +23,35 @@ What cannot repeat bit for bit on this machine is named with the reason and is n
   bf16 readings came after the move from the AMD EPYC), so such a run needs AMX-BF16 here: oneDNN's
   AVX512-BF16 kernels sum in another order and round otherwise. A run that records its CPU needs
   the bf16 instructions that CPU had (AMX-BF16, else AVX512-BF16);
-* an fp32 run made on another CPU, where this CPU's fp32 kernels do not repeat the committed runs
-  either: where it has its own golden replay (``shipcolav.study.golden``; an AMD EPYC of family
-  26). Elsewhere fp32 runs are retrained on any CPU, and a difference is reported as one;
+* an fp32 run made on another CPU kind, unless this CPU's fp32 kernels are known to repeat the
+  committed runs (``fp32_repeats_here``): it has no golden replay of its own
+  (``shipcolav.study.golden``; an AMD EPYC of family 26 has) and is the Intel Xeon with AMX-BF16
+  on which they repeat. A CPU of any other kind (an AVX2-only EPYC, say) is not known to repeat
+  them, so such a run is not retrained to be called "differs". A run that records the machine
+  kind it was made on (config.json's ``machine``, ``provenance.machine_kind``) repeats where this
+  machine is of that kind;
 * a transfer run whose base checkpoint is not here. The checkpoint is named relative to the
   run's results root (``stored_paths.relative_path``) with its sha256
   (``results.CHECKPOINT_SHA256``); a base run committed without its model.pt (the ``per-seed``
   reading's) is retrained first, and its network must have that sha256 (else the transfer run
   differs).
 
+With ``--against DIR``, a run whose config.json records another machine kind than the stored
+run of its name records is "cannot repeat here: made on <kind>, stored on <kind>"; a run either
+side without a ``machine`` record is of unknown kind and compared byte for byte.
+
+Where no run of the sample can repeat here, a last line says so and names the checks that answer
+on any CPU: ``--lines N`` (``shipcolav.study.verify_lines``: N lines' seeds retrained and
+compared by distribution) and ``--claim ID`` (``shipcolav.study.verify_claim``: the runs one
+claim reads retrained, and its verdict recomputed).
+
 Exit status: 0 when every run is the same, 1 when any differs, 3 when none differs but some could
-not be repeated here, 2 for bad input (one ``error:`` line).
+not be repeated here, 2 for bad input (one ``error:`` line). ``--lines`` and ``--claim`` give their
+own (their modules' docstrings).
 """
 
 from __future__ import annotations
 
-import json
 import tempfile
 import time
 from dataclasses import dataclass
@@ -49,15 +64,17 @@ from shipcolav import paths
 from shipcolav.design import readings
 from shipcolav.design.options import non_negative_int, option, positive_int, switch
 from shipcolav.runs import provenance, results, stored_paths
-from shipcolav.study import golden, imazu_study
+from shipcolav.study.repeatable import (  # noqa: F401 (verify.repeat_obstacle and the rest)
+    ASSUMED_BF16_FLAG,
+    BF16_FLAGS,
+    LIBRARIES,
+    _record,
+    fp32_repeats_here,
+    machine_label,
+    repeat_obstacle,
+)
 
 SAME, DIFFERS, CANNOT = "same", "differs", "cannot repeat here"
-LIBRARIES = ("torch", "numpy", "gymnasium", "pygame")
-"""The libraries whose versions must be the run's (config.json's ``versions``)."""
-
-BF16_FLAGS = provenance.BF16_INSTRUCTIONS
-ASSUMED_BF16_FLAG = "amx_bf16"
-"""The bf16 instructions of a stored bf16 run that records no CPU (module docstring)."""
 
 
 class CannotRepeat(Exception):
@@ -88,17 +105,33 @@ def cpu_flags() -> set[str]:
     return set(provenance.cpu_info()["flags"])
 
 
-def stored_runs(data: Path, reading: str | None = None) -> list[Path]:
-    """Every complete run (result.json present) under ``data/runs``, ``data/readings/*/runs``,
-    ``data/imazu/runs`` and ``data/imazu/cpu_check/runs`` (``reading``: that reading's only,
-    ``reference`` = ``data/runs``), sorted by name."""
+RESULTS_ROOTS = ("", "readings/*", "readings/*/extra_seeds", "bf16_base", "imazu",
+                 "imazu/cpu_check")
+"""The results roots under ``data/`` (globs; "" is ``data/`` itself, the reference) whose
+``runs/`` verify draws from."""
+
+
+def results_roots(data: Path, reading: str | None = None) -> list[Path]:
+    """The results roots of ``RESULTS_ROOTS`` under ``data`` that hold a ``runs/`` folder
+    (``reading``: that reading's own, with its extra seeds; ``reference``: ``data/`` alone)."""
     if reading is None:
-        imazu = data / imazu_study.OUT.name
-        roots = [data, *sorted(p.parent for p in (data / "readings").glob("*/runs")),
-                 imazu, imazu / "cpu_check"]
+        patterns = RESULTS_ROOTS
+    elif reading == readings.REFERENCE:
+        patterns = ("",)
     else:
-        roots = [readings.results_root(reading, data)]
-    return sorted(p.parent for root in roots
+        own = readings.results_root(reading, Path()).as_posix()
+        patterns = (own, f"{own}/extra_seeds")
+    found = [data] if "" in patterns and (data / "runs").is_dir() else []
+    found += sorted(p.parent for pattern in patterns if pattern
+                    for p in data.glob(f"{pattern}/runs") if p.is_dir())
+    return found
+
+
+def stored_runs(data: Path, reading: str | None = None) -> list[Path]:
+    """Every complete run (result.json present) under the ``runs/`` of ``results_roots`` (the
+    reference, every reading and its extra seeds, ``bf16_base``, the Imazu study and its CPU
+    check; ``reading``: that reading's only, ``reference`` = ``data/runs``), sorted by name."""
+    return sorted(p.parent for root in results_roots(data, reading)
                   for p in (root / "runs").glob(f"*/*/layers=*/seed=*/{results.RESULT_FILE}"))
 
 
@@ -132,48 +165,16 @@ def compare(stored: Path, new: Path, label: str) -> Outcome:
     return Outcome(label, SAME, "curve.csv; no greedy.json is stored")
 
 
-def repeat_obstacle(record: dict[str, Any], flags: set[str], fp32_repeats: bool = True
-                    ) -> str | None:
-    """Why the run of config.json ``record`` cannot repeat bit for bit here; None if it can.
-    ``fp32_repeats`` False: this CPU's fp32 kernels do not repeat the committed runs (it has its
-    own golden replay, ``golden.recorded``), so an fp32 run made on another CPU cannot either."""
-    from importlib import metadata
-
-    for lib in LIBRARIES:
-        made = (record.get("versions") or {}).get(lib)
-        try:
-            here = metadata.version(lib)
-        except metadata.PackageNotFoundError:
-            here = None
-        if made is not None and made != here:
-            return f"trained with {lib} {made}, this is {lib} {here}"
-    cpu = record.get("cpu")
-    if record["config"].get("precision", "fp32") != "bf16":
-        if fp32_repeats or cpu == provenance.cpu_info():
-            return None
-        return (f"fp32 run made on {provenance.cpu_label(cpu)}; this CPU's fp32 kernels sum "
-                "otherwise than the committed runs' (its own golden replay is in "
-                f"{golden.FILE.name})")
-    if cpu is None:
-        needed, source = ASSUMED_BF16_FLAG, "made on the project's AMX-BF16 Xeon (not recorded)"
-    else:
-        needed = provenance.bf16_kernels(cpu) or ASSUMED_BF16_FLAG
-        source = f"made on {cpu.get('model') or 'a CPU'} with {BF16_FLAGS[needed]}"
-    if needed in flags:
-        return None
-    has = [BF16_FLAGS[f] for f in BF16_FLAGS if f in flags]
-    return (f"bf16 run {source} needs {BF16_FLAGS[needed]}; this CPU has "
-            + (f"{' and '.join(has)} only (other kernels, other rounding)" if has else
-               "neither AMX-BF16 nor AVX512-BF16"))
-
-
 class Retrainer:
     """Retrains stored runs into ``work`` (a temporary folder), base runs a transfer needs once."""
 
-    def __init__(self, work: Path, flags: set[str]) -> None:
+    def __init__(self, work: Path, flags: set[str], bitwise: bool = True) -> None:
+        """``bitwise`` False (the checks by distribution): retrain whatever this CPU can train,
+        whether or not it can repeat the run bit for bit, and write no greedy.json."""
         self.work = work
         self.flags = flags
-        self.fp32_repeats = golden.recorded("fp32") is None
+        self.bitwise = bitwise
+        self.fp32_repeats = fp32_repeats_here(flags)
         self._bases: dict[Path, Path] = {}
 
     def checkpoint(self, stored: Path, record: dict[str, Any]) -> str:
@@ -202,8 +203,8 @@ class Retrainer:
         from shipcolav.runs.run_config import DQNConfig, config_hash
         from shipcolav.study import grid
 
-        record = json.loads((stored / results.CONFIG_FILE).read_text(encoding="utf-8"))
-        obstacle = repeat_obstacle(record, self.flags, self.fp32_repeats)
+        record = _record(stored)
+        obstacle = repeat_obstacle(record, self.flags, self.fp32_repeats) if self.bitwise else None
         if obstacle is not None:
             raise CannotRepeat(obstacle)
         config = dict(record["config"])
@@ -218,7 +219,8 @@ class Retrainer:
                           f"{record['config_hash']} stored")
         out = self.work / str(len(list(self.work.iterdir())))
         run = dqn.train(cfg, out, progress=False)
-        grid.write_greedy(run, cfg.case)
+        if self.bitwise:
+            grid.write_greedy(run, cfg.case)
         return run
 
 
@@ -247,6 +249,10 @@ def check_against(run: Path, against: Path, data: Path) -> Outcome:
     stored = data / label
     if not (stored / results.RESULT_FILE).is_file():
         return Outcome(label, CANNOT, f"no stored run of that name under {_shown(data)}")
+    made, kept = _record(run).get("machine"), _record(stored).get("machine")
+    if made is not None and kept is not None and made != kept:
+        return Outcome(label, CANNOT, f"made on {machine_label(made)}, stored on "
+                                      f"{machine_label(kept)}")
     return compare(stored, run, label)
 
 
@@ -278,7 +284,9 @@ class VerifyArgs:
     """Retrain a random sample of the stored runs (base runs and every reading included) in a
     temporary folder and compare curve.csv and greedy.json byte for byte with the stored ones: one
     line per run (same / differs / cannot repeat here), then a summary. Exit status 0: all the
-    same; 1: any differs; 3: none differs, some cannot repeat here."""
+    same; 1: any differs; 3: none differs, some cannot repeat here. On a CPU that cannot repeat
+    them, --lines N and --claim ID check by distribution: exit status 0 unless a line differs
+    (--lines) or the claim's verdict changes (--claim)."""
 
     sample: int | None = option(None, "retrain N runs drawn at random (default: 5; with "
                                 "--against: all)", parse=positive_int, metavar="N",
@@ -293,6 +301,16 @@ class VerifyArgs:
                         "data/)", metavar="DIR")
     against: Path | None = option(None, "retrain nothing: compare the runs of results root DIR "
                                   "with the stored runs of the same name", metavar="DIR")
+    lines: int | None = option(None, "check by distribution on any CPU: retrain every seed of N "
+                               "lines drawn at random that this CPU can train, and test them "
+                               "against the stored seeds (shipcolav.study.verify_lines)",
+                               parse=positive_int, metavar="N", one_of="how many")
+    claim: str | None = option(None, "retrain the runs claim ID reads (claims version 2, as "
+                               "5.1.1-c) and recompute its verdict beside the stored one",
+                               metavar="ID", one_of="how many")
+    jobs: int | None = option(None, "runs trained at once by --lines and --claim (default: the "
+                              "number of cores)", parse=positive_int, metavar="J")
+    long: bool = switch("let --claim or --lines run when projected beyond an hour")
 
 
 def _runs_of(root: Path, reading: str | None, flag: str) -> list[Path]:
@@ -310,6 +328,14 @@ def run(args: VerifyArgs) -> int:
     status of ``exit_status``. Bad input raises ValueError (the CLI prints it, exit 2)."""
     if args.reading is not None:
         readings.get_reading(args.reading)  # a ValueError naming the known ones
+    if (args.lines is not None or args.claim is not None) and args.against is not None:
+        raise ValueError("--lines and --claim retrain here; --against retrains nothing")
+    if args.lines is not None:
+        from shipcolav.study import verify_lines
+        return verify_lines.run(args)
+    if args.claim is not None:
+        from shipcolav.study import verify_claim
+        return verify_claim.run(args)
     stored = _runs_of(args.data, args.reading, "--data")
     sample = None if args.all else args.sample
     outcomes: list[Outcome] = []
@@ -333,4 +359,10 @@ def run(args: VerifyArgs) -> int:
                 print(outcomes[-1].line(), flush=True)
         took = f" ({time.perf_counter() - start:.0f} s)"
     print(summary(outcomes) + took, flush=True)
+    if args.against is None and outcomes and all(o.status == CANNOT for o in outcomes):
+        print(f"none of these {len(outcomes)} runs can repeat bit for bit on this CPU "
+              f"({machine_label(provenance.machine_kind())}); check by distribution instead: "
+              "verify --lines 2 (every seed of 2 lines retrained and tested against the stored "
+              "ones) or verify --claim ID (one claim's runs retrained, its verdict recomputed)",
+              flush=True)
     return exit_status(outcomes)
