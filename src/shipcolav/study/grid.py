@@ -48,6 +48,7 @@ from shipcolav.study.grid_plan import (
     extra_runs,
     get_profile,
     make_config,
+    profile_record,
     run_settings,
 )
 
@@ -191,10 +192,11 @@ def check_base(path: Path) -> str:
     return prepare_config(probe).base_config_hash
 
 
-def reading_profile(profile_name: str, reading: str) -> Profile:
-    """The profile ``profile_name`` run under ``reading`` (a ValueError naming the known ones):
-    a reading that sets the runs' length sets the profile's, so grid.json says it."""
-    profile = dataclasses.replace(get_profile(profile_name), reading=reading)
+def reading_profile(profile_name: str, reading: str, settings: Any = ()) -> Profile:
+    """The profile ``profile_name`` run under ``reading`` (a ValueError naming the known ones)
+    with ``settings`` (``Profile.settings``): what sets the runs' length sets the profile's."""
+    profile = dataclasses.replace(get_profile(profile_name), reading=reading,
+                                  settings=tuple(dict(settings).items()))
     return dataclasses.replace(profile,
                                episodes=run_settings(profile, TARGET_CASES[0])["episodes"],
                                base_episodes=run_settings(profile, BASE_CASE)["episodes"])
@@ -211,17 +213,18 @@ def run_grid(
     base: str | os.PathLike | None = None,
     precision: str | None = None,
     reading: str = "reference",
-    reference_root: str | os.PathLike | None = None,
+    reference_root: str | os.PathLike | None = None, settings: Any = (),
 ) -> dict[str, Any]:
     """Run the base runs, publish the base network, then the transfer runs; return a summary.
 
     ``cases`` limits the grid (``("base",)`` runs only the base runs). ``base`` is the base
     network transfers start from (default: ``default_base(out)``); when it is the grid's own
     ``{out}/base/model.pt``, the base run of BASE_SEED is published there first. ``precision``
-    (None: the profile's, fp32) is every run's ``DQNConfig.precision``. The summary
+    (None: the profile's, fp32) is every run's ``DQNConfig.precision``, ``settings`` (field:
+    value) every run's ``Profile.settings``. The summary
     (also written to ``{out}/grid.json``) lists every run with its status: done, skipped, failed.
     """
-    profile = reading_profile(profile_name, reading)
+    profile = reading_profile(profile_name, reading, settings)
     definition = readings.get_reading(reading)
     if precision is not None:
         profile = dataclasses.replace(profile, precision=precision)
@@ -309,7 +312,7 @@ def _summary(profile: Profile, out: Path, base_path: Path, backend: str, jobs: i
     invocation: the profile, the base checkpoint relative to ``out`` (never an absolute path)
     with its sha256, the backend, the wall time since ``start`` and every run's status."""
     return {
-        "profile": dataclasses.asdict(profile),
+        "profile": profile_record(profile),
         **extra,
         "base_checkpoint": stored_paths.relative_path(base_path, out),
         **({"base_checkpoint_sha256": results.file_sha256(base_path)} if base_path.is_file()

@@ -1,21 +1,35 @@
 """``python -m shipcolav grid``: the grid's options, declared once (``GridArgs``, from which the
 command line builds the command's parser: ``shipcolav.design.options``), and the command
 (``run``): the grid of ``shipcolav.study.grid.run_grid``, or with ``--seeds`` and ``--lines``
-more seeds of a finished grid's lines (``run_extra_seeds``).
+more seeds of a finished grid's lines (``run_extra_seeds``). ``--set FIELD=VALUE`` explores a grid
+of other ``DQNConfig`` settings without registering a reading (``parse_settings``), into a scratch
+``--out`` only, never into the stored study under data/.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import sys
+import typing
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from shipcolav.design import readings
 from shipcolav.design.options import OptionError, option
-from shipcolav.runs.run_config import PRECISIONS
-from shipcolav.study.grid import run_extra_seeds, run_grid
+from shipcolav.runs.run_config import PRECISIONS, DQNConfig
+from shipcolav.sim.cases import TARGET_CASES
+from shipcolav.study.grid import reading_profile, run_extra_seeds, run_grid
 from shipcolav.study.grid_backend import BACKENDS
-from shipcolav.study.grid_plan import PROFILES, base_checkpoint, parse_line, parse_seeds
+from shipcolav.study.grid_plan import (
+    PROFILES,
+    base_checkpoint,
+    base_runs,
+    expected_runs,
+    make_config,
+    parse_line,
+    parse_seeds,
+)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -50,6 +64,83 @@ class GridArgs:
     lines: tuple[str, ...] | None = option(None, "with --seeds: the lines to extend, e.g. "
                                            "case1:finetune:3 case1:baseline:0",
                                            metavar="CASE:METHOD:LEVEL")
+    set: tuple[str, ...] | None = option(None, "explore: set these DQNConfig fields in every run "
+                                         "(e.g. learning_rate=0.001 double_dqn=true), each "
+                                         "checked as train checks its flag; needs an --out "
+                                         "outside data/, the stored study",
+                                         metavar="FIELD=VALUE")
+
+
+GRID_FIELDS = {"case": "--cases", "method": "its configurations", "level": "its configurations",
+               "seed": "the profile", "checkpoint": "--base", "base_config_hash": "--base",
+               "reading": "--reading", "case_spec": "--cases", "precision": "--precision"}
+"""The ``DQNConfig`` fields the grid sets itself, each with what sets it: not for ``--set``."""
+
+
+def _setting(name: str, text: str) -> Any:
+    """``text`` as the value of ``DQNConfig``'s field ``name``, of its type (``none`` for a field
+    that may be None, ``true``/``false`` for a switch) and among its choices; a ValueError naming
+    both otherwise. Ranges and combinations are ``DQNConfig``'s to check."""
+    hint = typing.get_type_hints(DQNConfig)[name]
+    kinds = [k for k in typing.get_args(hint) if k is not type(None)] or [hint]
+    if len(kinds) < len(typing.get_args(hint)) and text.lower() == "none":
+        return None
+    kind, words = kinds[0], {bool: "true or false", int: "an integer", float: "a number"}
+    try:
+        value = ({"true": True, "false": False}[text.lower()] if kind is bool
+                 else kind(text) if kind in (int, float) else text)
+    except (KeyError, ValueError):
+        raise ValueError(f"--set {name}={text}: {name} takes {words[kind]}") from None
+    choices = {f.name: f.metadata.get("choices") for f in dataclasses.fields(DQNConfig)}[name]
+    if choices is not None and value not in choices:
+        raise ValueError(f"--set {name}={text}: {name} is one of {', '.join(choices)}")
+    return value
+
+
+def parse_settings(items: tuple[str, ...]) -> dict[str, Any]:
+    """``("learning_rate=0.001", ...)`` -> {field: value} of ``DQNConfig``; a ValueError in one
+    line naming the item for text that is not FIELD=VALUE, an unknown field, one given twice, a
+    field the grid sets itself (``GRID_FIELDS``) or a value of the wrong type."""
+    fields = [f.name for f in dataclasses.fields(DQNConfig)]
+    settings: dict[str, Any] = {}
+    for item in items:
+        name, equals, text = item.partition("=")
+        if not equals or not name:
+            raise ValueError(f"--set {item!r} is not FIELD=VALUE")
+        if name not in fields:
+            raise ValueError(f"--set {name}: DQNConfig has no field {name!r} (python -m "
+                             "shipcolav train --help lists them)")
+        if name in settings:
+            raise ValueError(f"--set {name}: given twice")
+        if name in GRID_FIELDS:
+            raise ValueError(f"--set {name}: the grid sets {name} itself (by {GRID_FIELDS[name]})")
+        settings[name] = _setting(name, text)
+    return settings
+
+
+def _settings(args: GridArgs, out: Path) -> dict[str, Any]:
+    """The ``--set`` of ``args``, checked: every value as ``DQNConfig`` checks it in a base run
+    and a transfer run of the grid, and ``out`` a scratch root, neither data/ nor inside it. A
+    ValueError in one line (exit 2) otherwise, before anything is written."""
+    from shipcolav import paths
+
+    if not args.set:
+        return {}
+    settings = parse_settings(args.set)
+    if args.out is None:
+        raise ValueError(f"--set explores: it needs --out DIR, a scratch root outside "
+                         f"{paths.PAPER_DATA} (the stored study)")
+    if out.resolve().is_relative_to(paths.PAPER_DATA.resolve()):
+        raise ValueError(f"--set explores: --out {args.out} is inside {paths.PAPER_DATA}, the "
+                         "stored study; give a scratch root outside it")
+    profile = dataclasses.replace(reading_profile(args.profile, args.reading, settings),
+                                  precision=args.precision)
+    for spec in (base_runs(profile)[0], expected_runs(profile, TARGET_CASES[:1])[0]):
+        try:
+            make_config(spec, profile, base_checkpoint(out))
+        except ValueError as exc:
+            raise ValueError(f"--set: {exc}") from None
+    return settings
 
 
 def _checked(args: GridArgs) -> Path:
@@ -59,9 +150,9 @@ def _checked(args: GridArgs) -> Path:
 
     if (args.seeds is None) != (args.lines is None):
         raise OptionError("--seeds and --lines go together")
-    if args.seeds is not None and (args.cases or args.precision != "fp32"):
+    if args.seeds is not None and (args.cases or args.precision != "fp32" or args.set):
         raise OptionError("--seeds extends a grid's lines as the grid configured them: leave out "
-                          "--cases and --precision")
+                          "--cases, --precision and --set")
     if args.jobs is not None and args.jobs < 1:
         raise OptionError(f"--jobs must be a positive integer, got {args.jobs}")
     readings.get_reading(args.reading)  # a ValueError naming the known ones
@@ -80,6 +171,7 @@ def run(args: GridArgs) -> int:
     from shipcolav.analysis import power
 
     out = _checked(args)
+    settings = _settings(args, out)
     base = args.base
     if args.precision != "fp32" and base is None:
         base = str(base_checkpoint(out))
@@ -92,7 +184,7 @@ def run(args: GridArgs) -> int:
         else:
             summary = run_grid(args.profile, out, args.jobs, args.backend, args.scheduler,
                                args.cases, base=base, precision=args.precision,
-                               reading=args.reading)
+                               reading=args.reading, settings=settings)
     except RuntimeError as exc:  # the grid's runs on disk cannot go on (publish_base, base curves)
         raise ValueError(str(exc)) from None
     counts = summary["counts"]

@@ -11,6 +11,7 @@ tools can name a grid's runs and their hashes without training.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -42,6 +43,9 @@ class Profile:
     """The reading of the paper the grid runs (``shipcolav.design.readings``): its DQN changes are
     set in every run's configuration (``run_settings``), its simulator changes reach the
     environment."""
+    settings: tuple[tuple[str, Any], ...] = ()
+    """(field, value) of ``DQNConfig`` set in every run over the profile's and the reading's
+    (``grid --set``): a grid explored without registering a reading, into a scratch ``--out``."""
 
 
 PROFILES: dict[str, Profile] = {
@@ -110,12 +114,24 @@ def default_base(out: Path) -> Path:
 
 def run_settings(profile: Profile, case: str) -> dict[str, Any]:
     """The ``DQNConfig`` settings ``profile`` gives its runs in ``case``: their length, precision
-    and learning_starts, with the settings of its reading over them (``Reading.apply``)."""
+    and learning_starts, with the settings of its reading over them (``Reading.apply``) and its
+    own ``settings`` over both (kept, for ``DQNConfig`` to refuse one that is not the reading's,
+    as ``train`` does)."""
     settings = {} if profile.learning_starts is None else {
         "learning_starts": profile.learning_starts}
     settings["precision"] = profile.precision  # every run of a grid in one arithmetic
     settings["episodes"] = profile.base_episodes if case == BASE_CASE else profile.episodes
-    return readings.apply(profile.reading, settings)
+    settings.update(profile.settings)
+    return readings.apply(profile.reading, settings, keep=dict(profile.settings))
+
+
+def profile_record(profile: Profile) -> dict[str, Any]:
+    """``profile`` as grid.json records it: its fields, less ``settings`` when there are none (so
+    a grid of the study's own records what it always did)."""
+    record = dataclasses.asdict(profile)
+    if not profile.settings:
+        del record["settings"]
+    return record
 
 
 def make_config(spec: RunSpec, profile: Profile, base: Path) -> Any:
