@@ -328,8 +328,13 @@ IMAZU_KEYS = tuple(ship_keys(case) for case in imazu.CASES.values())
 """Imazu's 22 situations, which a generated one must not repeat."""
 
 
-def generate(n: int, seed: int, progress: Any = None) -> list[Situation]:
-    """``n`` situations of ``seed`` (module doc), each checked; ``progress(i, n)`` after each."""
+def _check_one(drawn: tuple[CaseSpec, tuple[Drawn, ...]]) -> tuple[dict[str, Any],
+                                                                   case_checks.Played | None]:
+    return check(*drawn)
+
+
+def draw(n: int, seed: int) -> list[tuple[CaseSpec, tuple[Drawn, ...], int]]:
+    """The ``n`` situations of ``seed`` as drawn, before their checks: (case, draws, attempt)."""
     if n < 1:
         raise ValueError(f"n must be at least 1, got {n}")
     if seed < 0:
@@ -349,9 +354,31 @@ def generate(n: int, seed: int, progress: Any = None) -> list[Situation]:
             raise RuntimeError(f"situation {index} of seed {seed}: no acceptable draw in "
                                f"{MAX_ATTEMPTS} attempts")
         taken.append(keys)
-        checks, escaped = check(spec, ships)
-        out.append(Situation(spec, seed, index, attempt, ships, checks, escaped))
-        if progress is not None:
-            progress(index, n)
+        out.append((spec, ships, attempt))
     return out
 
+
+def generate(n: int, seed: int, progress: Any = None, jobs: int = 1) -> list[Situation]:
+    """``n`` situations of ``seed`` (module doc), each checked, the checks on ``jobs`` processes
+    (the same situations and checks for any ``jobs``); ``progress(i, n)`` after each."""
+    drawn = draw(n, seed)
+    pairs = [(spec, ships) for spec, ships, _ in drawn]
+    if jobs > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        pool = ProcessPoolExecutor(min(jobs, n), mp_context=multiprocessing.get_context("spawn"))
+        checked = pool.map(_check_one, pairs)
+    else:
+        pool, checked = None, map(_check_one, pairs)
+    out = []
+    try:
+        for i, ((spec, ships, attempt), (checks, escaped)) in enumerate(zip(drawn, checked),
+                                                                         start=1):
+            out.append(Situation(spec, seed, i, attempt, ships, checks, escaped))
+            if progress is not None:
+                progress(i, n)
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
+    return out

@@ -39,6 +39,8 @@ class GenerateArgs:
                        parse=non_negative_int, metavar="S")
     out: Path = option(REQUIRED, "folder to write: must not exist yet, or be empty",
                        metavar="DIR")
+    jobs: int = option(1, "processes that run the scripted checks (the files do not depend on it)",
+                       parse=positive_int, metavar="J")
     no_figure: bool = switch("leave out the figure (cases.png)")
     no_progress: bool = switch("no progress line")
 
@@ -148,7 +150,8 @@ def run(args: GenerateArgs) -> int:
               flush=True)
 
     situation_set = generate.generate(args.n, args.seed,
-                                      progress=None if args.no_progress else progress)
+                                      progress=None if args.no_progress else progress,
+                                      jobs=args.jobs)
     write(situation_set, args.out, with_figure=not args.no_figure)
     print(f"{args.out}: {len(situation_set)} case files, {TABLE_FILE}"
           f"{'' if args.no_figure else f', {FIGURE_FILE}'}")
