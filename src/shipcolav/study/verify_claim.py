@@ -18,9 +18,9 @@ configuration for ``CALIBRATION_EPISODES`` episodes with learning from decision
 the runs' stored decision counts (result.json's ``decisions``), divided by the runs trained at
 once. The calibration runs alone, so on cores shared with other work the projection is a lower
 bound (measured on a 2-core AVX2 EPYC at load 5-7: 191 ms per decision calibrated, 320-385 ms per
-decision in each of 2 jobs). It refuses (an ``error:`` line, exit status 2) when that exceeds ``LONG_S`` unless
-``--long`` is given. Exit status 0 when the verdict made here is the stored one, 1 when it is
-another.
+decision in each of 2 jobs). It refuses (an ``error:`` line, exit status 2) when that exceeds
+``LONG_S`` unless ``--long`` is given. Exit status 0 when the verdict made here is the stored one,
+1 when it is another.
 """
 
 from __future__ import annotations
