@@ -13,13 +13,15 @@ heading north at 15 m/s to a waypoint 6 nm north of it. A situation has 1-3 targ
   ship's track at that moment (``MISS_M``, well inside the domain's 1.6 L half-width).
 
 On a collision course the bearing stays constant, so the relative course is not free: it is the one
-course on which a ship of that speed closes on the own ship along the line of sight (the larger of
-the two where a slower ship has two, the smaller for a ship the own ship overtakes). A draw with
-no such course, with a ship off the chart or inside the own ship's domain at the start, of another
-type than drawn at the start (``colregs.encounter_type``), that fails to meet the own ship inside
-its domain (``case_checks.meets_every_ship``), or that is a near-duplicate (``near_duplicate``) of
-an earlier situation, of one of Imazu's or of another ship of the same situation, is redrawn
-(``attempt`` counts the draws). Nothing is selected by difficulty: every situation drawn is kept
+course on which a ship of that speed closes on the own ship along the line of sight (the
+faster-closing of the two where a slower ship has two, the slower-closing for a ship the own ship
+overtakes). A ship's draw with no such course, that starts off the chart or inside a ship domain,
+of another type than drawn at the start (``colregs.encounter_type``), or that fails to meet the
+own ship inside its domain (``case_checks.meets_every_ship``) is drawn again, its type kept (so
+the types keep ``TYPE_WEIGHTS``; bearing and speed ratio are then conditioned on a collision
+course existing). A situation that is a near-duplicate (``near_duplicate``) of an earlier one, of
+one of Imazu's, or with two matching ships of its own is drawn again whole (``attempt`` counts
+those draws). Nothing is selected by difficulty: every situation drawn is kept
 with its scripted checks (``case_checks.case_row``), recorded in its file's ``[generator]`` table.
 
 Each situation's draws come from its own stream, ``random.Random`` seeded with the string
@@ -41,7 +43,7 @@ from shipcolav.sim import case_checks, colregs, config, encounters, imazu
 from shipcolav.sim.colregs import Encounter
 from shipcolav.sim.dynamics import BASE_SHIP
 from shipcolav.sim.encounters import CaseSpec, OwnShipSpec, TargetShipSpec
-from shipcolav.sim.scenarios import Case, in_ship_domain
+from shipcolav.sim.scenarios import Case, TargetShip, in_ship_domain
 
 GENERATOR_VERSION = 1
 """Recorded in every file: what drew it. A change to any draw or constant below is a new version."""
@@ -198,23 +200,6 @@ def _closing_course(ship_type: Encounter, bearing_deg: float, ratio: float) -> f
     return math.degrees(math.atan2(vy, vx)) % 360.0
 
 
-def draw_ship(rng: random.Random) -> Drawn:
-    """One target ship's draws (module doc), in the order the file records them."""
-    types = list(TYPE_WEIGHTS)
-    ship_type = rng.choices(types, weights=[TYPE_WEIGHTS[t] for t in types])[0]
-
-    def uniform(low_high: tuple[float, float], key: str) -> float:
-        value = round(rng.uniform(*low_high), ROUNDING[key])
-        return value + 0.0  # no -0.0
-
-    bearing = uniform(BEARINGS_DEG[ship_type], "bearing_deg")
-    ratio = uniform(SPEED_RATIOS[ship_type], "speed_ratio")
-    meeting = uniform(MEETING_TIMES_S, "meeting_time_s")
-    miss = uniform(MISS_M, "miss_m")
-    course = round(_closing_course(ship_type, bearing, ratio), 2)
-    return Drawn(ship_type, bearing, ratio, meeting, miss, course)
-
-
 def _target(name: str, drawn: Drawn) -> TargetShipSpec:
     """The target ship's start: where it is ``meeting_time_s`` before it passes ``miss_m`` east of
     the own ship's position then."""
@@ -236,40 +221,71 @@ def case_name(seed: int, index: int) -> str:
     return f"generated-s{seed}-{index:03d}"
 
 
+OWN_SHIP = OwnShipSpec(BASE_SHIP.K, BASE_SHIP.T, OWN_SPEED, OWN_START, 0.0, WAYPOINT)
+
+
+def _refusal(target: TargetShipSpec, ship_type: Encounter) -> str | None:
+    """Why a target ship cannot be kept (module doc), or None."""
+    start = (*OWN_START, 0.0)
+    course = math.radians(target.course_deg)
+    if max(abs(target.x), abs(target.y)) > config.CHART_HALF_SIZE:
+        return "it starts off the chart"
+    if in_ship_domain(*start, target.x, target.y) or in_ship_domain(target.x, target.y, course,
+                                                                    *OWN_START):
+        return "it starts inside a ship domain"
+    judged = colregs.encounter_type(start, (target.x, target.y, course))
+    if judged is not ship_type:
+        return f"drawn {ship_type.value}, it starts {judged.value}"
+    alone = Case("draw", "", target_ships=(TargetShip(target.name, target.x, target.y,
+                                                      target.course_deg, target.speed),))
+    if not all(case_checks.meets_every_ship(alone)):
+        return "it does not meet the own ship inside its domain"
+    return None
+
+
+def draw_ship(rng: random.Random, name: str) -> tuple[TargetShipSpec, Drawn]:
+    """One target ship: its type, then its bearing, speed ratio, meeting time and miss distance,
+    drawn again (the type kept) until the ship can be kept (``_refusal``)."""
+    types = list(TYPE_WEIGHTS)
+    ship_type = rng.choices(types, weights=[TYPE_WEIGHTS[t] for t in types])[0]
+
+    def uniform(low_high: tuple[float, float], key: str) -> float:
+        return round(rng.uniform(*low_high), ROUNDING[key]) + 0.0  # + 0.0: no -0.0
+
+    for _ in range(MAX_ATTEMPTS):
+        bearing = uniform(BEARINGS_DEG[ship_type], "bearing_deg")
+        ratio = uniform(SPEED_RATIOS[ship_type], "speed_ratio")
+        meeting = uniform(MEETING_TIMES_S, "meeting_time_s")
+        miss = uniform(MISS_M, "miss_m")
+        try:
+            course = round(_closing_course(ship_type, bearing, ratio), 2)
+        except Redraw:
+            continue
+        drawn = Drawn(ship_type, bearing, ratio, meeting, miss, course)
+        target = _target(name, drawn)
+        if _refusal(target, ship_type) is None:
+            return target, drawn
+    raise Redraw(f"no {ship_type.value} ship could be kept in {MAX_ATTEMPTS} draws")
+
+
 def draw_situation(seed: int, index: int, attempt: int) -> tuple[CaseSpec, tuple[Drawn, ...]]:
-    """Situation ``index`` of ``seed`` as its ``attempt``-th draw gives it; ``Redraw`` when the
-    draw is refused by a check of its own (the module doc; duplicates are ``generate``'s)."""
+    """Situation ``index`` of ``seed`` as its ``attempt``-th draw gives it; ``Redraw`` when two of
+    its ships match (duplicates of other situations are ``draw``'s)."""
     rng = stream(seed, index, attempt)
     count = rng.choice(SHIP_COUNTS)
-    ships = tuple(draw_ship(rng) for _ in range(count))
-    own = OwnShipSpec(BASE_SHIP.K, BASE_SHIP.T, OWN_SPEED, OWN_START, 0.0, WAYPOINT)
-    targets = []
-    for i, drawn in enumerate(ships, start=1):
-        target = _target(f"target ship {i}", drawn)
-        if max(abs(target.x), abs(target.y)) > config.CHART_HALF_SIZE:
-            raise Redraw("a target ship starts off the chart")
-        if in_ship_domain(*own.start, 0.0, target.x, target.y) or in_ship_domain(
-                target.x, target.y, math.radians(target.course_deg), *own.start):
-            raise Redraw("a target ship starts inside a ship domain")
-        judged = colregs.encounter_type((*own.start, 0.0), (target.x, target.y,
-                                                            math.radians(target.course_deg)))
-        if judged is not drawn.type:
-            raise Redraw(f"a target ship drawn {drawn.type.value} starts {judged.value}")
-        targets.append(target)
+    targets, ships = zip(*(draw_ship(rng, f"target ship {i}") for i in range(1, count + 1)),
+                         strict=True)
     kinds = ", ".join(d.type.value for d in ships)
-    spec = CaseSpec(case_name(seed, index), own, tuple(targets),
+    spec = CaseSpec(case_name(seed, index), OWN_SHIP, tuple(targets),
                     description=f"generated situation {index} of seed {seed}: {kinds}",
                     label=f"s{seed} #{index}",
                     title=f"Generated {index} (seed {seed}): {count} target ship"
                           f"{'s' if count > 1 else ''}")
-    case = spec.build()
-    if not all(case_checks.meets_every_ship(case)):
-        raise Redraw("a target ship does not meet the own ship inside its domain")
-    keys = ship_keys(case)
+    keys = ship_keys(spec.build())
     if any(near_duplicate((keys[i],), (keys[j],))
            for i in range(len(keys)) for j in range(i + 1, len(keys))):
         raise Redraw("two target ships of the situation match")
-    return spec, ships
+    return spec, tuple(ships)
 
 
 @dataclass(frozen=True)

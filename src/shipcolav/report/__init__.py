@@ -1,5 +1,6 @@
 """Presentation: the figures' plotting, the claims' tables, the generated sections of the
-documents, and watching an episode in the gameplay window.
+documents, encounter situations drawn and tabulated (``situations``; a generated set written,
+``generated_set``), and watching an episode in the gameplay window.
 
 May import: ``sim/``, ``design/``, ``runs/``, ``agent/``, ``analysis/``.
 
