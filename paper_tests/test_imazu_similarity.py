@@ -19,7 +19,8 @@ import pytest
 
 from _fake_study import write_base, write_run
 from _scripts import load_script
-from shipcolav.analysis import estimates, imazu_bootstrap, imazu_similarity, load, similarity
+from shipcolav.analysis import cases_bootstrap as imazu_bootstrap
+from shipcolav.analysis import estimates, imazu_similarity, load, similarity
 from shipcolav.analysis import similarity_measures as sm
 from shipcolav.analysis.imazu_similarity import (
     DEEP,
@@ -369,7 +370,7 @@ def test_the_measures_are_made_from_the_networks_and_read_back(tmp_path, monkeyp
     written as the analysis reads them, a greedy.json added to each run, and kept on a rerun.
     The study trains in bf16 (the ``bf16`` reading), so it needs a CPU with bf16 kernels."""
     from shipcolav.agent.bf16 import bf16_unavailable
-    from shipcolav.study import imazu_measures, imazu_study
+    from shipcolav.study import cases_measures, imazu_measures, imazu_study
 
     if bf16_unavailable() is not None:
         pytest.skip(f"the Imazu study trains in bf16, and {bf16_unavailable()}")
@@ -392,7 +393,7 @@ def test_the_measures_are_made_from_the_networks_and_read_back(tmp_path, monkeyp
     def again(*args, **kwargs):
         raise AssertionError("a situation measured over the same networks was measured again")
 
-    monkeypatch.setattr(imazu_measures, "measure_situation", again)
+    monkeypatch.setattr(cases_measures, "measure_situation", again)
     imazu_measures.measure(tmp_path, imazu_study.BASE, ["imazu-01"], partial=True)
 
 

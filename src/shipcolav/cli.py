@@ -41,7 +41,7 @@ from shipcolav.design.options import REQUIRED, non_negative_int, option, positiv
 from shipcolav.report import generated_set
 from shipcolav.runs.run_config import DQNConfig
 from shipcolav.sim import cases
-from shipcolav.study import grid_command, verify
+from shipcolav.study import grid_command, similarity_study, verify
 
 _METHOD_FLAGS = {"finetune": "finetune", "feature-extraction": "feature_extraction"}
 _RUN_FIELDS = ("case", "method", "level", "seed", "episodes", "checkpoint", "base_config_hash",
@@ -191,13 +191,13 @@ COMMANDS: dict[str, tuple[type | None, str]] = {
     "verify": (verify.VerifyArgs, "retrain stored runs from their config.json and compare them "
                "byte for byte"),
     "grid": (grid_command.GridArgs, "run the whole study (see python -m shipcolav grid --help)"),
-}
+    **similarity_study.COMMANDS}
 """Every command: its options (None: it takes none) and its line of ``--help``."""
 
 SUBCOMMANDS: dict[str, dict[str, tuple[type, str]]] = {
     "cases": {"generate": (generated_set.GenerateArgs, "write N generated encounter situations "
                            "(case files with their checks, a table and a figure) from a seed")},
-}
+    **similarity_study.SUBCOMMANDS}
 """Commands that also take a subcommand (``cases generate``): its options and its line of help;
 it runs as ``_RUNS["cases generate"]``."""
 
@@ -377,7 +377,7 @@ def _cases_listing() -> str:
 
 _RUNS = {"train": _train, "evaluate": _evaluate, "watch": _watch, "constants": _constants,
          "cases": _cases, "verify": verify.run, "grid": grid_command.run,
-         "cases generate": generated_set.run}
+         "cases generate": generated_set.run, **similarity_study.RUNS}
 """What each command does with its options."""
 
 

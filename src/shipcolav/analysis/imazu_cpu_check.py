@@ -94,13 +94,13 @@ def several_cpus(a: imazu.Analysis) -> bool:
 
 def one_cpu_sensitivity(a: imazu.Analysis) -> Any:
     """Registered (docs/imazu_study_cpu.md), no verdict: (a) and (b) by the registered bootstrap
-    on the situations made on ``first_cpu`` alone (``imazu_bootstrap.Result``); None on one CPU."""
-    from shipcolav.analysis import imazu_bootstrap
+    on the situations made on ``first_cpu`` alone (``cases_bootstrap.Result``); None on one CPU."""
+    from shipcolav.analysis import cases_bootstrap
 
     if not several_cpus(a):
         return None
     alone = [s for s in a.situations if a.cpus.get(s.case) == (first_cpu(a),)]
-    return imazu_bootstrap.run(alone, a.primary.reps, a.primary.seed)
+    return cases_bootstrap.run(alone, a.primary.reps, a.primary.seed)
 
 
 def _by_seed(runs: tuple[results.Run, ...]) -> dict[int, results.Run]:

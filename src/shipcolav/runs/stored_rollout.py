@@ -26,7 +26,7 @@ import numpy as np
 from shipcolav.design import readings
 from shipcolav.runs import results
 from shipcolav.sim.cases import CASE_NAMES
-from shipcolav.sim.encounters import builtin_case
+from shipcolav.sim.encounters import CaseSpec, builtin_case, builtin_names
 from shipcolav.sim.env import ACTIONS, ShipEnv
 from shipcolav.sim.rollout import Moment, Policy, play
 
@@ -103,7 +103,7 @@ def read_rollout(path: str | os.PathLike, case: str | None = None,
     if case is None:
         raise ReplayError(f"rollout {path}: no {results.CONFIG_FILE} beside it names its case; "
                           f"pass --case ({', '.join(CASE_NAMES)})")
-    scenario = builtin_case(case)  # the paper's cases and Imazu's
+    scenario = _scenario(case, beside)
     starts = [scenario.own_start[:2]] + [(ts.x, ts.y) for ts in scenario.target_ships]
     found = [own[0]] + [p[0] for p in targets if p]
     if len(targets) != len(scenario.target_ships) or any(
@@ -112,6 +112,14 @@ def read_rollout(path: str | os.PathLike, case: str | None = None,
         raise ReplayError(f"rollout {path} does not start as {case} does ({len(targets)} target "
                           f"ships stored, {len(scenario.target_ships)} in {case}): wrong --case?")
     return StoredRollout(path, case, reading, stored[0], stored[1], own, targets)
+
+
+def _scenario(case: str, beside: dict[str, Any]) -> Any:
+    """The case a rollout was played in: a built-in case by name (the paper's and Imazu's), a
+    case file's run by the description its config.json records (``case_spec``)."""
+    if case not in builtin_names() and case == beside.get("case") and beside.get("case_spec"):
+        return CaseSpec.from_json(beside["case_spec"], "config.json's case_spec").build()
+    return builtin_case(case)
 
 
 def recover_actions(rollout: StoredRollout, env: ShipEnv | None = None) -> list[int]:

@@ -1,16 +1,17 @@
-"""The similarity study over Imazu's 22 situations (docs/imazu_study.md): its runs, resumably.
+"""The similarity study over Imazu's 22 situations (docs/imazu_study.md): its runs, resumably, as
+one instance of the study over a case set (``shipcolav.study.cases_study``).
 
 What it runs is registered in docs/imazu_study.md (committed before any run): from the ``bf16``
 reading's base network (``BASE``, seed 0, bf16), per situation ``imazu-01`` ... ``imazu-22`` the
 six ``LINES`` for seeds 1-5, at the reference's schedule in bf16: 660 runs into ``data/imazu/``
 (``runs/{case}/{method}/layers={L}/seed={S}``, as the grid stores its runs).
 
-Resumable as the grid is: a run whose ``result.json`` exists with the configuration hash expected
-is skipped; any other run directory is retrained. Runs go out in parallel on joblib's ``loky``
-(one run per core, one torch thread each); a failed run is reported and does not stop the others.
-``cpu_check`` is the registered CPU check (docs/imazu_study_cpu.md): imazu-01's 30 runs of the
-registered profile, the same configurations, into ``data/imazu/cpu_check/`` (its default out), to
-be trained on another CPU than the study's first. ``tiny`` is a profile for the tests (two
+Resumable, in parallel, a failure reported (``cases_study.run``); ``python -m shipcolav study
+similarity --cases imazu-01 ... imazu-22 --seeds 1-5 --precision bf16 --out data/imazu`` runs the
+same 660 runs (``similarity_study``). ``cpu_check`` is the registered CPU check
+(docs/imazu_study_cpu.md): imazu-01's 30 runs of the registered profile, the same
+configurations, into ``data/imazu/cpu_check/`` (its default out), to be trained on another CPU
+than the study's first. ``tiny`` is a profile for the tests (two
 situations, two lines, one seed, two episodes).
 
     python -m shipcolav.study.imazu_study --profile registered --jobs 2     # the study (hours)
@@ -21,25 +22,23 @@ situations, two lines, one seed, two episodes).
 from __future__ import annotations
 
 import argparse
-import dataclasses
-import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from shipcolav import paths
+from shipcolav.analysis import cases_bootstrap, imazu_similarity
 from shipcolav.runs import results
 from shipcolav.sim import imazu
+from shipcolav.study import cases_study
 
 BASE = paths.PAPER_DATA / "readings" / "bf16" / "base" / results.MODEL_FILE
 """The study's base network: the ``bf16`` reading's (base case, seed 0, bf16)."""
 
 OUT = paths.PAPER_DATA / "imazu"
 
-LINES: tuple[tuple[str, str], ...] = (
-    ("baseline", "0"), ("finetune", "1"), ("finetune", "3"), ("finetune", "4+2fc"),
-    ("feature_extraction", "3"), ("feature_extraction", "4"))
+LINES: tuple[tuple[str, str], ...] = cases_bootstrap.LINES
 """(method, level): the baseline, finetuning 1 conv (the shallow control), the deep lines."""
 
 
@@ -64,73 +63,28 @@ PROFILES = {
 }
 
 
+def spec(profile: Profile, base: Path = BASE) -> cases_study.Spec:
+    """The profile as a study over its situations (in bf16, from ``base``)."""
+    grid = imazu_similarity.GRID
+    return cases_study.Spec(grid.profile or "imazu", profile.cases, profile.seeds, "bf16", base,
+                            profile.episodes, profile.learning_starts, profile.lines,
+                            doc=grid.source)
+
+
 def planned(profile: Profile, base: Path = BASE) -> list[Any]:
     """Every run's ``DQNConfig`` (the ``bf16`` reading's settings), situation by situation."""
-    from shipcolav.runs.run_config import DQNConfig
-
-    schedule: dict[str, Any] = {"episodes": profile.episodes, "reading": "bf16",
-                                "precision": "bf16"}
-    if profile.learning_starts is not None:
-        schedule["learning_starts"] = profile.learning_starts
-    return [DQNConfig(case=case, method=method, level=level, seed=seed,
-                      checkpoint=None if method == "baseline" else str(base), **schedule)
-            for case in profile.cases for method, level in profile.lines
-            for seed in profile.seeds]
-
-
-def _done(run_path: Path, expected: str) -> bool:
-    try:
-        stored = json.loads((run_path / results.RESULT_FILE).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return False
-    return stored.get("config_hash") == expected
-
-
-def _train_one(cfg: Any, out: Path) -> tuple[str, str]:
-    from shipcolav.agent.dqn import train
-
-    label = results.run_label(cfg.case, cfg.method, cfg.level, cfg.seed)
-    try:
-        train(cfg, out, progress=False)
-    except Exception as exc:  # reported, the others go on  # noqa: BLE001
-        return label, f"failed: {type(exc).__name__}: {exc}"
-    return label, "trained"
+    return cases_study.planned(spec(profile, base))
 
 
 def prepared_plan(profile: Profile, base: Path = BASE) -> list[Any]:
-    """``planned``'s configurations as they are trained and hashed: each transfer run carrying
-    the base network's configuration hash (read from the checkpoint once; ``train`` checks it
-    again against the checkpoint)."""
-    from shipcolav.agent.checkpoint import prepare_config
-
-    plan, base_hash = [], None
-    for cfg in planned(profile, base):
-        if cfg.checkpoint is not None and base_hash is None:
-            base_hash = prepare_config(cfg).base_config_hash
-        plan.append(cfg if cfg.checkpoint is None
-                    else dataclasses.replace(cfg, base_config_hash=base_hash))
-    return plan
+    """``planned``'s configurations as they are trained and hashed (``cases_study``)."""
+    return cases_study.prepared_plan(spec(profile, base))
 
 
 def run(profile: Profile, out: Path = OUT, jobs: int = 1, base: Path = BASE) -> dict[str, str]:
     """Train every run of ``profile`` not yet complete under ``out``; returns label -> status
     (``done`` when skipped, ``trained``, or ``failed: ...``)."""
-    from joblib import Parallel, delayed
-
-    from shipcolav.runs.run_config import config_hash
-
-    status, todo = {}, []
-    for cfg in prepared_plan(profile, base):
-        run_path = results.run_dir(out, cfg.case, cfg.method, cfg.level, cfg.seed)
-        if _done(run_path, config_hash(cfg)):
-            status[results.run_label(cfg.case, cfg.method, cfg.level, cfg.seed)] = "done"
-        else:
-            todo.append(cfg)
-    out.mkdir(parents=True, exist_ok=True)
-    for label, outcome in Parallel(n_jobs=jobs, backend="loky")(
-            delayed(_train_one)(cfg, out) for cfg in todo):
-        status[label] = outcome
-    return status
+    return cases_study.run(spec(profile, base), out, jobs)
 
 
 def main(argv: list[str] | None = None) -> int:

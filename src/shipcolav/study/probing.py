@@ -98,7 +98,7 @@ def load_network(path: str | os.PathLike | None, seed: int | None = None) -> Any
     return load_q_network(path)[0]
 
 
-def probe_frames(case: str, data: Path = paths.PAPER_DATA, base_model: Path | None = None,
+def probe_frames(case: Any, data: Path = paths.PAPER_DATA, base_model: Path | None = None,
                  size: int = PROBE_SIZE, runs: Sequence[tuple[str, str, int]] | None = None,
                  short_ok: bool = False) -> tuple[np.ndarray, list[str]]:
     """The probe set of ``case``: ``size`` distinct frames ``(size, 84, 84, 3)`` uint8 and, per
@@ -113,7 +113,8 @@ def probe_frames(case: str, data: Path = paths.PAPER_DATA, base_model: Path | No
     ``runs``: the (method, level, seed) whose greedy episodes are read, in order (None: every
     configuration of the grid for ``BASELINE_SEEDS``; the Imazu study passes its own runs).
     ``short_ok``: return the frames found when fewer than ``size`` exist (a situation whose every
-    episode collides within a decision or two), instead of raising.
+    episode collides within a decision or two), instead of raising. ``case``: a case's name, or a
+    case file's checked description (``encounters.CaseSpec``), whose runs are stored by its name.
 
     Raises:
         RuntimeError: fewer than ``size`` distinct frames after ``MAX_PROBE_EPISODES`` random
@@ -124,6 +125,7 @@ def probe_frames(case: str, data: Path = paths.PAPER_DATA, base_model: Path | No
     from shipcolav.sim.env import ACTIONS, ShipEnv
 
     env = ShipEnv(case)
+    name = case if isinstance(case, str) else case.name
     seen: set[bytes] = set()
     frames: list[np.ndarray] = []
     sources: list[str] = []
@@ -140,7 +142,7 @@ def probe_frames(case: str, data: Path = paths.PAPER_DATA, base_model: Path | No
         runs = [(method, level, seed) for method, level in CONFIGURATIONS
                 for seed in BASELINE_SEEDS]
     for method, level, seed in runs:
-        directory = results.run_dir(data, case, method, level, seed)
+        directory = results.run_dir(data, name, method, level, seed)
         stored = stored_rollout.read_rollout(directory / results.GREEDY_FILE)
         actions = stored_rollout.recover_actions(stored, env)
         add(_episode_frames(env, stored_rollout.replay_policy(actions)),
@@ -154,7 +156,7 @@ def probe_frames(case: str, data: Path = paths.PAPER_DATA, base_model: Path | No
         add(_episode_frames(env, lambda obs: int(rng.integers(len(ACTIONS)))), f"random {episode}")
     env.close()
     if len(frames) < size and not short_ok:
-        raise RuntimeError(f"{case}: only {len(frames)} distinct frames after "
+        raise RuntimeError(f"{name}: only {len(frames)} distinct frames after "
                            f"{MAX_PROBE_EPISODES} random episodes")
     return np.stack(frames), sources
 

@@ -1,14 +1,18 @@
-"""The Imazu study's statistic and its registered nested bootstrap (docs/imazu_study.md).
+"""A similarity study's lines, its measures, its statistic and its registered nested bootstrap
+(docs/imazu_study.md registers them; every similarity study over a case set uses them).
 
-Per measure (``imazu_similarity.MEASURES``) and transfer line: Spearman's rho over the
-situations between the line's gain (mean AUC of its seeds less the baseline's) and its
-similarity; (a) the mean rho of the deep lines, (b) that less the shallow control's rho, and
-beside them the mean Spearman partial correlation of the deep lines with the baseline's
-normalised AUC partialled out. Interval: 95 % percentile bootstrap, ``REPS`` resamples of numpy
-``default_rng(SEED)``, each drawing the situations with replacement and, within each drawn
-situation, the baseline's seeds (its AUC, agreement and CKA together: one run) and each line's
-seeds with replacement. Verdict (``estimates.verdict``): **supported** when the interval lies
-above 0, **contradicted** when below, else **not decided by the data**.
+Per measure (``MEASURES``) and transfer line: Spearman's rho over the situations between the
+line's gain (mean AUC of its seeds less the baseline's) and its similarity; (a) the mean rho of
+the deep lines, (b) that less the shallow control's rho, and beside them the mean Spearman partial
+correlation of the deep lines with the baseline's normalised AUC partialled out. Interval: 95 %
+percentile bootstrap, ``REPS`` resamples of numpy ``default_rng(SEED)``, each drawing the
+situations with replacement and, within each drawn situation, the baseline's seeds (its AUC,
+agreement and CKA together: one run) and each line's seeds with replacement. Verdict
+(``estimates.verdict``): **supported** when the interval lies above 0, **contradicted** when
+below, else **not decided by the data**.
+
+The situations are ``shipcolav.analysis.cases_similarity.Situation``s; this module needs nothing
+of that one (it imports only ``estimates`` and ``similarity``), so the two form no circle.
 """
 
 from __future__ import annotations
@@ -20,8 +24,26 @@ from typing import Any
 
 import numpy as np
 
+from shipcolav.analysis import similarity
 from shipcolav.analysis.estimates import Estimate
-from shipcolav.analysis.imazu_similarity import DEEP, MEASURES, SHALLOW, TRANSFER_LINES
+from shipcolav.design.architecture import BASELINE_LEVEL
+
+BASELINE = ("baseline", BASELINE_LEVEL)
+TRANSFER_LINES: tuple[tuple[str, str], ...] = (
+    ("finetune", "1"), ("finetune", "3"), ("finetune", "4+2fc"),
+    ("feature_extraction", "3"), ("feature_extraction", "4"))
+"""The registered transfer lines; the first is the shallow control."""
+SHALLOW: tuple[str, str] = ("finetune", "1")
+DEEP: tuple[tuple[str, str], ...] = tuple(
+    (m, lv) for m, lv in TRANSFER_LINES if lv in similarity.DEEP_LEVELS.get(m, ()))
+"""The deep lines: those of ``TRANSFER_LINES`` that ``similarity.DEEP_LEVELS`` names."""
+LINES: tuple[tuple[str, str], ...] = (BASELINE, *TRANSFER_LINES)
+"""Every line a situation trains: the baseline, then the transfer lines."""
+
+MEASURES: tuple[str, ...] = ("cka", "zero_shot", "agreement")
+"""The similarity measures: CKA at the line's transferred layer (primary), the base network's
+normalised zero-shot return and its action agreement with the baselines (secondary)."""
+PRIMARY = "cka"
 
 REPS = 2000
 SEED = 0
@@ -166,7 +188,7 @@ def _mean(values: Sequence[float]) -> float:
 
 
 def run(sits: Sequence[Any], reps: int = REPS, seed: int = SEED) -> Result:
-    """The statistics on ``sits`` (``imazu_similarity.Situation``) and their bootstrap."""
+    """The statistics on ``sits`` (``cases_similarity.Situation``) and their bootstrap."""
     point = _statistics(_draw(sits, None))
     rng = np.random.default_rng(seed)
     draws = [_statistics(_draw(sits, rng)) for _ in range(reps)] if sits else []
