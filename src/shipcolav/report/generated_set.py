@@ -42,7 +42,7 @@ class GenerateArgs:
     jobs: int = option(1, "processes that run the scripted checks (the files do not depend on it)",
                        parse=positive_int, metavar="J")
     no_figure: bool = switch("leave out the figure (cases.png)")
-    no_progress: bool = switch("no progress line")
+    no_progress: bool = switch("no progress line (there is none unless stderr is a terminal)")
 
 
 class UsageError(ValueError):
@@ -149,8 +149,8 @@ def run(args: GenerateArgs) -> int:
         print(f"\rgenerated and checked {i}/{n}", end="" if i < n else "\n", file=sys.stderr,
               flush=True)
 
-    situation_set = generate.generate(args.n, args.seed,
-                                      progress=None if args.no_progress else progress,
+    quiet = args.no_progress or not sys.stderr.isatty()
+    situation_set = generate.generate(args.n, args.seed, progress=None if quiet else progress,
                                       jobs=args.jobs)
     write(situation_set, args.out, with_figure=not args.no_figure)
     print(f"{args.out}: {len(situation_set)} case files, {TABLE_FILE}"
