@@ -42,7 +42,8 @@ def _case_files(folder: Path) -> list[Path]:
 
 
 @pytest.mark.slow
-def test_the_same_seed_gives_the_same_files_byte_for_byte_on_any_jobs(generated, tmp_path, capsys) -> None:
+def test_the_same_seed_gives_the_same_files_byte_for_byte_on_any_jobs(generated, tmp_path,
+                                                                      capsys) -> None:
     again = tmp_path / "again"
     code, err = _generate(again, capsys, "--jobs", "2")  # the checks on two processes
     assert code == 0, err

@@ -389,8 +389,8 @@ def generate(n: int, seed: int, progress: Any = None, jobs: int = 1) -> list[Sit
         pool, checked = None, map(_check_one, pairs)
     out = []
     try:
-        for i, ((spec, ships, attempt), (checks, escaped)) in enumerate(zip(drawn, checked),
-                                                                         start=1):
+        pairs_checked = zip(drawn, checked, strict=True)
+        for i, ((spec, ships, attempt), (checks, escaped)) in enumerate(pairs_checked, start=1):
             out.append(Situation(spec, seed, i, attempt, ships, checks, escaped))
             if progress is not None:
                 progress(i, n)
