@@ -108,13 +108,14 @@ def learner_state(seed: int = 0, fused_adam: bool = True,
     """Q-network, target network, Adam and config as ``dqn.train`` makes them for a baseline run
     in ``precision``; ``prepare(q_network)`` may change the network (e.g. its memory format)
     before the copy."""
-    from shipcolav.agent import transfer
-    from shipcolav.agent.dqn import learner_for, make_optimizer
+    from shipcolav.agent import bf16, transfer
+    from shipcolav.agent.dqn import make_optimizer
     from shipcolav.runs.run_config import DQNConfig
 
     cfg = DQNConfig(case="base", seed=seed, fused_adam=fused_adam, precision=precision)
-    q_network = learner_for(cfg).prepare_network(
-        transfer.build_network("baseline", "0", None, None, seed))
+    q_network = transfer.build_network("baseline", "0", None, None, seed)
+    if precision == "bf16":  # laid out as dqn.train lays it out
+        q_network = bf16.prepare_network(q_network)
     if prepare is not None:
         prepare(q_network)
     target_network = copy.deepcopy(q_network).requires_grad_(False)
@@ -148,23 +149,22 @@ def bare_step_ms(state: LearnerState, batches: list[Any], steps: int,
                  context: Callable[[], contextlib.AbstractContextManager[Any]] | None = None
                  ) -> float:
     """Mean milliseconds of ``steps`` gradient steps as ``dqn.train`` takes them in
-    ``state.cfg``'s precision (``dqn.td_update``, or bf16's) on pre-sampled ``batches`` (cycled),
-    inside ``context()`` when given."""
-    from shipcolav.agent.dqn import learner_for
+    ``state.cfg``'s precision (``dqn.td_update``, which runs bf16's in bf16) on pre-sampled
+    ``batches`` (cycled), inside ``context()`` when given."""
+    from shipcolav.agent.dqn import td_update
 
-    td_update = learner_for(state.cfg).td_update
     ctx = context() if context is not None else contextlib.nullcontext()
     with ctx:
         t0 = time.perf_counter()
         for i in range(steps):
             td_update(state.q_network, state.target_network, state.optimizer, state.trainable,
-                      batches[i % len(batches)])
+                      batches[i % len(batches)], state.cfg)
         return 1e3 * (time.perf_counter() - t0) / steps
 
 
 class StepClock:
-    """Times a real ``dqn.train``: wraps the gradient step of the learner ``train`` asks
-    ``shipcolav.agent.dqn.learner_for`` for (either precision) and keeps the start time of every
+    """Times a real ``dqn.train``: wraps the gradient step ``train`` calls,
+    ``shipcolav.agent.dqn.td_update`` (either precision), and keeps the start time of every
     gradient step.
 
     One training decision = the interval between two consecutive gradient steps of one run (one
@@ -188,29 +188,24 @@ class StepClock:
     def installed(self) -> Iterator[StepClock]:
         import shipcolav.agent.dqn as dqn
 
-        original = dqn.learner_for
+        original = dqn.td_update
 
-        def timed_learner(cfg: Any) -> Any:
-            learner = original(cfg)
+        def timed(q_network: Any, target_network: Any, optimizer: Any, *args: Any) -> float:
+            now = time.perf_counter()
+            if optimizer is not self._optimizer:
+                self._optimizer, self._run_steps = optimizer, 0
+            if self._run_steps > self.WARM_STEPS:
+                self.intervals.append(now - self._last)
+            self._last = now
+            self._run_steps += 1
+            self.steps += 1
+            return original(q_network, target_network, optimizer, *args)
 
-            def timed(q_network: Any, target_network: Any, optimizer: Any, *args: Any) -> float:
-                now = time.perf_counter()
-                if optimizer is not self._optimizer:
-                    self._optimizer, self._run_steps = optimizer, 0
-                if self._run_steps > self.WARM_STEPS:
-                    self.intervals.append(now - self._last)
-                self._last = now
-                self._run_steps += 1
-                self.steps += 1
-                return learner.td_update(q_network, target_network, optimizer, *args)
-
-            return learner._replace(td_update=timed)
-
-        dqn.learner_for = timed_learner
+        dqn.td_update = timed
         try:
             yield self
         finally:
-            dqn.learner_for = original
+            dqn.td_update = original
             self._optimizer = None
 
     @property

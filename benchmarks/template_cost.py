@@ -5,8 +5,8 @@ A scratch configuration, NOT the registered reading: the template's learner (its
 DQN, squared error, soft update, per-decision epsilon, a step every 4 decisions, no clip, bf16)
 on ``--episodes`` episodes (default 300) of the base case, with ``learning_starts`` 300 and
 ``exploration_decisions`` 600 so that the short run holds random decisions, greedy decisions and
-gradient steps. ``dqn.choose_action``, the learner's gradient step (``dqn.learner_for``) and
-``template_dqn.soft_update`` are timed where ``dqn.train`` calls them; the rest of the run's wall
+gradient steps. ``dqn.choose_action``, the learner's gradient step (``dqn.td_update``) and
+``dqn.soft_update`` are timed where ``dqn.train`` calls them; the rest of the run's wall
 time, per decision, is the environment and the replay. Prints one JSON object: the three costs
 (ms) and ``template.template_grid_hours`` at them (the reading's text quotes
 ``template.TEMPLATE_COST_MS``, one such measurement).
@@ -25,7 +25,7 @@ import time
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 
-from shipcolav.agent import dqn, template_dqn  # noqa: E402 (after the environment settings)
+from shipcolav.agent import dqn  # noqa: E402 (after the environment settings)
 from shipcolav.design import readings, template  # noqa: E402 (after the environment settings)
 from shipcolav.runs.run_config import DQNConfig  # noqa: E402
 
@@ -40,7 +40,7 @@ def scratch_config(episodes: int) -> DQNConfig:
 def measure(episodes: int) -> dict[str, object]:
     timers = {name: [0.0, 0] for name in ("greedy_action", "random_action", "gradient_step",
                                           "soft_update")}
-    choose, learner_for, soft = dqn.choose_action, dqn.learner_for, template_dqn.soft_update
+    choose, step, soft = dqn.choose_action, dqn.td_update, dqn.soft_update
 
     def timed(name: str, call, *args, **kwargs):
         start = time.perf_counter()
@@ -56,19 +56,15 @@ def measure(episodes: int) -> dict[str, object]:
         return timed("greedy_action" if greedy else "random_action", choose, q_network, obs,
                      epsilon, rng, *args, **kwargs)
 
-    def timed_learner(cfg):
-        learner = learner_for(cfg)
-        return learner._replace(
-            td_update=lambda *a, **k: timed("gradient_step", learner.td_update, *a, **k))
-
-    dqn.choose_action, dqn.learner_for = timed_choose, timed_learner
-    template_dqn.soft_update = lambda *a, **k: timed("soft_update", soft, *a, **k)
+    dqn.choose_action = timed_choose
+    dqn.td_update = lambda *a, **k: timed("gradient_step", step, *a, **k)
+    dqn.soft_update = lambda *a, **k: timed("soft_update", soft, *a, **k)
     try:
         with tempfile.TemporaryDirectory() as out:
             run = dqn.train(scratch_config(episodes), out, progress=False)
             result = json.loads((run / "result.json").read_text())
     finally:
-        dqn.choose_action, dqn.learner_for, template_dqn.soft_update = choose, learner_for, soft
+        dqn.choose_action, dqn.td_update, dqn.soft_update = choose, step, soft
     timed_total = sum(seconds for seconds, _ in timers.values())
     per_call = {name: 1000 * seconds / max(count, 1) for name, (seconds, count) in timers.items()}
     cost = {

@@ -42,10 +42,9 @@ TOP_MODULES = {"__init__": {"sim"}, "paths": set(), "__main__": {"cli"},
 """What each top-level module may import (subpackages, or top modules by name)."""
 
 # replication/ reads results; it never trains (docs/decisions.md#layers).
-TRAINING_MODULES = {"agent.replay", "agent.dqn", "agent.template_dqn", "agent.bf16",
-                    "agent.transfer", "agent.checkpoint", "study.grid",
-                    "study.regeneration", "study.verify", "cli",
-                    "__main__"}
+TRAINING_MODULES = {"agent.replay", "agent.dqn", "agent.bf16", "agent.transfer",
+                    "agent.checkpoint", "study.grid", "study.regeneration", "study.verify",
+                    "cli", "__main__"}
 
 
 def _modules() -> dict[str, Path]:

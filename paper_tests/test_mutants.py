@@ -30,7 +30,8 @@ MUTANTS = {
         "agent/dqn.py", "cfg.gamma * next_q_values * not_terminated", "cfg.gamma * next_q_values",
         ["test_dqn.py::test_td_update_matches_the_hand_worked_targets_and_loss", PORTABLE]),
     "bootstrap from the online network": (
-        "agent/dqn.py", "next_q_values = target_forward(", "next_q_values = q_forward(",
+        "agent/dqn.py", "next_q_values = target_forward(next_obs).amax(dim=1)",
+        "next_q_values = q_forward(next_obs).amax(dim=1)",
         ["test_dqn.py::test_td_update_matches_the_hand_worked_targets_and_loss", PORTABLE]),
     "discount 0.5 in code": (
         "agent/dqn.py", "cfg.gamma * next_q_values", "0.5 * next_q_values",
@@ -42,27 +43,27 @@ MUTANTS = {
         "step.next_obs, step.terminated or step.truncated)",
         ["test_dqn.py::test_a_time_limit_truncation_is_stored_as_not_terminal"]),
     "soft update at twice tau": (
-        "agent/template_dqn.py", "soft_update(target_network, q_network, cfg.target_update_tau)",
+        "agent/dqn.py", "soft_update(target_network, q_network, cfg.target_update_tau)",
         "soft_update(target_network, q_network, 2 * cfg.target_update_tau)", [PORTABLE]),
     "soft update towards the target": (
-        "agent/template_dqn.py", "torch._foreach_lerp_(list(target_network.parameters()), "
+        "agent/dqn.py", "torch._foreach_lerp_(list(target_network.parameters()), "
         "list(q_network.parameters()),", "torch._foreach_lerp_(list(q_network.parameters()), "
         "list(target_network.parameters()),",
         ["test_template.py::test_the_soft_update_moves_the_target_by_tau_and_keeps_shared_"
          "weights_exact", PORTABLE]),
     "soft update on every decision": (
-        "agent/template_dqn.py", "    if stepped:\n        soft_update(",
-        "    if True:\n        soft_update(",
+        "agent/dqn.py", "    elif stepped:\n        soft_update(",
+        "    elif True:\n        soft_update(",
         ["test_template.py::test_a_short_template_run_trains_with_soft_updates"]),
     "double DQN chooses a' by the target network": (
-        "agent/template_dqn.py", "best_actions = q_forward(next_obs)",
+        "agent/dqn.py", "best_actions = q_forward(next_obs)",
         "best_actions = target_forward(next_obs)",
         ["test_template.py::test_the_double_dqn_squared_error_matches_the_hand_worked_targets",
          PORTABLE]),
     "squared error instead of Huber": (
         "agent/dqn.py",
-        "F.huber_loss(q_of_actions(q_forward, batch), targets, delta=cfg.huber_delta)",
-        "F.mse_loss(q_of_actions(q_forward, batch), targets)",
+        "F.huber_loss(current_q_values, targets, delta=cfg.huber_delta)",
+        "F.mse_loss(current_q_values, targets)",
         ["test_dqn.py::test_td_update_matches_the_hand_worked_targets_and_loss"]),
     "target network never synced": (
         "agent/dqn.py", "target_network.load_state_dict(q_network.state_dict())", "pass",

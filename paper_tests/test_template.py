@@ -25,7 +25,7 @@ from torch import nn
 
 from _q_tables import BATCH, ONLINE, TARGET, QTable
 from shipcolav import paths
-from shipcolav.agent import bf16, dqn, network, replay, template_dqn, transfer
+from shipcolav.agent import bf16, dqn, network, replay, transfer
 from shipcolav.agent.checkpoint import CheckpointError, load_checkpoint, write_checkpoint
 from shipcolav.agent.network import TemplateQNetwork, layer_parameters
 from shipcolav.analysis import load
@@ -115,7 +115,7 @@ def test_bf16_runs_the_template_network_within_bf16_rounding_of_fp32() -> None:
     # A soft update moves the target's masters; its bf16 copies follow at the next use.
     target = bf16.prepare_network(_template(2)).requires_grad_(False)
     before = bf16.bf16_weights(target).forward(obs[:4]).clone()
-    template_dqn.soft_update(target, net, 0.5)
+    dqn.soft_update(target, net, 0.5)
     with torch.no_grad():
         after = bf16.bf16_weights(target).forward(obs[:4])
         fresh = bf16.Bf16Weights(target).forward(obs[:4])
@@ -164,8 +164,7 @@ def test_the_double_dqn_squared_error_matches_the_hand_worked_targets() -> None:
     online, target = QTable(ONLINE), QTable(TARGET)
     optimizer = torch.optim.SGD(online.parameters(), lr=1.0)
     cfg = DQNConfig(**LEARNER)
-    loss = dqn.td_update(online, target, optimizer, list(online.parameters()), BATCH, cfg,
-                         template_dqn.td_loss)
+    loss = dqn.td_update(online, target, optimizer, list(online.parameters()), BATCH, cfg)
     target_a = 100.0 * 0.01 + 0.99 * 0.0  # a* = argmax_a Q_online(1, a) = 0; Q_target(1, 0) = 0
     target_b = -200.0 * 0.01  # terminal: no bootstrap
     expected = ((0.5 - target_a) ** 2 + (3.0 - target_b) ** 2) / 2
@@ -176,7 +175,7 @@ def test_the_double_dqn_squared_error_matches_the_hand_worked_targets() -> None:
     for name in ("plain DQN + mse", "double DQN + huber"):
         fields = {"double_dqn": False} if name.startswith("plain") else {"loss": "huber"}
         cfg_other = DQNConfig(**{**LEARNER, **fields})
-        got = template_dqn.td_loss(QTable(ONLINE), QTable(TARGET), BATCH, cfg_other).item()
+        got = dqn.td_loss(QTable(ONLINE), QTable(TARGET), BATCH, cfg_other).item()
         assert got == pytest.approx(others[name], rel=1e-6) and abs(got - loss) > 1.0, name
     # The step: d(mse)/dQ(s, a) = (Q - target) on each of the two read, lr 1, no clip.
     q = online.q.detach()
@@ -190,8 +189,7 @@ def test_without_max_grad_norm_the_gradient_is_not_clipped() -> None:
     online = QTable(ONLINE)
     optimizer = torch.optim.SGD(online.parameters(), lr=1.0)
     cfg = DQNConfig(**{**LEARNER, "max_grad_norm": 0.1})  # clipped: the step is 0.1 long
-    dqn.td_update(online, QTable(TARGET), optimizer, list(online.parameters()), BATCH, cfg,
-                  template_dqn.td_loss)
+    dqn.td_update(online, QTable(TARGET), optimizer, list(online.parameters()), BATCH, cfg)
     moved = (online.q.detach() - torch.tensor(ONLINE)).norm().item()
     assert moved == pytest.approx(0.1, rel=1e-4)
     with pytest.raises(ValueError, match="max_grad_norm must be positive or None, got 0.0"):
@@ -201,11 +199,11 @@ def test_without_max_grad_norm_the_gradient_is_not_clipped() -> None:
 def test_the_soft_update_moves_the_target_by_tau_and_keeps_shared_weights_exact() -> None:
     target, online = QTable([[1.0, 0.1], [-4.0, 0.3]]), QTable([[2.0, 0.1], [0.0, 0.3]])
     target.requires_grad_(False)
-    template_dqn.soft_update(target, online, 0.25)
+    dqn.soft_update(target, online, 0.25)
     assert target.q.flatten().tolist() == pytest.approx([1.25, 0.1, -3.0, 0.3])
     # 0.001: 1 + 0.001 * (2 - 1); the shared 0.1 and 0.3 stay bit for bit (a frozen layer's)
     target, online = QTable([[1.0, 0.1], [-4.0, 0.3]]), QTable([[2.0, 0.1], [0.0, 0.3]])
-    template_dqn.soft_update(target, online, 0.001)
+    dqn.soft_update(target, online, 0.001)
     assert target.q[0, 0].item() == pytest.approx(1.001) and target.q[1, 0].item() == \
         pytest.approx(-3.996)
     assert target.q[0, 1].item() == online.q[0, 1].item()
@@ -216,7 +214,7 @@ def test_the_soft_update_moves_the_target_by_tau_and_keeps_shared_weights_exact(
 def test_the_decisions_schedule_is_random_then_linear_then_constant() -> None:
     cfg = DQNConfig(**{k: TEMPLATE.dqn[k] for k in ("learning_starts", "epsilon_schedule",
                                                     "exploration_decisions", "epsilon_end")})
-    eps = lambda d: template_dqn.epsilon_at_decision(d, cfg)  # noqa: E731
+    eps = lambda d: dqn.epsilon_at_decision(d, cfg)  # noqa: E731
     assert [eps(d) for d in (1, 5_000, 10_000, 10_001)] == [1.0] * 4  # pre-training
     assert eps(10_002) == pytest.approx(1.0 - 0.9 / 10_000)  # one stepDrop per decision after
     assert eps(15_001) == pytest.approx(0.55)  # halfway
@@ -255,16 +253,11 @@ def test_a_short_template_run_trains_with_soft_updates(tmp_path, monkeypatch, pr
     if precision == "bf16" and BF16 is not None:
         pytest.skip(f"no bf16 on this machine: {BF16}")
     steps, updates = [], []
-    learner_for, soft_update = dqn.learner_for, template_dqn.soft_update
+    td_update, soft_update = dqn.td_update, dqn.soft_update
 
-    def counting_learner(cfg):
-        learner = learner_for(cfg)
-
-        def counting_step(*args, **kwargs):
-            steps.append(1)
-            return learner.td_update(*args, **kwargs)
-
-        return learner._replace(td_update=counting_step)
+    def counting_step(*args, **kwargs):
+        steps.append(1)
+        return td_update(*args, **kwargs)
 
     def checking_update(target, online, tau):
         before = [p.detach().clone() for p in target.parameters()]
@@ -274,8 +267,8 @@ def test_a_short_template_run_trains_with_soft_updates(tmp_path, monkeypatch, pr
         updates.append(max((new - old).abs().max().item()
                            for old, new in zip(before, target.parameters(), strict=True)))
 
-    monkeypatch.setattr(dqn, "learner_for", counting_learner)
-    monkeypatch.setattr(template_dqn, "soft_update", checking_update)
+    monkeypatch.setattr(dqn, "td_update", counting_step)
+    monkeypatch.setattr(dqn, "soft_update", checking_update)
     monkeypatch.setattr(nn.Module, "load_state_dict", lambda *a, **k: pytest.fail("hard copy"))
     smoke = grid_plan.PROFILES["smoke"]
     cfg = DQNConfig(**{**TEMPLATE.dqn, "precision": precision, "episodes": smoke.episodes,
@@ -427,8 +420,8 @@ def test_the_stored_runs_settled_phase_is_reported() -> None:
     # The count is the schedule's: a run's decisions past the random phase and the annealing.
     cfg = DQNConfig(reading="template", **TEMPLATE.dqn)
     first = cfg.learning_starts + cfg.exploration_decisions + 1
-    assert template_dqn.epsilon_at_decision(first - 1, cfg) > cfg.epsilon_end
-    assert template_dqn.epsilon_at_decision(first, cfg) == cfg.epsilon_end
+    assert dqn.epsilon_at_decision(first - 1, cfg) > cfg.epsilon_end
+    assert dqn.epsilon_at_decision(first, cfg) == cfg.epsilon_end
     assert template.template_settled_decisions(first - 1, TEMPLATE.dqn) == 0
     assert template.template_settled_decisions(first + 9, TEMPLATE.dqn) == 10
 

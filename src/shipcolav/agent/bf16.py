@@ -3,8 +3,8 @@ the network's weights, laid out for the CPU's bf16 matrix units (oneDNN's AMX / 
 
 The fp32 weights stay the master copy: what Adam updates and what model.pt holds. ``Bf16Weights``
 keeps bf16 copies of them, refreshed whenever they change, and computes the network's forward pass
-on those; ``greedy_action`` and ``td_update`` are the reference's moves (``shipcolav.agent.dqn``)
-run through it, and ``prepare_network`` lays out the masters for it. The fp32 path of the reference
+on those; ``greedy_action`` and ``td_update`` are the learner's moves (``shipcolav.agent.dqn``)
+run through it, and ``prepare_network`` lays out the masters for it. The fp32 path of the learner
 never passes through this module, so its numerics are untouched (the golden replay checks them).
 """
 
@@ -185,7 +185,7 @@ def bf16_weights(net: QNetwork) -> Bf16Weights:
     return weights
 
 
-# --- The learner's moves in bf16 (``dqn.learner_for`` puts them in the reference's place) -------
+# --- The learner's moves in bf16 (``dqn.train`` and ``dqn.td_update`` call them in bf16) --------
 
 
 def prepare_network(q_network: nn.Module) -> nn.Module:
@@ -210,7 +210,7 @@ Loss = Callable[[Callable, Callable, Batch, DQNConfig], torch.Tensor]
 
 def td_update(q_network: nn.Module, target_network: nn.Module, optimizer: torch.optim.Optimizer,
               trainable: list[nn.Parameter], batch: Batch, cfg: DQNConfig, loss: Loss) -> float:
-    """``dqn.td_update`` in bf16: ``loss`` (the reference's ``dqn.td_loss`` or the template's)
+    """``dqn.td_update`` in bf16: ``loss`` (``dqn.td_loss``, which ``dqn.td_update`` passes in)
     with both forward passes and the backward pass on the bf16 copies (the conv trunk on the AMX
     units, the head in fp32), then the bf16 gradients cast into the fp32 masters' ``.grad``,
     clipped and applied by Adam in fp32 as the reference does. Returns the loss before the step."""

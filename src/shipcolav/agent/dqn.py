@@ -1,5 +1,5 @@
-"""Deep Q-learning with experience replay and a target network: the reference learner (§3.2;
-Mnih et al. 2013, 2015), read top to bottom.
+"""Deep Q-learning with experience replay and a target network: the learner, read top to bottom
+(§3.2; Mnih et al. 2013, 2015), with the ``template`` reading's moves beside the reference's.
 
 §3.2 trains the own ship with "a deep Q network with experience replay" and gives the method in
 prose and Fig. 2-3, without an equation of its own; the equations are Mnih et al.'s. ``train`` is
@@ -20,7 +20,24 @@ algorithm with a target network):
       y = r at a terminal s', else r + gamma max Q^      td_targets
       a gradient step on (y - Q(s, a))^2                 td_update on td_loss (the error
                                                          clipped to [-1, 1]: Huber, Mnih 2015)
-      every C steps reset Q^ = Q                         sync_target (C: cfg.target_sync)
+      every C steps reset Q^ = Q                         update_target (C: cfg.target_sync)
+
+The ``template`` reading (the Double-Dueling-DQN notebook, A. Juliani,
+``awjuliani/DeepRL-Agents``, ``Double-Dueling-DQN.ipynb``) makes four changes to three of these
+moves, each by its own ``DQNConfig`` field and each an ``if`` in the move it changes:
+
+* ``td_loss``: with ``double_dqn`` the Double DQN target (van Hasselt et al. 2016; the notebook's
+  ``doubleQ``), a' chosen by Q and valued by Q^; with ``loss`` "mse" the squared TD error
+  (``tf.reduce_mean(tf.square(targetQ - Q))``) in place of Huber;
+* ``update_target``: with ``target_update_tau`` a ``soft_update``,
+  theta^- <- tau * theta + (1 - tau) * theta^-, after every gradient step (the notebook's
+  ``updateTargetGraph``), and no hard copy;
+* ``train``'s epsilon: with ``epsilon_schedule`` "decisions" ``epsilon_at_decision``, by the
+  run's decision count, in place of ``epsilon_at``, by its episode.
+
+Its network (``network.TemplateQNetwork``) is ``DQNConfig.network``'s, built by the transfer like
+any other. ``shipcolav.agent.bf16`` runs the same moves on bf16 copies of the weights (precision
+"bf16"): ``td_update`` hands it ``td_loss``, ``train`` takes its greedy action and its layout.
 
 The values the papers leave open (a gradient step every ``train_frequency`` decisions once
 ``learning_starts`` decisions are stored, the reward scale, Adam, the gradient clip) are fields of
@@ -32,24 +49,17 @@ One decision is one transition, one replay entry and (after ``learning_starts``)
 step every ``train_frequency`` decisions. An episode is a few decisions (their measured median is
 ``readings.SCHEDULE_DECISIONS_PER_EPISODE``), so every schedule here counts decisions or episodes,
 never simulation steps.
-
-Variants replace whole moves of the loop, never lines inside them: ``Learner`` names the moves,
-``learner_for`` picks each from the configuration. ``shipcolav.agent.bf16`` runs the same
-arithmetic on bf16 copies of the weights (precision "bf16"); ``shipcolav.agent.template_dqn`` is
-the ``template`` reading's learner (Double DQN, squared error, soft target update, epsilon per
-decision).
 """
 
 from __future__ import annotations
 
 import copy
-import functools
 import os
 import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 import torch
@@ -64,20 +74,26 @@ from shipcolav.design.architecture import N_ACTIONS
 from shipcolav.runs import atomic, results
 from shipcolav.runs.run_config import PRECISIONS, DQNConfig, config_hash
 
-# --- The reference: the moves of Algorithm 1 -----------------------------------------------------
+# --- The moves of Algorithm 1 --------------------------------------------------------------------
 
 
 def epsilon_at(episode: int, cfg: DQNConfig) -> float:
-    """Exploration rate of episode ``episode`` (0-based): linear from ``epsilon_start`` to
-    ``epsilon_end`` over the first ``exploration_fraction`` of the episodes, then constant."""
+    """Exploration rate of episode ``episode`` (0-based) under the episodes schedule (the
+    reference's): linear from ``epsilon_start`` to ``epsilon_end`` over the first
+    ``exploration_fraction`` of the episodes, then constant."""
     decay_episodes = cfg.exploration_fraction * cfg.episodes
     progress = 1.0 if decay_episodes <= 0 else min(1.0, episode / decay_episodes)
     return (1.0 - progress) * cfg.epsilon_start + progress * cfg.epsilon_end
 
 
-def exploration(episode: int, decision: int, cfg: DQNConfig) -> float:
-    """The exploration rate of the run's ``decision``-th decision: its episode's, ``epsilon_at``."""
-    return epsilon_at(episode, cfg)
+def epsilon_at_decision(decision: int, cfg: DQNConfig) -> float:
+    """Exploration rate of the run's ``decision``-th decision (1-based) under the decisions
+    schedule (the Double-Dueling-DQN notebook's): ``epsilon_start`` up to ``learning_starts``
+    (the notebook's pre-training, all random at epsilon 1), then linear to ``epsilon_end`` over
+    ``exploration_decisions`` decisions, then constant. The notebook lowers e by one step after
+    each decision past its pre-training, so decision ``learning_starts + 1 + n`` sees n steps."""
+    progress = min(1.0, max(0, decision - 1 - cfg.learning_starts) / cfg.exploration_decisions)
+    return (1.0 - progress) * cfg.epsilon_start + progress * cfg.epsilon_end
 
 
 def greedy_action(q_network: nn.Module, obs_tensor: torch.Tensor) -> int:
@@ -91,10 +107,10 @@ def choose_action(q_network: nn.Module, obs: np.ndarray, epsilon: float,
                   rng: np.random.Generator, obs_tensor: torch.Tensor | None = None,
                   greedy: Callable[[nn.Module, torch.Tensor], int] = greedy_action) -> int:
     """Epsilon-greedy (Mnih et al. 2015): with probability ``epsilon`` a uniform random action
-    of Table 1, otherwise argmax_a Q(obs, a) (``greedy``). Draws one uniform number from ``rng``
-    per call, and one more for a random action, so a run's exploration is reproducible from its
-    seed. ``obs``: one (84, 84, 3) uint8 frame; ``obs_tensor``: an optional reusable
-    (1, 84, 84, 3) uint8 buffer for the network's input."""
+    of Table 1, otherwise argmax_a Q(obs, a) (``greedy``: ``greedy_action``, or bf16's). Draws
+    one uniform number from ``rng`` per call, and one more for a random action, so a run's
+    exploration is reproducible from its seed. ``obs``: one (84, 84, 3) uint8 frame;
+    ``obs_tensor``: an optional reusable (1, 84, 84, 3) uint8 buffer for the network's input."""
     if rng.random() < epsilon:
         return int(rng.integers(N_ACTIONS))
     if obs_tensor is None:
@@ -121,23 +137,38 @@ def q_of_actions(q_forward: Callable[[torch.Tensor], torch.Tensor], batch: Batch
 def td_loss(q_forward: Callable[[torch.Tensor], torch.Tensor],
             target_forward: Callable[[torch.Tensor], torch.Tensor], batch: Batch,
             cfg: DQNConfig) -> torch.Tensor:
-    """The loss of Mnih et al. (2015) on ``batch``: Huber (their error clipped to [-1, 1] at
-    ``huber_delta`` 1) between Q(s, a) and y = r + gamma * max_a' Q^(s', a') (``td_targets``), Q
-    from ``q_forward`` and Q^ from ``target_forward`` (networks, or bf16's forward passes)."""
+    """The TD loss on ``batch``, Q from ``q_forward`` and Q^ from ``target_forward`` (networks, or
+    bf16's forward passes), between Q(s, a) and the target y of ``td_targets``:
+
+    * y bootstraps from max_a' Q^(s', a') (Mnih et al. 2015), or with ``cfg.double_dqn`` from
+      Q^(s', argmax_a' Q(s', a')), the online network choosing a' and the target network valuing
+      it (van Hasselt et al. 2016);
+    * the loss is Huber at ``huber_delta`` (Mnih et al.'s error clipped to [-1, 1] at delta 1),
+      or with ``cfg.loss`` "mse" the mean squared TD error."""
+    next_obs = torch.from_numpy(batch.next_obs)
     with torch.no_grad():
-        next_q_values = target_forward(torch.from_numpy(batch.next_obs)).amax(dim=1)
+        if cfg.double_dqn:
+            best_actions = q_forward(next_obs).argmax(dim=1, keepdim=True)
+            next_q_values = target_forward(next_obs).gather(1, best_actions).squeeze(1)
+        else:
+            next_q_values = target_forward(next_obs).amax(dim=1)
         targets = td_targets(batch, next_q_values, cfg)
-    return F.huber_loss(q_of_actions(q_forward, batch), targets, delta=cfg.huber_delta)
+    current_q_values = q_of_actions(q_forward, batch)
+    if cfg.loss == "mse":
+        return F.mse_loss(current_q_values, targets)
+    return F.huber_loss(current_q_values, targets, delta=cfg.huber_delta)
 
 
 def td_update(q_network: nn.Module, target_network: nn.Module, optimizer: torch.optim.Optimizer,
-              trainable: list[nn.Parameter], batch: Batch, cfg: DQNConfig,
-              loss: Callable[..., torch.Tensor] = td_loss) -> float:
-    """One gradient step on ``batch`` (Mnih et al. 2015): ``loss`` (``td_loss``), then Adam on
-    ``trainable`` after clipping their gradient norm (no clip when ``max_grad_norm`` is None).
+              trainable: list[nn.Parameter], batch: Batch, cfg: DQNConfig) -> float:
+    """One gradient step on ``batch`` (Mnih et al. 2015): ``td_loss``, then Adam on ``trainable``
+    after clipping their gradient norm (no clip when ``max_grad_norm`` is None); with
+    ``precision`` "bf16" the same step on bf16 copies of the weights (``bf16.td_update``).
     ``train`` calls it once per gradient step; the benchmarks time it bare. Returns the loss
     before the step."""
-    value = loss(q_network, target_network, batch, cfg)
+    if cfg.precision == "bf16":
+        return bf16.td_update(q_network, target_network, optimizer, trainable, batch, cfg, td_loss)
+    value = td_loss(q_network, target_network, batch, cfg)
     optimizer.zero_grad(set_to_none=True)
     value.backward()
     if cfg.max_grad_norm is not None:
@@ -146,12 +177,29 @@ def td_update(q_network: nn.Module, target_network: nn.Module, optimizer: torch.
     return value.item()
 
 
-def sync_target(target_network: nn.Module, q_network: nn.Module, decision: int, stepped: bool,
-                cfg: DQNConfig) -> None:
-    """Every C = ``target_sync`` decisions reset Q^ = Q (Mnih et al. 2015), by the clock alone
-    (``stepped``, whether this decision took a gradient step, does not matter)."""
-    if decision % cfg.target_sync == 0:
-        target_network.load_state_dict(q_network.state_dict())
+def soft_update(target_network: nn.Module, q_network: nn.Module, tau: float) -> None:
+    """theta_target <- tau * theta + (1 - tau) * theta_target for every parameter (the notebook's
+    ``updateTargetGraph``), as ``lerp`` (theta_target + tau * (theta - theta_target)), which
+    keeps a parameter the two networks share (a frozen layer) bit for bit. The in-place update
+    bumps the targets' version counters, so their bf16 copies (``bf16.Bf16Weights``) are
+    re-cast at their next use."""
+    with torch.no_grad():
+        torch._foreach_lerp_(list(target_network.parameters()), list(q_network.parameters()),
+                             tau)
+
+
+def update_target(target_network: nn.Module, q_network: nn.Module, decision: int, stepped: bool,
+                  cfg: DQNConfig) -> None:
+    """The target network's move after the run's ``decision``-th decision (``stepped``: whether
+    it took a gradient step). The reference: every C = ``target_sync`` decisions reset Q^ = Q
+    (Mnih et al. 2015), by the clock alone. With ``target_update_tau``: a ``soft_update`` by tau
+    after each gradient step, nothing otherwise (the notebook's order: train, then
+    ``updateTarget``), and no hard copy."""
+    if cfg.target_update_tau is None:
+        if decision % cfg.target_sync == 0:
+            target_network.load_state_dict(q_network.state_dict())
+    elif stepped:
+        soft_update(target_network, q_network, cfg.target_update_tau)
 
 
 def make_optimizer(params: list[nn.Parameter], cfg: DQNConfig) -> torch.optim.Optimizer:
@@ -185,7 +233,7 @@ def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True, *,
     if base is None:
         cfg, base = checkpoint.prepare_run(cfg)
     checkpoint.check_base(cfg, base)
-    learner = learner_for(cfg)
+    in_bf16 = cfg.precision == "bf16"
     run_hash = config_hash(cfg)
     run_path = results.run_dir(out_dir, cfg.case, cfg.method, cfg.level, cfg.seed)
 
@@ -204,9 +252,10 @@ def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True, *,
 
     # a case file's runs: its description; the reading's simulator settings (Reading.env_kwargs)
     env = ShipEnv(case=cfg.scenario(), **readings.env_kwargs(cfg.reading))
-    q_network = learner.prepare_network(transfer.build_network(
-        cfg.method, cfg.level, cfg.checkpoint, cfg.base_config_hash, cfg.seed, cfg.network,
-        base=base))
+    q_network = transfer.build_network(cfg.method, cfg.level, cfg.checkpoint,
+                                       cfg.base_config_hash, cfg.seed, cfg.network, base=base)
+    if in_bf16:  # fp32 keeps the network's channels-last layout: its convolutions read it
+        q_network = bf16.prepare_network(q_network)
     target_network = copy.deepcopy(q_network).requires_grad_(False)
     trainable = transfer.trainable_parameters(q_network)
     optimizer = make_optimizer(trainable, cfg)
@@ -221,14 +270,19 @@ def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True, *,
 
     rows: list[dict[str, Any]] = []
     episode = decision = 0  # `decision` counts the decisions taken so far
+    greedy = bf16.greedy_action if in_bf16 else greedy_action
+
+    def epsilon() -> float:  # the exploration rate of the decision about to be taken
+        if cfg.epsilon_schedule == "decisions":
+            return epsilon_at_decision(decision + 1, cfg)
+        return epsilon_at(episode, cfg)
 
     def policy(obs: np.ndarray) -> int:  # epsilon-greedy on the decision about to be taken
-        return choose_action(q_network, obs, learner.epsilon(episode, decision + 1), action_rng,
-                             obs_tensor, learner.greedy_action)
+        return choose_action(q_network, obs, epsilon(), action_rng, obs_tensor, greedy)
 
     start = time.perf_counter()
-    for episode in range(cfg.episodes):  # policy reads `episode` and `decision`
-        epsilon = learner.epsilon(episode, decision + 1)  # the episode's first: curve.csv's
+    for episode in range(cfg.episodes):  # epsilon reads `episode` and `decision`
+        first_epsilon = epsilon()  # the episode's first decision's: curve.csv's
         played = rollout.Episode(env, policy, seed=cfg.seed if episode == 0 else None)
         colreg_penalties = 0
         for step in played:
@@ -238,15 +292,15 @@ def train(cfg: DQNConfig, out_dir: str | os.PathLike, progress: bool = True, *,
             colreg_penalties += int(float(step.info["reward_terms"]["colregs"]) < 0.0)
             stepped = decision > cfg.learning_starts and decision % cfg.train_frequency == 0
             if stepped:
-                learner.td_update(q_network, target_network, optimizer, trainable,
-                                  replay.sample(cfg.batch_size))
-            learner.update_target(target_network, q_network, decision, stepped)
+                td_update(q_network, target_network, optimizer, trainable,
+                          replay.sample(cfg.batch_size), cfg)
+            update_target(target_network, q_network, decision, stepped, cfg)
 
         rows.append({
             "episode": episode, "reward": played.episode_return, "decisions": played.decisions,
             "sim_steps": played.sim_steps, "outcome": played.outcome,
             "colreg_reward": played.reward_terms["colregs"],
-            "colreg_penalties": colreg_penalties, "epsilon": epsilon,
+            "colreg_penalties": colreg_penalties, "epsilon": first_epsilon,
         })
         if bar is not None:
             bar.update(1)
@@ -271,49 +325,6 @@ def _progress_bar(cfg: DQNConfig) -> Any:
     from tqdm import tqdm
 
     return tqdm(total=cfg.episodes, desc=f"{cfg.case} {cfg.method} {cfg.level} s{cfg.seed}")
-
-
-# --- The variants' place: which move each configuration field replaces ----------------------------
-
-
-class Learner(NamedTuple):
-    """The moves of ``train``'s loop a variant replaces whole, bound to one run's configuration."""
-
-    prepare_network: Callable[[nn.Module], nn.Module]
-    """Lays out the fresh Q-network before Q^ is copied from it (the reference: as built)."""
-    epsilon: Callable[[int, int], float]
-    """(episode, 0-based; decision, 1-based) -> that decision's exploration rate."""
-    greedy_action: Callable[[nn.Module, torch.Tensor], int]
-    """argmax_a Q(s, a) of one frame, a (1, 84, 84, 3) uint8 tensor."""
-    td_update: Callable[[nn.Module, nn.Module, torch.optim.Optimizer, list[nn.Parameter], Batch],
-                        float]
-    """One gradient step on a minibatch: (Q, Q^, optimiser, trainable parameters, batch) -> loss."""
-    update_target: Callable[[nn.Module, nn.Module, int, bool], None]
-    """After each decision: (Q^, Q, the decision's number, whether it took a gradient step)."""
-
-
-def learner_for(cfg: DQNConfig) -> Learner:
-    """The reference's moves, each replaced by a variant's where ``cfg`` asks for it: bf16's
-    where ``precision`` is "bf16", the template's loss where ``double_dqn`` or ``loss`` "mse",
-    its soft update where ``target_update_tau`` is set, its schedule where ``epsilon_schedule``
-    is "decisions" (each field on its own, as ``DQNConfig`` allows)."""
-    from shipcolav.agent import template_dqn  # imported here: it builds on this module's moves
-
-    in_bf16 = cfg.precision == "bf16"
-    loss = template_dqn.td_loss if cfg.double_dqn or cfg.loss != "huber" else td_loss
-    schedule = template_dqn.exploration if cfg.epsilon_schedule == "decisions" else exploration
-    target = sync_target if cfg.target_update_tau is None else template_dqn.soft_update_target
-    return Learner(
-        prepare_network=bf16.prepare_network if in_bf16 else _as_built,
-        epsilon=functools.partial(schedule, cfg=cfg),
-        greedy_action=bf16.greedy_action if in_bf16 else greedy_action,
-        td_update=functools.partial(bf16.td_update if in_bf16 else td_update, cfg=cfg, loss=loss),
-        update_target=functools.partial(target, cfg=cfg),
-    )
-
-
-def _as_built(q_network: nn.Module) -> nn.Module:
-    return q_network  # fp32 keeps the network's channels-last layout: its convolutions read it
 
 
 def check_precision(precision: str) -> None:

@@ -79,7 +79,7 @@ def template_schedule(case: str, dqn: Mapping[str, Any],
 
 
 def template_settled_decisions(decisions: int, dqn: Mapping[str, Any]) -> int:
-    """How many of a run's ``decisions`` (numbered from 1, as ``template_dqn.epsilon_at_decision``
+    """How many of a run's ``decisions`` (numbered from 1, as ``agent.dqn.epsilon_at_decision``
     numbers them) under the DQN settings ``dqn`` (a stored run's configuration) were taken at
     ``epsilon_end``: those past the random phase and the annealing (``learning_starts +
     exploration_decisions``). The measured counterpart of ``template_schedule``'s

@@ -7,8 +7,8 @@ needs no recorded replay. It starts from a fixed network (``transfer.build_netwo
 target network seed 1, so that Double DQN's choice by the online network is visible from the
 first step) and fixed minibatches (``fixed_batch``: frames, actions, rewards and terminal flags
 from ``numpy.random.default_rng``, integers and float32 that every CPU draws alike), and runs
-``STEPS`` updates of each learner variant through the same dispatch ``dqn.train`` uses
-(``dqn.learner_for``: ``td_update``, then the target's move after the decision):
+``STEPS`` updates of each learner variant through the same moves ``dqn.train`` calls
+(``dqn.td_update``, then the target's move after the decision, ``dqn.update_target``):
 
 * ``reference``: the base run's configuration (Huber, max over the target network, hard sync
   every ``target_sync`` decisions; the decisions are chosen so the second update syncs);
@@ -140,25 +140,25 @@ def run_variant(cfg: Any) -> dict[str, Any]:
     (``_weights_fingerprint``)."""
     import torch
 
-    from shipcolav.agent import dqn, transfer
+    from shipcolav.agent import bf16, dqn, transfer
 
     torch.set_num_threads(1)
-    learner = dqn.learner_for(cfg)
-    q_network = learner.prepare_network(
-        transfer.build_network("baseline", "0", None, None, 0, cfg.network))
-    target = learner.prepare_network(
-        transfer.build_network("baseline", "0", None, None, 1, cfg.network)).requires_grad_(False)
+    q_network = transfer.build_network("baseline", "0", None, None, 0, cfg.network)
+    target = transfer.build_network("baseline", "0", None, None, 1, cfg.network)
+    if cfg.precision == "bf16":  # laid out as dqn.train lays them out
+        q_network, target = bf16.prepare_network(q_network), bf16.prepare_network(target)
+    target.requires_grad_(False)
     trainable = transfer.trainable_parameters(q_network)
     optimizer = dqn.make_optimizer(trainable, cfg)
     initial = _weights_fingerprint(q_network)
     losses, grad_norms = [], []
     for step in range(STEPS):
         decision = cfg.target_sync - 1 + step  # the second update's decision syncs a hard target
-        losses.append(learner.td_update(q_network, target, optimizer, trainable,
-                                        fixed_batch(cfg.batch_size, step)))
+        losses.append(dqn.td_update(q_network, target, optimizer, trainable,
+                                    fixed_batch(cfg.batch_size, step), cfg))
         grads = [p.grad.double().flatten() for p in trainable if p.grad is not None]
         grad_norms.append(float(torch.linalg.vector_norm(torch.cat(grads))))
-        learner.update_target(target, q_network, decision, True)
+        dqn.update_target(target, q_network, decision, True, cfg)
     return {"initial": initial, "loss": losses, "grad_norm": grad_norms,
             "online": _weights_fingerprint(q_network), "target": _weights_fingerprint(target)}
 
