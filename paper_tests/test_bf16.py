@@ -291,7 +291,8 @@ def test_retraining_bf16_seed_0_gives_the_stored_bf16_run(tmp_path):
         pytest.skip(golden.unknown("bf16"))
     run = dqn.train(cfg, tmp_path, progress=False)
     if expected != golden.committed("bf16"):  # this CPU's bf16 kernels: its own recorded replay
-        assert golden.digests(run) == expected, f"the bf16 replay drifted here ({golden.describe()})"
+        assert golden.digests(run) == expected, (
+            f"the bf16 replay drifted here ({golden.describe()})")
         return
     assert (run / results.CURVE_FILE).read_bytes() == (stored_dir / results.CURVE_FILE).read_bytes()
     # model.pt is not committed (.gitignore); result.json keeps its digest
