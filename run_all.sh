@@ -118,22 +118,15 @@ if [ -n "$fresh" ]; then  # the study from scratch into $fresh, then compared wi
          "make them first: bash run_all.sh --profile $profile" >&2
     exit 2
   fi
-  echo "== retraining the grid from scratch (profile $profile, $jobs jobs) into $fresh"
+  echo "== retraining the study from scratch (profile $profile, $jobs jobs) into $fresh"
   status=0
-  # the paper profile transfers from its own retrained base network; quick and smoke, as their
-  # stored grids do, from the paper's (data/base/model.pt)
-  own_base=; [ "$profile" != paper ] || own_base=$fresh/base/model.pt
-  "$PY" -m shipcolav grid --profile "$profile" --jobs "$jobs" --out "$fresh" \
-    ${own_base:+--base "$own_base"} || status=$?
-  if [ "$profile" = paper ]; then  # every reading the clone stores, each with its own base
-    for name in $(ls data/readings); do
-      [ -d "data/readings/$name/runs" ] || continue
-      echo "== retraining reading $name into $fresh/readings/$name"
-      base=$("$PY" -c "import sys; from shipcolav.design import readings
-print('reference' if readings.get_reading(sys.argv[1]).base == 'reference' else '')" "$name")
-      "$PY" -m shipcolav grid --profile paper --jobs "$jobs" --reading "$name" \
-        --out "$fresh/readings/$name" ${base:+--base "$fresh/base/model.pt"} || status=$?
-    done
+  if [ "$profile" = paper ]; then
+    # every stored results root, each with the command that made it (shipcolav.study.fresh: the
+    # grid from its own retrained base network, every reading, the 30-seed lines, the bf16 base
+    # runs, the Imazu study and its CPU check; bf16 steps are skipped on a CPU without bf16)
+    "$PY" -m shipcolav.study.fresh --out "$fresh" --jobs "$jobs" || status=$?
+  else  # quick and smoke transfer, as their stored grids do, from the paper's data/base/model.pt
+    "$PY" -m shipcolav grid --profile "$profile" --jobs "$jobs" --out "$fresh" || status=$?
   fi
   echo "== comparing $fresh with the stored runs in $SHIPCOLAV_DATA"
   "$PY" -m shipcolav verify --against "$fresh" --data "$SHIPCOLAV_DATA" || status=$?

@@ -69,24 +69,32 @@ def _venv_ready() -> bool:
     return stamp.read_text(encoding="utf-8").strip() == lock
 
 
-def test_the_paper_profile_asks_each_reading_for_its_base_through_the_readings_api() -> None:
-    """The Python that run_all.sh --fresh runs for each stored reading (``"$PY" -c "..."
-    "$name"``) imports and answers here: 'reference' where the reading's transfers start from
-    the reference base network, '' where it trains its own."""
+@pytest.mark.data
+def test_the_paper_profile_s_fresh_plan_rebuilds_every_stored_results_root(tmp_path) -> None:
+    """``run_all.sh --fresh`` (paper) runs ``shipcolav.study.fresh``: one step per results root
+    that verify draws from, each a command the CLI accepts, writing into that root under DIR; a
+    reading on the reference's base transfers from DIR's own base, never the committed one."""
+    from shipcolav import cli
     from shipcolav.design import readings
+    from shipcolav.study import fresh, verify
 
-    text = (REPO / "run_all.sh").read_text(encoding="utf-8")
-    snippets = re.findall(r'"\$PY" -c "(.*?)" "\$name"', text, re.S)
-    assert snippets, "run_all.sh no longer asks each reading for its base"
-    names = sorted(p.parent.name for p in (paths.PAPER_DATA / "readings").glob("*/runs"))
-    assert names
-    for code in snippets:
-        for name in names:
-            done = subprocess.run([sys.executable, "-c", code, name], capture_output=True,
-                                  text=True, timeout=120)
-            assert done.returncode == 0, f"{name}: {done.stderr[-1500:]}"
-            want = "reference" if readings.get_reading(name).base == "reference" else ""
-            assert done.stdout.strip() == want, (name, done.stdout)
+    assert "-m shipcolav.study.fresh --out" in (REPO / "run_all.sh").read_text(encoding="utf-8")
+    steps = fresh.plan(tmp_path, jobs=2)
+    stored = {"" if rel == "." else rel for rel in (
+        root.relative_to(paths.PAPER_DATA).as_posix()
+        for root in verify.results_roots(paths.PAPER_DATA))}
+    assert {step.root for step in steps} == stored
+    for step in steps:
+        command, args = cli.parse(list(step.argv))
+        extra = step.root.endswith("/extra_seeds")  # the grid's --seeds write OUT/extra_seeds
+        assert Path(args.out) == tmp_path / step.root.removesuffix("/extra_seeds"), step
+        assert bool(getattr(args, "seeds", None)) if extra else True
+        assert str(paths.PAPER_DATA) not in " ".join(step.argv)  # nothing stored is reused
+        if step.root.startswith("readings/") and not step.root.endswith("extra_seeds"):
+            name = step.root.split("/")[1]
+            on_reference = readings.get_reading(name).base == "reference"
+            assert (args.base == str(tmp_path / "base" / "model.pt")) == on_reference, name
+            assert step.bf16 == (readings.get_reading(name).dqn.get("precision") == "bf16")
 
 
 def test_fresh_on_a_profile_with_no_stored_runs_stops_before_training(tmp_path) -> None:
