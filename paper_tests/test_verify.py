@@ -1,8 +1,8 @@
 """Check us, do not trust us: ``python -m shipcolav verify`` and the stored paths.
 
-The stored runs: no committed JSON under data/ names an absolute path, every config.json still
-gives its stored configuration hash, and ``shipcolav.runs.repath`` turns the absolute form back into
-exactly the committed bytes, idempotently. The check itself: on a smoke grid trained here (three
+The stored runs: no committed JSON under data/ names an absolute path (a run's checkpoint is
+named relative to its results root, ``stored_paths``), and every config.json still gives its
+stored configuration hash. The check itself: on a smoke grid trained here (three
 runs of two episodes, seconds), unchanged runs are ``same``, a planted byte in a curve is found
 with its episode, a bf16 run on a CPU without bf16 kernels cannot repeat, and bad input is one
 error line with exit status 2.
@@ -12,15 +12,17 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 import shutil
 import subprocess
+from typing import Any
 
 import numpy as np
 import pytest
 
 from shipcolav import cli, paths
 from shipcolav.analysis import claims
-from shipcolav.runs import atomic, identity, provenance, repath, results, stored_paths
+from shipcolav.runs import atomic, identity, provenance, results, stored_paths
 from shipcolav.study import grid, grid_plan, repeatable, verify, verify_claim, verify_lines
 
 DATA = paths.PAPER_DATA
@@ -39,15 +41,28 @@ def _committed(pattern: str) -> list:
 
 # --- The stored files ----------------------------------------------------------------------------
 
+_ABSOLUTE = re.compile(r"(?<![\w.:/])/[\w.+=-]+(?:/[\w.+=-]+)+")
+"""An absolute POSIX path inside a text (``/work/wt/data/runs/...``), up to a space or a colon."""
+
+
+def _absolute_paths(value: Any) -> list[str]:
+    """Every absolute path in a JSON value's strings (keys too), in order."""
+    if isinstance(value, str):
+        return _ABSOLUTE.findall(value)
+    if isinstance(value, dict):
+        return [p for k, v in value.items() for p in (*_absolute_paths(k), *_absolute_paths(v))]
+    if isinstance(value, list):
+        return [p for v in value for p in _absolute_paths(v)]
+    return []
+
 
 @pytest.mark.data
 def test_no_committed_json_under_data_names_an_absolute_path() -> None:
     files = _committed("*.json")
     assert len(files) > 2000, "the stored runs are missing"
     found = [(f, p) for f in files
-             for p in repath.absolute_paths(json.loads(f.read_text(encoding="utf-8")))]
-    assert not found, (f"{len(found)} absolute paths, first {found[:3]}: "
-                       "python -m shipcolav.runs.repath")
+             for p in _absolute_paths(json.loads(f.read_text(encoding="utf-8")))]
+    assert not found, f"{len(found)} absolute paths, first {found[:3]}"
 
 
 @pytest.mark.data
@@ -86,59 +101,6 @@ def test_the_hash_leaves_the_checkpoint_path_out() -> None:
     stored = json.loads((DATA / "runs/case1/finetune/layers=3/seed=0/config.json").read_text())
     moved = {**stored["config"], "checkpoint": "/elsewhere/data/base/model.pt"}
     assert identity.config_hash(moved) == identity.config_hash(stored["config"])
-
-
-REPATHED = ("runs/case1/finetune/layers=3/seed=0",
-            "readings/head-on/runs/case2/finetune/layers=2/seed=1",
-            "readings/base-per-seed/runs/case3/finetune/layers=1/seed=3")
-
-
-@pytest.mark.data
-def test_repath_gives_back_the_committed_files_and_changes_nothing_twice(tmp_path) -> None:
-    data = tmp_path / "data"
-    for name in ("base/model.pt", "runs/base/baseline/layers=0/seed=0/curve.csv",
-                 "readings/base-per-seed/runs/base/baseline/layers=0/seed=3/result.json",
-                 "readings/schedule/base/model.pt", "readings/schedule/grid.json",
-                 *(f"{run}/{f}" for run in REPATHED for f in ("config.json", "curve.csv"))):
-        (data / name).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(DATA / name, data / name)
-    grid_file = data / "readings/schedule/grid.json"
-    # plant the old form: the absolute paths of another worktree, no sha256
-    for run in REPATHED:
-        path = data / run / "config.json"
-        stored = json.loads(path.read_text())
-        root = stored_paths.results_root_of(path.parent)
-        absolute = "/old/wt9/" + stored_paths.resolve_path(stored["config"]["checkpoint"], root
-                                                      ).relative_to(tmp_path).as_posix()
-        stored["config"]["checkpoint"] = absolute
-        del stored[results.CHECKPOINT_SHA256]
-        atomic.write_json(path, stored)
-    old = json.loads(grid_file.read_text())
-    old["base_checkpoint"] = "/old/wt9/data/readings/schedule/base/model.pt"
-    del old["base_checkpoint_sha256"]
-    for report in old["runs"]:
-        if "rerun" in report:
-            report["rerun"] = "/old/wt9/data/readings/schedule/" + report["rerun"]
-    atomic.write_json(grid_file, old)
-    curves = {p: p.read_bytes() for p in data.rglob("curve.csv")}
-
-    files, fields = repath.repath(data)
-    assert len(files) == 4 and fields == 3 + 1 + sum("rerun" in r for r in old["runs"])
-    for name in (*(f"{run}/config.json" for run in REPATHED), "readings/schedule/grid.json"):
-        assert (data / name).read_bytes() == (DATA / name).read_bytes(), name
-    assert repath.repath(data) == ([], 0)  # idempotent
-    assert all(p.read_bytes() == curve for p, curve in curves.items())
-
-
-@pytest.mark.data
-def test_repath_refuses_a_path_that_names_nothing(tmp_path) -> None:
-    run = tmp_path / "data" / REPATHED[0]
-    run.mkdir(parents=True)
-    stored = json.loads((DATA / REPATHED[0] / "config.json").read_text())
-    stored["config"]["checkpoint"] = "/old/wt9/data/base/missing.pt"
-    atomic.write_json(run / "config.json", stored)
-    with pytest.raises(repath.RepathError, match="missing.pt names nothing"):
-        repath.repath(tmp_path / "data")
 
 
 # --- The check, on a smoke grid ------------------------------------------------------------------

@@ -1,6 +1,6 @@
 """Paths as the run files record them: relative to the results root, never absolute, so a clone
-of the repository finds a run's base checkpoint wherever it lies (``shipcolav.runs.repath``
-rewrites files written before).
+of the repository finds a run's base checkpoint wherever it lies (every stored file is of this
+form: ``test_verify`` checks that none names an absolute path).
 """
 
 from __future__ import annotations
@@ -34,7 +34,6 @@ def relative_path(path: str | os.PathLike, root: str | os.PathLike) -> str:
 
 def resolve_path(recorded: str | os.PathLike, root: str | os.PathLike) -> Path:
     """The file a recorded path names: ``root / recorded`` (normalised) for the relative form of
-    ``relative_path``; an absolute path (files written before it, until ``shipcolav.runs.repath``
-    rewrites them) as it stands."""
+    ``relative_path``; an absolute path (a file of one's own written elsewhere) as it stands."""
     path = Path(recorded)
     return path if path.is_absolute() else Path(os.path.normpath(Path(root) / path))
