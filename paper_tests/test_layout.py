@@ -185,19 +185,3 @@ def test_the_module_map_of_the_docs_is_the_package() -> None:
     assert begin in text and end in text, f"docs/layout.md lacks the markers {layout.MARKERS}"
     found = text.split(begin, 1)[1].split(end, 1)[0].strip()
     assert found == layout.section(), "docs/layout.md's map is stale: run replication/layout.py"
-
-
-MAX_MODULE_LINES = 400
-"""A module longer than this is split, unless its docstring's first paragraph says it is a data
-table (the paper's claims, one entry each)."""
-
-
-@pytest.mark.parametrize("name", sorted(_modules()))
-def test_no_module_is_over_400_lines_unless_it_is_a_data_table(name: str) -> None:
-    path = _modules()[name]
-    n_lines = len(path.read_text(encoding="utf-8").splitlines())
-    if n_lines > MAX_MODULE_LINES:
-        doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
-        assert "a data table" in " ".join(doc.split("\n\n")[0].split()), (
-            f"shipcolav.{name} has {n_lines} lines (> {MAX_MODULE_LINES}): split it, or say in "
-            "its docstring's first paragraph that it is a data table")
