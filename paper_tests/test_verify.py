@@ -141,6 +141,19 @@ def _copy(stored, tmp_path, *runs: str):
     return data
 
 
+def _copy_as_bf16(stored, tmp_path, run: str, *, cpu_recorded: bool = True):
+    """A copy of ``run`` whose config.json says bf16 (its CPU record dropped unless
+    ``cpu_recorded``, as every run stored before verify existed); returns the copy's root."""
+    data = _copy(stored, tmp_path, run)
+    config = data / run / "config.json"
+    record = json.loads(config.read_text())
+    record["config"]["precision"] = "bf16"
+    if not cpu_recorded:
+        del record["cpu"]
+    atomic.write_json(config, record)
+    return data
+
+
 def test_the_smoke_grid_names_its_base_relative_to_its_root(stored) -> None:
     config = json.loads((stored / RUNS[2] / "config.json").read_text())
     assert config["config"]["checkpoint"] == "base/model.pt"
@@ -188,12 +201,8 @@ def test_a_transfer_whose_base_network_is_not_stored_retrains_it(stored, tmp_pat
 
 def test_a_bf16_run_on_a_cpu_without_bf16_kernels_cannot_repeat(stored, tmp_path, capsys,
                                                                 monkeypatch) -> None:
-    data = _copy(stored, tmp_path, RUNS[1])
-    config = data / RUNS[1] / "config.json"
-    record = json.loads(config.read_text())
-    record["config"]["precision"] = "bf16"
-    del record["cpu"]  # as every run stored before verify existed: no CPU recorded
-    atomic.write_json(config, record)
+    data = _copy_as_bf16(stored, tmp_path, RUNS[1], cpu_recorded=False)
+    record = json.loads((data / RUNS[1] / "config.json").read_text())
     monkeypatch.setattr(verify, "cpu_flags", lambda: {"avx2", "avx512f"})
     status, lines = _verify(capsys, "--data", data)
     assert status == 3, lines
@@ -495,11 +504,7 @@ def test_bad_input_to_the_checks_by_distribution_is_one_error_line(argv, message
 
 def test_no_line_this_cpu_can_train_is_one_error_line(stored, tmp_path, capsys,
                                                       monkeypatch) -> None:
-    data = _copy(stored, tmp_path, RUNS[1])
-    config = data / RUNS[1] / "config.json"
-    record = json.loads(config.read_text())
-    record["config"]["precision"] = "bf16"
-    atomic.write_json(config, record)
+    data = _copy_as_bf16(stored, tmp_path, RUNS[1])
     from shipcolav.agent import bf16
 
     monkeypatch.setattr(bf16, "bf16_unavailable", lambda: "no bf16 here")
