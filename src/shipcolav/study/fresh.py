@@ -61,7 +61,7 @@ def plan(out: Path, data: Path = paths.PAPER_DATA, jobs: int | None = None) -> l
             continue
         reading = readings.get_reading(name)
         base = ("--base", fresh_base) if reading.base == "reference" else ()
-        in_bf16 = reading.dqn.get("precision") == "bf16"
+        in_bf16 = readings.apply(name, {}).get("precision") == "bf16"
         rel = f"readings/{name}"
         steps.append(Step(rel, ("grid", "--profile", "paper", "--reading", name, "--out",
                                 str(out / rel), *base, *job), in_bf16))
