@@ -163,6 +163,27 @@ def _aten_capability(environ: Mapping[str, str]) -> str:
     return str(torch.backends.cpu.get_cpu_capability())
 
 
+EMULATION_VARIABLES = ("ONEDNN_MAX_CPU_ISA", "ATEN_CPU_CAPABILITY")
+"""The variables that cap torch's kernels below the CPU's own (an emulated CPU)."""
+
+
+def emulated(environ: Mapping[str, str] | None = None) -> list[str]:
+    """The emulation variables (``EMULATION_VARIABLES``) set for this process (or ``environ``)."""
+    environ = os.environ if environ is None else environ
+    return [name for name in EMULATION_VARIABLES if environ.get(name)]
+
+
+def kind_label(machine: Mapping[str, Any] | None) -> str:
+    """A machine kind (``machine_kind``, config.json's ``machine``) in words: "AuthenticAMD
+    family 23 model 1 stepping 2 (oneDNN AVX2, ATen AVX2)"."""
+    if not machine:
+        return "an unrecorded machine kind"
+    cpu, isa = machine.get("cpu") or {}, machine.get("isa") or {}
+    return (f"{cpu.get('vendor', '?')} family {cpu.get('family', '?')} model "
+            f"{cpu.get('model', '?')} stepping {cpu.get('stepping', '?')} (oneDNN "
+            f"{isa.get('onednn', '?')}, ATen {isa.get('aten', '?')})")
+
+
 def machine_kind() -> dict[str, Any]:
     """What a CPU kind is for bit-for-bit repetition: ``cpu_identity``'s vendor, family, model
     and stepping and the ``effective_isa``."""

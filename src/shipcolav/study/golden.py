@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import tempfile
 from pathlib import Path
@@ -45,8 +44,7 @@ REPLAYS = {
 FILE = paths.PAPER_DATA / "golden_replays.json"
 
 
-EMULATION_VARIABLES = ("ONEDNN_MAX_CPU_ISA", "ATEN_CPU_CAPABILITY")
-"""The variables that cap torch's kernels below the CPU's own (an emulated CPU)."""
+EMULATION_VARIABLES = provenance.EMULATION_VARIABLES
 
 COMMITTED_KINDS = ({"model": "Intel(R) Xeon(R) Processor",
                     "flags": ["avx2", "avx512f", "avx512_bf16", "amx_tile", "amx_bf16"]},)
@@ -56,8 +54,8 @@ first AMD EPYC repeated the fp32 run too, but no run of it records its identity.
 
 
 def emulated() -> bool:
-    """Whether an emulation variable (``EMULATION_VARIABLES``) is set for this process."""
-    return any(os.environ.get(name) for name in EMULATION_VARIABLES)
+    """Whether an emulation variable (``provenance.EMULATION_VARIABLES``) is set here."""
+    return bool(provenance.emulated())
 
 
 def identity() -> dict[str, Any]:
@@ -80,13 +78,10 @@ def _same_kind(entry: dict[str, Any], key: dict[str, Any]) -> bool:
 
 
 def describe(key: dict[str, Any] | None = None) -> str:
-    """A machine kind in words: "AuthenticAMD family 23 model 1 stepping 2, oneDNN AVX2, ATen
-    AVX2, torch 2.13.0+cpu"."""
+    """A machine kind in words with its torch: "AuthenticAMD family 23 model 1 stepping 2
+    (oneDNN AVX2, ATen AVX2), torch 2.13.0+cpu"."""
     key = identity() if key is None else key
-    cpu, isa = key["cpu"], key.get("isa", {})
-    return (f"{cpu['vendor']} family {cpu['family']} model {cpu['model']} stepping "
-            f"{cpu['stepping']}, oneDNN {isa.get('onednn', '?')}, ATen {isa.get('aten', '?')}, "
-            f"torch {key['torch']}")
+    return f"{provenance.kind_label(key)}, torch {key['torch']}"
 
 
 def digests(run: Path) -> dict[str, str]:

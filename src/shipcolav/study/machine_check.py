@@ -4,7 +4,7 @@ network (made on the Xeon), so that only the CPU differs; compared with ``bf16``
 noise-calibrated rule once complete.
 
 The runner refuses, in one line, a CPU of any other kind: AMX-BF16 (the kernels that made
-``bf16``), no AVX512-BF16, or an emulated one (``golden.EMULATION_VARIABLES`` set). It is the
+``bf16``), no AVX512-BF16, or an emulated one (``provenance.EMULATION_VARIABLES`` set). It is the
 grid's (resumable: a complete run with the expected hash is skipped).
 
     python -m shipcolav.study.machine_check --jobs 2
@@ -13,7 +13,6 @@ grid's (resumable: a complete run with the expected hash is skipped).
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from collections.abc import Mapping
 from pathlib import Path
@@ -30,14 +29,12 @@ BASE = paths.PAPER_DATA / "readings" / READING / "base" / "model.pt"
 """The stored base network of ``bf16`` every transfer run starts from."""
 REQUIRED = "avx512_bf16"
 REFUSED = "amx_bf16"
-EMULATION_VARIABLES = ("ONEDNN_MAX_CPU_ISA", "ATEN_CPU_CAPABILITY")
 
 
 def refusal(cpu: Mapping[str, Any] | None = None,
             environ: Mapping[str, str] | None = None) -> str | None:
     """Why this machine cannot train the check (one line), or None when it can."""
     cpu = provenance.cpu_info() if cpu is None else cpu
-    environ = os.environ if environ is None else environ
     flags = set(cpu.get("flags", ()))
     label = provenance.cpu_label(cpu)
     if REFUSED in flags:
@@ -46,7 +43,7 @@ def refusal(cpu: Mapping[str, Any] | None = None,
     if REQUIRED not in flags:
         return (f"this CPU ({label}) has no AVX512-BF16: the check needs an AMD EPYC with "
                 "AVX512-BF16 and no AMX")
-    emulated = [name for name in EMULATION_VARIABLES if environ.get(name)]
+    emulated = provenance.emulated(environ)
     if emulated:
         return f"{' and '.join(emulated)} set: the check runs on the CPU's own kernels"
     return None

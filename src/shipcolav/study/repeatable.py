@@ -19,14 +19,8 @@ ASSUMED_BF16_FLAG = "amx_bf16"
 """The bf16 instructions of a stored bf16 run that records no CPU (module docstring)."""
 
 
-def machine_label(machine: dict[str, Any] | None) -> str:
-    """A machine kind (config.json's ``machine``, ``provenance.machine_kind``) in words."""
-    if not machine:
-        return "an unrecorded machine kind"
-    cpu, isa = machine.get("cpu") or {}, machine.get("isa") or {}
-    return (f"{cpu.get('vendor', '?')} family {cpu.get('family', '?')} model "
-            f"{cpu.get('model', '?')} stepping {cpu.get('stepping', '?')} (oneDNN "
-            f"{isa.get('onednn', '?')}, ATen {isa.get('aten', '?')})")
+machine_label = provenance.kind_label
+"""A machine kind in words (``provenance.kind_label``)."""
 
 
 def _record(run: Path) -> dict[str, Any]:
