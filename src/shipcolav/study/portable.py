@@ -306,9 +306,8 @@ def check() -> list[str]:
     """This CPU's values of every variant the record holds and the CPU can run, against the
     record (``compare``); empty when the learner behaves as recorded."""
     record = recorded()
-    runnable = set(variant_configs())
     current = {name: run_variant(cfg) for name, cfg in variant_configs().items()
-               if name in record["values"] and name in runnable}
+               if name in record["values"]}
     return compare(record["values"], current, record["tolerance"])
 
 
@@ -324,9 +323,9 @@ def main(argv: list[str] | None = None) -> int:
               f"(kernel differences {record['kernel_differences']}); mutants "
               f"{ {k: round(v['relative'], 6) for k, v in record['mutants'].items()} }")
         return 0
-    lines = check()
-    for name in unrecorded(recorded()):
-        print(f"{name}: not in the record (made on {recorded()['cpu_label']}); not checked")
+    lines, record = check(), recorded()
+    for name in unrecorded(record):
+        print(f"{name}: not in the record (made on {record['cpu_label']}); not checked")
     for line in lines:
         print(line)
     print("the learner behaves as recorded" if not lines else f"{len(lines)} quantities moved")
