@@ -46,7 +46,7 @@ def solve_ivp_rate(steps: int = 300) -> float:
 
 def frame_ms(draws: int = 200) -> float:
     """Milliseconds per 84 x 84 frame of the observation renderer, one target ship in view (was a
-    timed test in paper_tests/test_render.py; speed belongs here)."""
+    timed test in paper_tests/sim/test_render.py; speed belongs here)."""
     from shipcolav.sim.render import Renderer
 
     renderer = Renderer(config.OBS_SIZE)

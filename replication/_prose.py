@@ -12,7 +12,7 @@ The prose states no result of its own: what the runs give is in a table
   lines each table shows.
 
 An unknown placeholder, one with arguments, a table inside a sentence, or one naming what the
-data do not hold is an error naming it, never an empty string (``paper_tests/test_claims.py``
+data do not hold is an error naming it, never an empty string (``paper_tests/data/test_claims.py``
 also fails when a rendered file is stale).
 """
 

@@ -14,7 +14,7 @@ needs it is "pending" (runs not yet in data/: the grid has not finished), its me
 how many of the runs it needs exist; claims whose lines are all complete get their real verdict.
 A short run or a run of another configuration is still an error (named, exit 1). ``--strict``
 makes a missing run an error too (exit 1, nothing written). Rerun the script whenever new runs
-are committed: ``paper_tests/test_claims.py`` checks data/claims.csv against data/runs.
+are committed: ``paper_tests/data/test_claims.py`` checks data/claims.csv against data/runs.
 
 With the paper's own data complete it also writes, over every reading with runs, REPORT.md's
 robustness section, data/robustness.csv (``shipcolav.analysis.robustness``; the classes beyond seed

@@ -2,7 +2,7 @@
 order (``shipcolav.SUBPACKAGES``, lowest first) with its docstring's first paragraph and what it
 may import, then each of its modules with the first paragraph of its docstring. Needs no results.
 
-Rewrites the block between ``MARKERS`` in docs/layout.md; ``paper_tests/test_layout.py`` checks
+Rewrites the block between ``MARKERS`` in docs/layout.md; ``paper_tests/repo/test_layout.py`` checks
 that the block is what this script writes.
 """
 

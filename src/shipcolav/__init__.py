@@ -11,7 +11,7 @@ here.
 The package is layered, lowest first (``SUBPACKAGES``; docs/layout.md draws it): ``sim`` (the
 simulator), ``design`` (what a run is made of), ``runs`` (a run on disk), ``agent`` (the learner),
 ``analysis`` (the stored study judged), ``study`` (the grid) and ``report`` (figures and
-watching). Each subpackage's docstring says what it may import; ``paper_tests/test_layout.py``
+watching). Each subpackage's docstring says what it may import; ``paper_tests/repo/test_layout.py``
 checks every import against it. At the top sit ``cli`` (the command line), ``__main__`` and
 ``paths``.
 """

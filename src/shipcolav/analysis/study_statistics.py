@@ -2,7 +2,7 @@
 
 No file is read or written here and no torch is imported: the inputs are arrays, and every
 function's docstring states their shapes (after rliable's ``metrics.py``). Hand-worked examples:
-``paper_tests/test_statistics.py``.
+``paper_tests/analysis/test_statistics.py``.
 
 **Statistics**. A learning curve set is an array ``(n_seeds, n_episodes)`` of per-episode
 cumulated rewards (Figs. 7-8's y axis); a statistic turns it into one number per seed,

@@ -18,7 +18,7 @@ What a reading may change:
   (``ShipEnv(case, **reading.env_kwargs())``; so far only ``head_on``: how the scenario's head-on
   ship is judged);
 * ``cases``: the target cases it retrains; the others cannot change under it (shown by
-  identical rollouts, ``paper_tests/test_readings.py``) and are reused from the reference,
+  identical rollouts, ``paper_tests/readings/test_readings.py``) and are reused from the reference,
   except those in ``omitted``: cases it changes but does not run (for cost), neither retrained
   nor reused;
 * ``base``: where its transfers start: ``"reference"`` (``data/base/model.pt``; the base case
@@ -161,11 +161,12 @@ _register(Reading(
         f"+-{HEAD_ON_ROUTE_HALF_SECTOR_DEG:g} deg of that course on a reciprocal course; every "
         "other ship and every other case is judged as in the reference",
         "§4.1: case 2 adds 'an extra target-ship [...] to vary the rule-related feature', a "
-        "head-on ship (Fig. 4). Measured on the reference (paper_tests/test_readings.py): in 100 "
-        "uniform random episodes of case 2 (numpy default_rng(0)) target ship 2 is first judged "
-        "crossing give-way 53 times, stand-on 47 times and head-on never, and the scripted "
-        "right-turn path judges it stand-on: the own ship has turned before it comes within R, "
-        "and the reference's +-6 deg bow sector follows the heading."),),
+        "head-on ship (Fig. 4). Measured on the reference "
+        "(paper_tests/readings/test_readings.py): in 100 uniform random episodes of case 2 "
+        "(numpy default_rng(0)) target ship 2 is first judged crossing give-way 53 times, "
+        "stand-on 47 times and head-on never, and the scripted right-turn path judges it "
+        "stand-on: the own ship has turned before it comes within R, and the reference's +-6 "
+        "deg bow sector follows the heading."),),
     simulator={"head_on": "route", "head_on_half_sector_deg": HEAD_ON_ROUTE_HALF_SECTOR_DEG},
     cases=("case2",),
 ))
@@ -196,7 +197,7 @@ _register(Reading(
 
 SCHEDULE_DECISIONS_PER_EPISODE = 5.28
 """Median decisions per episode over the 410 reference runs (result.json: decisions / episodes;
-checked against data/ by ``paper_tests/test_readings.py``)."""
+checked against data/ by ``paper_tests/readings/test_readings.py``)."""
 
 SCHEDULE_LONGEST_RUN = 4513
 """Most decisions of any reference run (case 1), checked the same way."""

@@ -17,7 +17,7 @@ TEMPLATE_EPISODES = 7000
 """Episodes per run of the ``template`` reading: enough for its schedule (10,000 random decisions,
 then 10,000 of annealing) to finish and for at least as many decisions as the annealing took to
 follow at epsilon 0.1 in every case it runs (``template_schedule``; checked by
-``paper_tests/test_template.py``)."""
+``paper_tests/readings/test_template.py``)."""
 
 TEMPLATE_DQN: Mapping[str, Any] = {
     "network": "template", "double_dqn": True, "loss": "mse", "target_update_tau": 0.001,
@@ -34,13 +34,13 @@ TEMPLATE_RANDOM_EPISODE_DECISIONS = {"base": 6.2, "case1": 9.07, "case2": 6.2, "
                                      "case4": 3.61}
 """Mean decisions per episode of 200 uniform random episodes per case (numpy default_rng(0), the
 first reset seeded 0): the template's first 10,000 decisions are all random. Checked by
-``paper_tests/test_template.py``."""
+``paper_tests/readings/test_template.py``."""
 
 TEMPLATE_LEARNED_EPISODE_DECISIONS = {"base": 4.54, "case1": 7.6, "case2": 6.15, "case3": 5.54,
                                       "case4": 5.64}
 """Mean decisions per episode over the last fifth of the reference runs of each case (their
 epsilon 0.05): the episode length of a learned policy. Checked against data/ by
-``paper_tests/test_template.py``."""
+``paper_tests/readings/test_template.py``."""
 
 TEMPLATE_COST_MS = {"decision": 1.15, "greedy_action": 1.16, "gradient_step": 17.27}
 """The template learner's cost in bf16, measured (2026-12-16) by ``python -m

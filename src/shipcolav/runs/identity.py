@@ -9,13 +9,13 @@ cover everything that can change its behaviour:
   ``config.CONSTANTS``, the integrator's ``SUBSTEPS`` and ``MAX_PIECE``, the case geometry of
   ``scenarios.CASES``, the colours and sizes of the frame. The list is declared, not found by
   reflection, so a new constant in a simulator module re-keys no stored run until it is declared
-  here on purpose (``paper_tests/test_identity.py`` requires every UPPERCASE name of
+  here on purpose (``paper_tests/runs/test_identity.py`` requires every UPPERCASE name of
   ``SIMULATOR_MODULES`` to be declared either here or in ``NOT_IDENTITY``).
 * ``behaviour_fingerprint``: what the simulator *does*, which no list of constants can cover (a
   changed line of code): the return, outcome and decisions of scripted and seeded random episodes
   in every case, and a digest of every frame they show the network. It is stored with the freeze
-  (``data/base/FREEZE.json``) and checked by ``paper_tests/test_freeze.py``; the learner's own
-  drift is caught by the golden replay (``paper_tests/test_golden.py``).
+  (``data/base/FREEZE.json``) and checked by ``paper_tests/data/test_freeze.py``; the learner's own
+  drift is caught by the golden replay (``paper_tests/study/test_golden.py``).
 
 Hash versions: version 1 hashed ``config.CONSTANTS`` only; version 2, which every stored run
 carries, hashes every constant of ``IDENTITY_CONSTANTS``. The one-off re-keying of the stored runs
@@ -77,8 +77,8 @@ IDENTITY_CONSTANTS: tuple[tuple[str, str], ...] = tuple((module, name) for modul
 identity. A constant imported into a second module is declared where it is used too (the same
 value twice: ``env.SUBSTEPS``, ``render.MIN_SHIP_LENGTH_PX``), as the version-2 hash of the stored
 runs was made. Declaring a new constant here, or changing a declared value, re-keys every stored
-run (``paper_tests/test_freeze.py`` then names them); a constant that changes no behaviour goes in
-``NOT_IDENTITY`` instead."""
+run (``paper_tests/data/test_freeze.py`` then names them); a constant that changes no behaviour
+goes in ``NOT_IDENTITY`` instead."""
 
 NOT_IDENTITY: tuple[tuple[str, str], ...] = (
     ("config", "CONSTANTS"),

@@ -18,7 +18,7 @@ For each case (``case_row``; ``situation_row`` for an Imazu situation), on the t
   ``SEARCH_CAP`` actions undecided (None).
 
 ``python replication/imazu.py`` writes the table for all 22 situations (data/imazu.md) and
-paper_tests/test_imazu.py checks it against this module.
+paper_tests/sim/test_imazu.py checks it against this module.
 """
 
 from __future__ import annotations

@@ -49,12 +49,13 @@ MAX_TARGET_SHIPS = 6
 """Our choice. The observation (``render.Renderer.draw``) and the environment draw and judge any
 number of target ships; the limit is the viewer's: ``python -m shipcolav watch`` lists each target
 ship in two lines of its 600 px panel, and six fit beside a three-line description
-(paper_tests/test_case_files.py draws them). Imazu's situations have at most three."""
+(paper_tests/cases/test_case_files.py draws them). Imazu's situations have at most three."""
 
 K_RANGE = (0.02, 0.5)
 """1/s, our choice: the paper's two ships (K 0.05 and 0.1555, §3.1, §4.1) widened about threefold
 either way. Inside K_RANGE x T_RANGE every action of Table 1 completes within TIME_LIMIT / 3
-(checked at the corners by paper_tests/test_case_files.py), so an episode has room to decide."""
+(checked at the corners by paper_tests/cases/test_case_files.py), so an episode has room to
+decide."""
 
 T_RANGE = (10.0, 200.0)
 """s, our choice: the paper's T of 50 and 73.77 s widened the same way (see ``K_RANGE``)."""

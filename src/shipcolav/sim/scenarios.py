@@ -20,7 +20,7 @@ comes within r (2 nm) of the own ship well before target ship 1 does. In case 3 
 the own ship has the right of way, yet turning left runs into target ship 2 and keeping course
 into target ship 1 -- turn right. In case 4 it comes from starboard: any turn to starboard runs
 into it within the first action, and only turning left (against the rule for both target ships)
-reaches the waypoint. paper_tests/test_scenarios.py runs scripted policies through every case to
+reaches the waypoint. paper_tests/sim/test_scenarios.py runs scripted policies through every case to
 keep these statements true.
 """
 

@@ -7,10 +7,10 @@ one core) trains each missing network again, deterministically, from its stored 
 into ``data/similarity/runs/{case}/baseline/layers=0/seed={s}/model.pt`` (git-ignored, like every
 run's model.pt), checks it against what the grid stored (curve.csv byte for byte, the greedy
 episode, and model.pt's sha256 equal to the ``model_sha256`` in the stored result.json; the
-golden replay, ``paper_tests/test_golden.py``, proves the same for base seed 0), appends the check
-to ``regenerated.json`` (committed), and removes the regenerated run's other files. Resumable. A
-network that does not match is recorded as not verified, and ``verified_model`` never returns it.
-This module trains (it imports ``shipcolav.agent.dqn``), so it sits with the grid.
+golden replay, ``paper_tests/study/test_golden.py``, proves the same for base seed 0), appends the
+check to ``regenerated.json`` (committed), and removes the regenerated run's other files.
+Resumable. A network that does not match is recorded as not verified, and ``verified_model``
+never returns it. This module trains (it imports ``shipcolav.agent.dqn``), so it sits with the grid.
 """
 
 from __future__ import annotations

@@ -32,7 +32,7 @@ from shipcolav.runs import atomic, results
 from shipcolav.runs.run_config import DQNConfig, config_hash
 from shipcolav.study import grid
 
-REPLICATION = Path(__file__).resolve().parents[1] / "replication"
+REPLICATION = Path(__file__).resolve().parents[2] / "replication"
 STALE_HASH = "0123456789ab"
 
 

@@ -17,7 +17,7 @@ import pytest
 
 from _scripts import load_script
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 PACKAGE = REPO / "src" / "shipcolav"
 layout = load_script("layout")
 

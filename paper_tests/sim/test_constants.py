@@ -139,7 +139,7 @@ def test_every_choice_of_ours_says_why() -> None:
     assert not missing, f"our choices without a reason: {missing}"
 
 
-DOCS = Path(__file__).resolve().parents[1] / "docs"
+DOCS = Path(__file__).resolve().parents[2] / "docs"
 
 
 def test_the_constants_table_of_the_docs_is_generated_from_config() -> None:

@@ -24,7 +24,7 @@ from shipcolav.runs import atomic, random_returns, results
 from shipcolav.runs.results import run_dir
 from shipcolav.sim.cases import TARGET_CASES
 
-REPLICATION = Path(__file__).resolve().parents[1] / "replication"
+REPLICATION = Path(__file__).resolve().parents[2] / "replication"
 
 
 @pytest.fixture

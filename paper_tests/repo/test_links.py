@@ -65,3 +65,40 @@ def test_the_slug_is_github_s() -> None:
     assert slug(" The machines") == "the-machines"
     assert slug("Which check your CPU gets") == "which-check-your-cpu-gets"
     assert slug("`verify --lines`: by distribution (2)") == "verify---lines-by-distribution-2"
+
+
+NAMED_TESTS = re.compile(r"\b((?:paper_tests/)?(?:[a-z_]+/)*(test_\w+\.py))((?:::\w+)?)")
+"""A test file named in a text (``paper_tests/sim/test_env.py``, ``sim/test_env.py``, a bare file
+name), with the test after ``::`` where one is named."""
+
+NAMING_TEXTS = ("README.md", "REPORT.md", "docs", "src", "replication", "benchmarks", "run_all.sh",
+                ".ci/run", "paper_tests")
+"""Where a reader finds a test named (CHANGELOG is history: it names files as they were)."""
+
+SELF_CHECKED = ("paper_tests/repo/test_mutants.py",)
+"""Files that check the tests they name themselves (the mutants' names wrap across lines)."""
+
+
+def test_every_test_file_a_text_names_exists() -> None:
+    """A path under paper_tests/ must be that file; a bare file name must be some file of
+    paper_tests/ (a path below paper_tests/ may leave ``paper_tests/`` out); a ``::test`` after
+    either must be defined in it. Moving or merging a test
+    file cannot leave a doc, a docstring or a script naming the old place."""
+    files = {p.name: p for p in (REPO / "paper_tests").rglob("test_*.py")}
+    stale = []
+    for entry in NAMING_TEXTS:
+        top = REPO / entry
+        for path in [top] if top.is_file() else sorted(top.rglob("*")):
+            if (path.suffix not in (".md", ".py", ".sh", "") or not path.is_file()
+                    or path.relative_to(REPO).as_posix() in SELF_CHECKED):
+                continue
+            for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+                for named, name, test in NAMED_TESTS.findall(line):
+                    target = (REPO / named if named.startswith("paper_tests/") else
+                              REPO / "paper_tests" / named if "/" in named else files.get(name))
+                    where = f"{path.relative_to(REPO)}:{number}: {named}{test}"
+                    if target is None or not target.is_file():
+                        stale.append(where)
+                    elif test and f"def {test[2:]}(" not in target.read_text(encoding="utf-8"):
+                        stale.append(where)
+    assert not stale, "test files or tests named that do not exist:\n" + "\n".join(stale)

@@ -117,7 +117,8 @@ def test_the_loader_leaves_the_record_out_of_the_case(generated) -> None:
         CaseSpec.from_toml(text)  # the simulator's own format has no such table
     spec = case_files.load_toml(path)
     assert spec == CaseSpec.from_toml(spec.to_toml())
-    assert case_files.load_record(Path(__file__).parents[1] / "examples" / "my_case.toml") is None
+    example = Path(__file__).resolve().parents[2] / "examples" / "my_case.toml"
+    assert case_files.load_record(example) is None
 
 
 def test_the_table_lists_every_situation(generated) -> None:

@@ -21,7 +21,7 @@ from shipcolav.sim import scripted
 
 pytestmark = pytest.mark.data  # every test here reads the committed base runs
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")

@@ -24,7 +24,7 @@ from shipcolav.sim import config, encounters, scenarios
 from shipcolav.sim.dynamics import ShipParams, ShipState, Steering
 from shipcolav.sim.encounters import CaseError, CaseSpec
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 EXAMPLE = REPO / "examples" / "my_case.toml"
 
 GOOD = """name = "ok"

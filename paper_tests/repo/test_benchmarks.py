@@ -14,7 +14,7 @@ import pytest
 
 from shipcolav.sim.cases import CASE_NAMES
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 EXPECTED_ROWS = (
     *(f"sim/{case}/{figure}" for case in CASE_NAMES

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from shipcolav.sim import config
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 TABLE_1 = {"a1": -25.0, "a2": -20.0, "a3": -15.0, "a4": 0.0, "a5": 15.0, "a6": 20.0, "a7": 25.0}
 
 

@@ -22,7 +22,7 @@ import shipcolav
 from shipcolav.sim import case_checks, config, encounters, imazu, scripted
 from shipcolav.sim.colregs import Encounter
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 STORED = REPO / "data" / "imazu.json"
 NAMES = list(imazu.CASES)
 

@@ -28,7 +28,7 @@ from shipcolav.design import architecture
 from shipcolav.report import claim_tables
 from shipcolav.sim.cases import TARGET_CASES
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 SUBSECTIONS = ("5.1.1", "5.1.2", "5.2.1", "5.2.2")
 
 

@@ -19,7 +19,7 @@ from shipcolav.sim import cases, scenarios
 from shipcolav.sim.env import ShipEnv
 from shipcolav.study import grid, grid_plan
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def test_the_names_are_the_registry_s_keys() -> None:

@@ -1,7 +1,7 @@
 """Loading the study: the configurations mirror the training code, the loader's refusals (missing
 seed, short run, foreign configuration) on tiny fake run folders, and a partial grid
 (``partial=True``: incomplete lines left out whole, foreign runs still refused). The statistics
-and the verdict rule are paper_tests/test_statistics.py."""
+and the verdict rule are paper_tests/analysis/test_statistics.py."""
 
 from __future__ import annotations
 
