@@ -8,8 +8,9 @@ gradient steps (``common.StepClock``): one ``td_update``, the epsilon-greedy act
 with batches sampled beforehand from a replay buffer of real frames.
 
 Target: decision / bare step at most 1.1 (everything around the step small beside it,
-docs/decisions.md#the-machines). The parts around the step are timed alone too, so the overhead is
-explained: the batch-1 forward of the action choice, the environment step, ``replay.sample``. Run:
+docs/guide/decisions.md#the-machines). The parts around the step are timed alone too, so the
+overhead is explained: the batch-1 forward of the action choice, the environment step,
+``replay.sample``. Run:
 ``python -m benchmarks.learner [--quick]``.
 """
 

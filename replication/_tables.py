@@ -63,7 +63,7 @@ def base_runs_present(data_root: str | os.PathLike = paths.DATA,
 
 
 def freeze_commit(base: Mapping[str, Any], data_root: str | os.PathLike | None = None) -> str:
-    """The freeze commit (docs/decisions.md#findings-and-the-freeze):
+    """The freeze commit (docs/guide/decisions.md#findings-and-the-freeze):
     ``{data_root}/base/FREEZE.json``'s where one is recorded (the paper's results hold one), else
     the commit the base network's config.json names."""
     freeze = load.base_config_file(data_root or paths.DATA).parent / "FREEZE.json"

@@ -1,6 +1,6 @@
-"""The base case learns (docs/decisions.md#findings-and-the-freeze): the baseline's learning curves
-in the base case over every seed of the grid, against a uniform random policy and the scripted "turn
-right early" policy, and the greedy outcome of each seed's final network.
+"""The base case learns (docs/guide/decisions.md#findings-and-the-freeze): the baseline's learning
+curves in the base case over every seed of the grid, against a uniform random policy and the
+scripted "turn right early" policy, and the greedy outcome of each seed's final network.
 
 Reads the base runs of every seed ``grid.json`` names (``{data}/runs/base/baseline/layers=0/``)
 and the random policy's stored returns (``{data}/base/random_returns.json``, written by the grid);

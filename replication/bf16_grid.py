@@ -1,6 +1,6 @@
 """Is bf16 harmless for the study? The ``bf16`` reading's grid against the reference's, cell by
-cell, under the criterion pre-registered in docs/performance.md ("When is bf16 harmless?") before
-the reading's cases 3 and 4 existed (the bf16 reading's second step):
+cell, under the criterion pre-registered in docs/guide/performance.md ("When is bf16 harmless?")
+before the reading's cases 3 and 4 existed (the bf16 reading's second step):
 
 (a) the base case is equivalent (``replication/bf16_base.py``, ``data/bf16_base.md``);
 (b) no claim of version 2 flips between "reproduced" and "not reproduced" (``data/robustness.csv``,
@@ -117,7 +117,7 @@ def markdown(all_cells: list[Cell]) -> str:
     base_ok = base_equivalent()
     lines = [f"The `{READING}` reading's grid against the reference (fp32), cell by cell: bf16 - "
              "fp32 of the seed means, Welch's t. Criterion pre-registered in "
-             "docs/performance.md; written by replication/bf16_grid.py.", ""]
+             "docs/guide/performance.md; written by replication/bf16_grid.py.", ""]
     verdicts = {"(a) base case equivalent (data/bf16_base.md)":
                 "pending" if base_ok is None else ("yes" if base_ok else "no")}
     verdicts[f"(b) no claim flips between reproduced and not reproduced ({tested_claims} claims "

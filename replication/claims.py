@@ -1,5 +1,5 @@
 """The claims report: every finding of §5 checked against the stored runs, never tuned for
-(docs/decisions.md#findings-and-the-freeze).
+(docs/guide/decisions.md#findings-and-the-freeze).
 
 Loads the grid's runs through ``shipcolav.analysis.load.load_study``, evaluates
 ``shipcolav.analysis.paper_claims.CLAIMS`` and writes ``{data}/claims.csv`` (one row per check,
@@ -18,9 +18,9 @@ are committed: ``paper_tests/data/test_claims.py`` checks data/claims.csv agains
 
 With the paper's own data complete it also writes, over every reading with runs, REPORT.md's
 robustness section, data/robustness.csv (``shipcolav.analysis.robustness``; the classes beyond seed
-noise of ``shipcolav.analysis.noise``, docs/robustness_rule.md), data/robustness_null.json (each
-reading's null of flips: minutes, recomputed only when its inputs change) and the README's Result
-table.
+noise of ``shipcolav.analysis.noise``, docs/record/robustness_rule.md), data/robustness_null.json
+(each reading's null of flips: minutes, recomputed only when its inputs change) and the README's
+Result table.
 
     python replication/claims.py [--data DIR] [--strict]
 """
@@ -315,8 +315,8 @@ def robustness_section(by_reading: dict[str, load.Study],
                        analysis: noise.Analysis) -> str:
     """REPORT.md's robustness section: which readings have runs, the claim x reading table of
     version-2 verdicts, each claim's flip class (``shipcolav.analysis.robustness``) and its class
-    beyond seed noise (``shipcolav.analysis.noise``, docs/robustness_rule.md), and each reading's
-    null of flips."""
+    beyond seed noise (``shipcolav.analysis.noise``, docs/record/robustness_rule.md), and each
+    reading's null of flips."""
     rows = robustness.classify(results)
     names = list(results)
     counts = robustness.counts(rows)
@@ -355,8 +355,9 @@ def robustness_section(by_reading: dict[str, load.Study],
         "",
         "Ten seeds per line put many claims near a threshold of the verdict rule, so a verdict "
         "can differ between two readings by seed noise alone. The rule of "
-        "[docs/robustness_rule.md](docs/robustness_rule.md), registered before any of its "
-        "numbers (`shipcolav.analysis.noise`), tells the two apart. A claim is **changed** by a "
+        "[docs/record/robustness_rule.md](docs/record/robustness_rule.md), registered before any "
+        "of its numbers (`shipcolav.analysis.noise`), tells the two apart. A claim is **changed** "
+        "by a "
         "reading "
         "when its verdict differs from the compared reading's and the reading reverses it "
         "(reproduced ↔ not reproduced) or one of its checks' statistics differs significantly "
@@ -458,8 +459,9 @@ def readme_result(results: dict[str, list[claims.ClaimResult]], analysis: noise.
         markdown.table(["reading", *verdicts, "changed beyond noise"], rows),
         "",
         f"Reproduced in `reference` and changed by no reading beyond seed noise "
-        f"([docs/robustness_rule.md](docs/robustness_rule.md)): {_ids(holds)}. Not reproduced "
-        f"and changed by none: {_ids(fails)}. The central finding, {CENTRAL} (transfer gains "
+        f"([docs/record/robustness_rule.md](docs/record/robustness_rule.md)): {_ids(holds)}. "
+        f"Not reproduced and changed by none: {_ids(fails)}. The central finding, {CENTRAL} "
+        "(transfer gains "
         f"less as the cases grow less alike), is {where}.",
     ])
 
@@ -475,7 +477,7 @@ def reading_results(root: Path) -> tuple[dict[str, load.Study],
 # --- Hand-written prose around tables made from the runs ----------------------------------------
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
-PROSE = {"report_intro": "REPORT.md", "results": "docs/results.md"}
+PROSE = {"report_intro": "REPORT.md", "results": "docs/record/results.md"}
 """Template (``replication/templates/{name}.md``) -> the file it is rendered into, between the
 markers ``prose_markers(name)``; only for the paper profile's data (README and docs/ show the
 paper's results, never a quick run's)."""

@@ -1,8 +1,8 @@
 """The robustness forest plot: per case and line, the gain over the baseline (AUC, 95 % CI), one
 marker per reading with runs (``shipcolav.analysis.robustness``), filled where the gain differs from
-the compared reading's beyond seed noise (``noise.gain_changes``, docs/robustness_rule.md: Welch on
-the difference of the gains, runs identical in both readings cancelled, Benjamini-Hochberg at
-q = 0.05 over the reading's lines), hollow otherwise (the reference, compared with nothing, too).
+the compared reading's beyond seed noise (``noise.gain_changes``, docs/record/robustness_rule.md:
+Welch on the difference of the gains, runs identical in both readings cancelled, Benjamini-Hochberg
+at q = 0.05 over the reading's lines), hollow otherwise (the reference, compared with nothing, too).
 
 A reading's lines that are still training are left out (its marker is absent for them), never
 drawn over the seeds that exist; so are the cases a reading reuses from the reference (the same

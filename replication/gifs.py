@@ -13,8 +13,9 @@ script). Which run per case, fixed by configuration rather than by result:
   cases 1-3 and to port in case 4 (the baseline of seed 0 first turns to port in case 1). We chose
   it after looking at both sets of four; seed 0 is the first seed, not the best one.
 
-Three of Imazu's situations, from the similarity study's runs (``data/imazu``, docs/imazu_study.md),
-fixed by configuration before any of their runs existed: ``imazu-01`` (one target ship, head-on),
+Three of Imazu's situations, from the similarity study's runs (``data/imazu``,
+docs/record/imazu_study.md), fixed by configuration before any of their runs existed: ``imazu-01``
+(one target ship, head-on),
 ``imazu-05`` (two: head-on and a crossing from starboard) and ``imazu-17`` (three: overtaken, from
 port and from starboard), one, two and three target ships each with a rule-abiding escape
 (data/imazu.md). The network: finetuning 3 conv, seed 1, the study's first seed of the line the

@@ -1,5 +1,5 @@
-"""The similarity study over Imazu's 22 situations (docs/imazu_study.md): its verdicts, where people
-look.
+"""The similarity study over Imazu's 22 situations (docs/record/imazu_study.md): its verdicts, where
+people look.
 
 Reads the study's runs under ``data/imazu/`` and its measures ``data/imazu/similarity.json``
 (``shipcolav.analysis.imazu_similarity``), and writes REPORT.md's Imazu section (between
@@ -71,13 +71,13 @@ def not_run_texts(n_expected: int = imazu.N_RUNS) -> tuple[str, str]:
     section = "\n".join([
         TITLE, "",
         f"**Not run: 0 of {n_expected} runs** under `data/imazu/`. The study is pre-registered "
-        "in [docs/imazu_study.md](docs/imazu_study.md) (its lines, measures, hypotheses and "
-        "verdict rule fixed before any run); its runs are trained by `python -m "
+        "in [docs/record/imazu_study.md](docs/record/imazu_study.md) (its lines, measures, "
+        "hypotheses and verdict rule fixed before any run); its runs are trained by `python -m "
         "shipcolav.study.imazu_study --profile registered`, and this section is then written "
         "from them by `python replication/imazu_study.py`."])
     sentence = (f"The pre-registered similarity study over Imazu's 22 situations "
-                f"([docs/imazu_study.md](docs/imazu_study.md)) is not run: 0 of {n_expected} "
-                "runs.")
+                f"([docs/record/imazu_study.md](docs/record/imazu_study.md)) is not run: "
+                f"0 of {n_expected} runs.")
     return section, sentence
 
 
@@ -94,19 +94,21 @@ def verdict_sentence(a: imazu.Analysis) -> str:
     r = a.primary.measures[imazu.PRIMARY]
     if not a.complete:
         return (f"The pre-registered similarity study over Imazu's 22 situations "
-                f"([docs/imazu_study.md](docs/imazu_study.md)) is under way: {a.n_runs} of "
-                f"{a.n_expected} runs, {len(a.situations)} of 22 situations measured; its "
+                f"([docs/record/imazu_study.md](docs/record/imazu_study.md)) is under way: "
+                f"{a.n_runs} of {a.n_expected} runs, {len(a.situations)} of 22 situations "
+                "measured; its "
                 f"verdicts on (a) and (b) are **{PENDING}** until every run is in (REPORT.md, "
                 "\"The Imazu similarity study\", shows the interim intervals).")
-    return (f"Over Imazu's 22 situations ([docs/imazu_study.md](docs/imazu_study.md), "
-            f"{a.n_runs} of {a.n_expected} runs), hypothesis (a), that the deep lines' "
+    return (f"Over Imazu's 22 situations "
+            f"([docs/record/imazu_study.md](docs/record/imazu_study.md), {a.n_runs} of "
+            f"{a.n_expected} runs), hypothesis (a), that the deep lines' "
             f"gain over the baseline rises with the similarity of the situation to the base "
             f"case ({MEASURE_NAMES[imazu.PRIMARY]}), is **{r.a.verdict}** (mean Spearman rho "
             f"{fmt_est(r.a)}), and (b), that this dependence is stronger than for the shallow "
             f"control, is **{r.b.verdict}** (difference {fmt_est(r.b)}); REPORT.md, \"The Imazu "
             "similarity study\"." + ("" if not imazu_cpu_check.several_cpus(a) else
                                      " Its runs were made on two CPUs, which REPORT compares "
-                                     "([docs/imazu_study_cpu.md](docs/imazu_study_cpu.md))."))
+                                     "([docs/record/imazu_study_cpu.md](docs/record/imazu_study_cpu.md))."))
 
 
 def layer_mean(s: imazu.Situation, layer: str) -> float:
@@ -210,7 +212,7 @@ def _runs(situations: Sequence[str]) -> str:
 
 def cpu_section(a: imazu.Analysis, check: imazu_cpu_check.Check | None) -> list[str]:
     """Which CPU made which situations' runs, and, where they are two, the registered check and
-    sensitivity of docs/imazu_study_cpu.md (reported, no verdict)."""
+    sensitivity of docs/record/imazu_study_cpu.md (reported, no verdict)."""
     made: dict[str, list[str]] = {}
     for case, cpus in a.cpus.items():
         made.setdefault(" and ".join(cpus), []).append(case)
@@ -221,8 +223,8 @@ def cpu_section(a: imazu.Analysis, check: imazu_cpu_check.Check | None) -> list[
     sensitivity = imazu_cpu_check.one_cpu_sensitivity(a)
     if sensitivity is None and check is None:
         return out
-    out += ["", "Registered in [docs/imazu_study_cpu.md](docs/imazu_study_cpu.md) before those "
-            "runs; reported beside the verdicts, not a verdict."]
+    out += ["", "Registered in [docs/record/imazu_study_cpu.md](docs/record/imazu_study_cpu.md) "
+            "before those runs; reported beside the verdicts, not a verdict."]
     if sensitivity is not None:
         alone = sensitivity.situations
         out += ["", f"On the {len(alone)} situations made on {imazu_cpu_check.first_cpu(a)} "
@@ -272,8 +274,9 @@ def section(a: imazu.Analysis, check: imazu_cpu_check.Check | None = None) -> st
     return "\n".join([
         TITLE, "",
         f"**{a.n_runs} of {a.n_expected} runs.** The study registered in "
-        "[docs/imazu_study.md](docs/imazu_study.md) before its runs: from the `bf16` reading's "
-        "base network, per situation the baseline, finetuning 1 conv (the shallow control) and "
+        "[docs/record/imazu_study.md](docs/record/imazu_study.md) before its runs: from the "
+        "`bf16` reading's base network, per situation the baseline, finetuning 1 conv (the shallow "
+        "control) and "
         f"the deep lines ({deep}), seeds {', '.join(map(str, imazu.SEEDS))}; "
         "`shipcolav.analysis.imazu_similarity`, `replication/imazu_study.py`.", "",
         "### Verdicts", "",

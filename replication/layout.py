@@ -1,8 +1,8 @@
-"""docs/layout.md's map of the package, generated from the code: every subpackage in the layers'
+"""docs/guide/layout.md's map of the package, generated from the code: every subpackage in the layers'
 order (``shipcolav.SUBPACKAGES``, lowest first) with its docstring's first paragraph and what it
 may import, then each of its modules with the first paragraph of its docstring. Needs no results.
 
-Rewrites the block between ``MARKERS`` in docs/layout.md; ``paper_tests/repo/test_layout.py`` checks
+Rewrites the block between ``MARKERS`` in docs/guide/layout.md; ``paper_tests/repo/test_layout.py`` checks
 that the block is what this script writes.
 """
 
@@ -17,7 +17,7 @@ from shipcolav import SUBPACKAGES, paths
 from shipcolav.report import sections
 
 PACKAGE = paths.REPO_ROOT / "src" / "shipcolav"
-LAYOUT = paths.REPO_ROOT / "docs" / "layout.md"
+LAYOUT = paths.REPO_ROOT / "docs" / "guide" / "layout.md"
 MARKERS = ("<!-- modules: begin (written by replication/layout.py) -->", "<!-- modules: end -->")
 TOP = ("__init__", "__main__", "cli", "paths")
 """The modules that stay at the package's top."""

@@ -6,14 +6,14 @@ REPORT.md, each between its ``MARKERS``:
 
 * **Power**: for every claim of version 2 inconclusive in the reference, the seeds per line that
   would decide it and that would show equivalence within the margin, at the observed effect
-  (``shipcolav.analysis.power``; rules: docs/power.md), the claims marked against; the
+  (``shipcolav.analysis.power``; rules: docs/record/power.md), the claims marked against; the
   pre-registered claims' verdicts at 30 seeds in ``bf16`` beside those at 10 ("pending" until every
   run exists); and the variance between base networks (``base-per-seed`` over ``bf16``), as a
   caveat.
 * **Statistic sensitivity**: each claim whose words allow both AUC and the last-20 % mean, its
   verdict under each in the reference and every reading with runs.
 
-``--register`` writes the pre-registration docs/thirty_seeds.md instead (once: it refuses to
+``--register`` writes the pre-registration docs/record/thirty_seeds.md instead (once: it refuses to
 change a registration that exists).
 
     python replication/power.py [--register]
@@ -39,9 +39,9 @@ from shipcolav.runs.atomic import atomic_write_text
 MARKERS = ("<!-- power: begin (written by replication/power.py) -->", "<!-- power: end -->")
 MARKERS_STATISTIC = ("<!-- statistic_sensitivity: begin (written by replication/power.py) -->",
                      "<!-- statistic_sensitivity: end -->")
-REGISTRATION = paths.REPO_ROOT / "docs" / "thirty_seeds.md"
+REGISTRATION = paths.REPO_ROOT / "docs" / "record" / "thirty_seeds.md"
 READING = "bf16"
-"""The reading the extra seeds are trained in (docs/power.md)."""
+"""The reading the extra seeds are trained in (docs/record/power.md)."""
 SEEDS = 30
 EXTRA_SEEDS = tuple(range(10, SEEDS))
 PENDING = study_statistics.PENDING
@@ -80,7 +80,7 @@ def hours_per_run(lines: Sequence[Line]) -> float:
 
 
 def registration_text(powers: Sequence[power.ClaimPower]) -> str:
-    """docs/thirty_seeds.md: the registered claims, their lines, the runs and the command."""
+    """docs/record/thirty_seeds.md: the registered claims, their lines, the runs and the command."""
     chosen = power.registered(powers, SEEDS)
     lines = registered_lines(chosen)
     hours = hours_per_run(lines)
@@ -135,8 +135,8 @@ def registration_text(powers: Sequence[power.ClaimPower]) -> str:
         "",
         "The seed counts are computed on the fp32 reference, where these claims are "
         "inconclusive; the runs are in bf16, the reading the other readings are compared with "
-        "(shown harmless, data/bf16_grid.md), as docs/power.md fixes. They are a guide, not a "
-        "promise: "
+        "(shown harmless, data/bf16_grid.md), as docs/record/power.md fixes. They are a guide, "
+        "not a promise: "
         "each check has 80 % power on its own at the observed effect, so a registered claim may "
         "still end inconclusive, and it is reported whatever it gives.",
         "",
@@ -160,7 +160,7 @@ def registration_text(powers: Sequence[power.ClaimPower]) -> str:
 
 
 def read_registration(text: str) -> tuple[list[str], list[Line]]:
-    """The registered claim ids and lines, from docs/thirty_seeds.md's comment lines."""
+    """The registered claim ids and lines, from docs/record/thirty_seeds.md's comment lines."""
     found = {}
     for key in ("registered", "lines"):
         match = re.search(rf"<!-- {key}: (.*?) -->", text)
@@ -258,8 +258,8 @@ def variance_caveat() -> str:
 
 
 REGISTERED_IN = "1dda05c"
-"""The commit that added docs/thirty_seeds.md, before any of its runs. Stated here, not asked of
-git, so that a shallow clone (whose one commit "adds" every file) writes the same section;
+"""The commit that added docs/record/thirty_seeds.md, before any of its runs. Stated here, not asked
+of git, so that a shallow clone (whose one commit "adds" every file) writes the same section;
 ``test_power`` checks it against the history wherever the clone has it."""
 
 
@@ -281,7 +281,7 @@ def power_section(powers: Sequence[power.ClaimPower], ids: Sequence[str], lines:
         f"Spearman's ρ, se √(1.06 / (N − 3))), and **(b)** those at which TOST within "
         f"±{EQUIVALENCE_MARGIN:g} would show it equivalent (never where the effect lies outside "
         "the margin; n/a for a trend). A claim's count is the largest of its undecided checks'. "
-        "Rules: [docs/power.md](docs/power.md); code: `shipcolav.analysis.power`.",
+        "Rules: [docs/record/power.md](docs/record/power.md); code: `shipcolav.analysis.power`.",
         "",
         f"- **Marked against** (a check significant, one-sided at 0.05, in the direction opposite "
         f"to its relation: no number of seeds would make it reproduced): "
@@ -289,8 +289,9 @@ def power_section(powers: Sequence[power.ClaimPower], ids: Sequence[str], lines:
         f"- **Leaning against** (an undecided check's effect on the wrong side, not "
         f"significantly: at the observed effect more seeds make it not reproduced, or show its "
         f"difference negligible): {', '.join(leaning) or 'none'}.",
-        f"- **Registered for 30 seeds** ([docs/thirty_seeds.md](docs/thirty_seeds.md), "
-        f"{registered_at()}, before their runs; (a) or (b) at most {SEEDS}, not "
+        f"- **Registered for 30 seeds** "
+        f"([docs/record/thirty_seeds.md](docs/record/thirty_seeds.md), {registered_at()}, before "
+        f"their runs; (a) or (b) at most {SEEDS}, not "
         f"marked against): {', '.join(ids)}: {len(lines)} lines, "
         f"{len(lines) * len(EXTRA_SEEDS)} runs (seeds {EXTRA_SEEDS[0]}-{EXTRA_SEEDS[-1]}).",
         "",
@@ -335,7 +336,7 @@ def statistic_section(per_reading: Mapping[str, Sequence[ClaimResult]],
         "the sentence speaks of speed (" + ", ".join(f"“{w}”" for w in power.PINNING_WORDS["auc"])
         + ": AUC) or of the end (" + ", ".join(f"“{w}”" for w in power.PINNING_WORDS["final_mean"])
         + ": the last 20 %); claims on the first 20 %, episodes 10-30 % or the within-run spread "
-        "have no counterpart. Rule: [docs/power.md](docs/power.md).",
+        "have no counterpart. Rule: [docs/record/power.md](docs/record/power.md).",
         "",
         f"- **Allow both**: {len(both)} of {len(paper_claims.CLAIMS_V2)} claims.",
         "- **Pinned by their words**: " + "; ".join(
@@ -360,7 +361,8 @@ def statistic_section(per_reading: Mapping[str, Sequence[ClaimResult]],
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--register", action="store_true",
-                        help="write docs/thirty_seeds.md (once) instead of REPORT's sections")
+                        help="write docs/record/thirty_seeds.md (once) instead of REPORT's "
+                             "sections")
     args = parser.parse_args(argv)
     try:
         _, _, powers = reference_power()

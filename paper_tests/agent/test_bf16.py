@@ -311,7 +311,7 @@ def test_a_reading_in_bf16_is_refused_in_one_line_too(no_bf16_cpu, tmp_path, cap
     assert not (tmp_path / "r").exists()
 
 
-# --- The grid: is bf16 harmless for the study? (docs/performance.md, pre-registered) ------------
+# --- The grid: is bf16 harmless for the study? (docs/guide/performance.md, pre-registered) --------
 
 
 def _bf16_grid_script():
@@ -343,6 +343,6 @@ def test_the_stored_bf16_grid_comparison_is_what_data_gives():
         {(case, m, lv) for case in script.TARGET_CASES for m, lv in
          script.architecture.CONFIGURATIONS} - set(bf16.curves) - set(bf16.missing))
     assert ("Verdict: pending" in stored) == bool(pending)
-    # docs/results.md's prose (replication/templates/results.md) says what the verdict is
-    results = (paths.REPO_ROOT / "docs" / "results.md").read_text(encoding="utf-8")
+    # docs/record/results.md's prose (replication/templates/results.md) says what the verdict is
+    results = (paths.REPO_ROOT / "docs" / "record" / "results.md").read_text(encoding="utf-8")
     assert ("counts as harmless" in results) == ("**Verdict: harmless" in stored)

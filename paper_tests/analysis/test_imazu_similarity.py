@@ -1,4 +1,4 @@
-"""The Imazu similarity study's analysis (docs/imazu_study.md) on planted studies: a planted
+"""The Imazu similarity study's analysis (docs/record/imazu_study.md) on planted studies: a planted
 dependence of gain on similarity is found with the registered verdict, the bootstrap is
 reproducible, a missing seed is reported and never replaced, and the undefined-normalisation rule
 drops exactly the situations it names. No training but in the one slow test (the runner's tiny
@@ -454,8 +454,8 @@ def _unplanned(directories: list[Path], profile: str) -> list[str]:
 
 @pytest.mark.data
 def test_the_registration_precedes_every_run_of_the_study():
-    """The commit that added docs/imazu_study.md is an ancestor of (and not) every commit that
-    trained a stored run of the study (checked where the clone has the history)."""
+    """The commit that added docs/record/imazu_study.md is an ancestor of (and not) every commit
+    that trained a stored run of the study (checked where the clone has the history)."""
     import subprocess
 
     from shipcolav import paths
@@ -466,7 +466,7 @@ def test_the_registration_precedes_every_run_of_the_study():
 
     if git("rev-parse", "--is-shallow-repository").stdout.strip() != "false":
         pytest.skip("no full git history here (a shallow clone or no git)")
-    added = git("log", "--diff-filter=A", "--format=%H", "--", "docs/imazu_study.md")
+    added = git("log", "--diff-filter=A", "--format=%H", "--", "docs/record/imazu_study.md")
     registration = added.stdout.split()[-1]
     assert registration.startswith("8ffd6b5")
     commits = {json.loads((d / results.CONFIG_FILE).read_text(encoding="utf-8"))["git_commit"]
@@ -476,7 +476,7 @@ def test_the_registration_precedes_every_run_of_the_study():
         assert git("merge-base", "--is-ancestor", registration, commit).returncode == 0, commit
 
 
-# --- Two CPUs (docs/imazu_study_cpu.md): which made what, the sensitivity and the check -----------
+# --- Two CPUs (docs/record/imazu_study_cpu.md): which made what, the sensitivity and the check ----
 
 XEON = {"model": "Xeon", "flags": ["avx2", "avx512f", "avx512_bf16", "amx_tile", "amx_bf16"]}
 EPYC = {"model": "EPYC", "flags": ["avx2", "avx512f", "avx512_bf16"]}
@@ -593,7 +593,7 @@ def test_the_cpu_check_profile_is_the_registered_runs_of_its_situation():
 def test_every_stored_run_of_the_cpu_check_is_a_registered_one_made_on_another_cpu():
     """Each run under data/imazu/cpu_check is one of the registered study's, trained from a clean
     tree, on another CPU's bf16 kernels than the study's run of the same name
-    (docs/imazu_study_cpu.md)."""
+    (docs/record/imazu_study_cpu.md)."""
     from shipcolav import paths
     from shipcolav.analysis import imazu_cpu_check
     from shipcolav.runs import provenance

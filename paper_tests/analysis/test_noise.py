@@ -1,7 +1,7 @@
-"""The rule of docs/robustness_rule.md (``shipcolav.analysis.noise``) on planted studies: a reading
-equal to its comparison up to seed noise changes nothing, a planted shift is found, a reversal is
-always a change, identical runs cancel; and data/robustness.csv's noise columns recomputed from
-the stored runs (reading committed data). About 5 s."""
+"""The rule of docs/record/robustness_rule.md (``shipcolav.analysis.noise``) on planted studies: a
+reading equal to its comparison up to seed noise changes nothing, a planted shift is found, a
+reversal is always a change, identical runs cancel; and data/robustness.csv's noise columns
+recomputed from the stored runs (reading committed data). About 5 s."""
 
 from __future__ import annotations
 

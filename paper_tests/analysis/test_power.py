@@ -1,7 +1,7 @@
-"""Power and the statistic as a sensitivity (``shipcolav.analysis.power``, docs/power.md): seed
-counts against textbook cases and the rule itself, the 'never' of equivalence, the statistic swap,
-the pre-registration of docs/thirty_seeds.md recomputed from data/, and the extra-seed grid (tiny:
-six smoke runs of 2 episodes, about 15 s)."""
+"""Power and the statistic as a sensitivity (``shipcolav.analysis.power``, docs/record/power.md):
+seed counts against textbook cases and the rule itself, the 'never' of equivalence, the statistic
+swap, the pre-registration of docs/record/thirty_seeds.md recomputed from data/, and the extra-seed
+grid (tiny: six smoke runs of 2 episodes, about 15 s)."""
 
 from __future__ import annotations
 
@@ -115,7 +115,7 @@ def test_every_inconclusive_claim_gets_its_counts(reference):
 
 @pytest.mark.data
 def test_the_registration_is_what_the_code_computes(reference):
-    """docs/thirty_seeds.md, committed before its runs, is the script's output from data/."""
+    """docs/record/thirty_seeds.md, committed before its runs, is the script's output from data/."""
     script = load_script("power")
     _, _, powers = reference
     text = script.REGISTRATION.read_text(encoding="utf-8")
@@ -263,8 +263,8 @@ def test_report_sections_are_current():
 
 
 def test_the_stated_registration_commit_is_the_one_that_added_the_registration():
-    """REGISTERED_IN is the commit that added docs/thirty_seeds.md and precedes every 30-seed run
-    (checked where the clone has the history; a shallow clone cannot say, so the test skips)."""
+    """REGISTERED_IN is the commit that added docs/record/thirty_seeds.md and precedes every 30-seed
+    run (checked where the clone has the history; a shallow clone cannot say, so the test skips)."""
     import subprocess
 
     script = load_script("power")
@@ -276,7 +276,7 @@ def test_the_stated_registration_commit_is_the_one_that_added_the_registration()
     if git("rev-parse", "--is-shallow-repository") != "false":
         pytest.skip("no full git history here (a shallow clone or no git)")
     added = git("log", "--diff-filter=A", "--format=%H", "--", str(script.REGISTRATION)).split()
-    assert added, "git names no commit adding docs/thirty_seeds.md"
+    assert added, "git names no commit adding docs/record/thirty_seeds.md"
     assert added[-1].startswith(script.REGISTERED_IN)
     first_run = git("log", "--diff-filter=A", "--format=%H", "--",
                     "data/readings/bf16/extra_seeds").split()

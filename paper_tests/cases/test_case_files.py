@@ -1,8 +1,8 @@
-"""A case as data (docs/cases.md): case files checked before any simulation, the paper's cases
+"""A case as data (docs/guide/cases.md): case files checked before any simulation, the paper's cases
 in the same form, and a case file training, transferring and being watched like a built-in case.
 
 The bad files are one per kind of problem, each with the one line that must name it. The CLI
-tests run docs/cases.md's commands on examples/my_case.toml at smoke length (3 episodes, no
+tests run docs/guide/cases.md's commands on examples/my_case.toml at smoke length (3 episodes, no
 gradient step: learning_starts is 300 decisions), about a minute in all.
 """
 
@@ -209,10 +209,10 @@ def test_cases_lists_every_built_in_case(capsys) -> None:
 @pytest.mark.data
 def test_the_docs_example_trains_transfers_and_is_watched(tmp_path: Path, capsys,
                                                           monkeypatch) -> None:
-    """docs/cases.md's commands, run from the repository root at 3 episodes."""
+    """docs/guide/cases.md's commands, run from the repository root at 3 episodes."""
     monkeypatch.chdir(REPO)
     out = tmp_path / "runs"
-    docs = (REPO / "docs" / "cases.md").read_text(encoding="utf-8")
+    docs = (REPO / "docs" / "guide" / "cases.md").read_text(encoding="utf-8")
     for command in ("train --case examples/my_case.toml --episodes 3",
                     "--method finetune --layers 3 --from-checkpoint data/base/model.pt",
                     "watch --model"):
@@ -236,7 +236,7 @@ def test_the_docs_example_trains_transfers_and_is_watched(tmp_path: Path, capsys
 
 
 def test_the_example_means_what_docs_cases_says() -> None:
-    """docs/cases.md: keeping course collides; a turn to starboard, then back to the waypoint,
+    """docs/guide/cases.md: keeping course collides; a turn to starboard, then back to the waypoint,
     reaches it without breaking a rule."""
     from shipcolav.sim import case_checks, scripted
 

@@ -1,4 +1,4 @@
-"""The seeded encounter generator (docs/cases.md#generated-encounters):
+"""The seeded encounter generator (docs/guide/cases.md#generated-encounters):
 ``python -m shipcolav cases generate`` gives the same bytes for the same seed, every file loads,
 trains and carries its scripted checks, every target ship meets the own ship inside its domain,
 near-duplicates are redrawn, and bad input writes nothing."""

@@ -112,7 +112,7 @@ def test_help_documents_every_flag(capsys):
         if f.name not in ("method", "level", "checkpoint", "case_spec"):  # case_spec: --case
             assert "--" + f.name.replace("_", "-") in stdout, f.name
     for flag in ("--out", "--from-checkpoint", "--method", "--layers",
-                 "anchor: docs/decisions.md#dqn"):
+                 "anchor: docs/guide/decisions.md#dqn"):
         assert flag in stdout
     code, stdout, _ = run_cli(["--help"], capsys)
     assert all(c in stdout for c in ("train", "evaluate", "constants", "grid"))

@@ -1,8 +1,8 @@
-"""The base case learns (docs/decisions.md#findings-and-the-freeze), checked on the stored runs: the
-baseline trained in the base case reaches the waypoint without collision under the greedy policy for
-at least 9 of 10 seeds, and its learning curve rises from the random policy's level to near the
-scripted policy's return. The table of docs/base_case.md is the one replication/base_learning.py
-wrote."""
+"""The base case learns (docs/guide/decisions.md#findings-and-the-freeze), checked on the stored
+runs: the baseline trained in the base case reaches the waypoint without collision under the greedy
+policy for at least 9 of 10 seeds, and its learning curve rises from the random policy's level to
+near the scripted policy's return. The table of docs/record/base_case.md is the one
+replication/base_learning.py wrote."""
 
 from __future__ import annotations
 
@@ -56,7 +56,8 @@ def test_the_stored_random_returns_are_the_random_policy_s() -> None:
         "base", 0, stored["episodes"])
     replayed = scripted.random_policy_returns("base", episodes=5, seed=stored["seed"])
     assert replayed == stored["returns"][:5]
-    assert round(float(np.mean(stored["returns"]))) == 53  # docs/base_case.md: "random policy: 53"
+    # docs/record/base_case.md: "random policy: 53"
+    assert round(float(np.mean(stored["returns"]))) == 53
 
 
 def test_write_random_returns_stores_what_read_random_returns_gives(tmp_path) -> None:
@@ -67,13 +68,13 @@ def test_write_random_returns_stores_what_read_random_returns_gives(tmp_path) ->
 
 
 def test_the_docs_show_the_stored_base_learning_table() -> None:
-    text = (REPO / "docs" / "base_case.md").read_text(encoding="utf-8")
+    text = (REPO / "docs" / "record" / "base_case.md").read_text(encoding="utf-8")
     found = re.search(r"<!-- base_learning:start -->\n(.*?)\n<!-- base_learning:end -->", text,
                       re.S)
-    assert found, "docs/base_case.md lacks the base_learning markers"
+    assert found, "docs/record/base_case.md lacks the base_learning markers"
     stored = (paths.PAPER_DATA / "base_learning.md").read_text(encoding="utf-8").strip()
     assert found.group(1).strip() == stored, ("rerun replication/base_learning.py, paste its "
-                                              "table into docs/base_case.md")
+                                              "table into docs/record/base_case.md")
     with open(paths.PAPER_DATA / "base_learning.csv", newline="") as f:
         assert len(list(csv.DictReader(f))) == 10
 

@@ -1,12 +1,12 @@
 """The claims table of §5: complete, computed as defined, and in agreement with the stored runs.
 
 ``test_the_stored_claims_table_matches_the_stored_runs`` is the check of
-docs/decisions.md#findings-and-the-freeze (tests assert the table's verdicts against data/): once
-data/runs holds a finished target-case run, data/claims.csv must exist and hold exactly the verdicts
-recomputed from the runs, on whatever part of the grid is finished (``load_study(partial=True)``: a
-claim needing an incomplete line is "pending"; a run still training, without result.json, counts as
-missing, so a grid training in the background cannot make the test flaky, only a run finishing can
-make the table stale).
+docs/guide/decisions.md#findings-and-the-freeze (tests assert the table's verdicts against data/):
+once data/runs holds a finished target-case run, data/claims.csv must exist and hold exactly the
+verdicts recomputed from the runs, on whatever part of the grid is finished
+(``load_study(partial=True)``: a claim needing an incomplete line is "pending"; a run still
+training, without result.json, counts as missing, so a grid training in the background cannot make
+the test flaky, only a run finishing can make the table stale).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
-"""The freeze (docs/decisions.md#findings-and-the-freeze): simulator, scenarios and hyperparameters
-were frozen on the base case before any transfer run. Every stored paper run must still be what the
-current code would make:
+"""The freeze (docs/guide/decisions.md#findings-and-the-freeze): simulator, scenarios and
+hyperparameters were frozen on the base case before any transfer run. Every stored paper run must
+still be what the current code would make:
 
 * its identity: a change to any declared simulator constant (``identity.IDENTITY_CONSTANTS``: the
   paper's constants, ``SUBSTEPS``, ``MAX_PIECE``, the case geometry, the frame's colours; see

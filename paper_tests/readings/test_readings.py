@@ -1,6 +1,6 @@
-"""Readings (docs/decisions.md#readings, ``shipcolav.design.readings``): documented, keyed by what
-they change, applied by one method (``Reading.apply``), and the ``head-on`` reading judged as the
-paper builds case 2 while every other case keeps its meaning.
+"""Readings (docs/guide/decisions.md#readings, ``shipcolav.design.readings``): documented, keyed by
+what they change, applied by one method (``Reading.apply``), and the ``head-on`` reading judged as
+the paper builds case 2 while every other case keeps its meaning.
 """
 
 from __future__ import annotations

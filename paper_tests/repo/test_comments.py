@@ -6,8 +6,8 @@ test of the thing it describes; anything measured (timings, speed-ups) names its
 instead of quoting a number.
 
 The repository also stands alone: every design decision a file cites is a section of
-docs/decisions.md (``test_every_decision_anchor_names_a_heading``), and no file cites a document
-outside the repository or an issue number (``test_no_file_cites_outside_the_repository``).
+docs/guide/decisions.md (``test_every_decision_anchor_names_a_heading``), and no file cites a
+document outside the repository or an issue number (``test_no_file_cites_outside_the_repository``).
 """
 
 from __future__ import annotations
@@ -174,7 +174,7 @@ def test_github_anchor_of_a_heading():
 
 
 def test_every_decision_anchor_names_a_heading():
-    decisions = (paths.REPO_ROOT / "docs" / "decisions.md").read_text(encoding="utf-8")
+    decisions = (paths.REPO_ROOT / "docs" / "guide" / "decisions.md").read_text(encoding="utf-8")
     headings = {_github_anchor(line.lstrip("#")) for line in decisions.splitlines()
                 if line.startswith("#")}
     cited = {}
@@ -182,9 +182,9 @@ def test_every_decision_anchor_names_a_heading():
         for number, line in enumerate(text.splitlines(), 1):
             for anchor in DECISION_ANCHOR.findall(line):
                 cited.setdefault(anchor, f"{path}:{number}")
-    assert cited, "no file cites docs/decisions.md"
+    assert cited, "no file cites docs/guide/decisions.md"
     unknown = {anchor: where for anchor, where in cited.items() if anchor not in headings}
-    assert not unknown, f"anchors that are no heading of docs/decisions.md: {unknown}"
+    assert not unknown, f"anchors that are no heading of docs/guide/decisions.md: {unknown}"
 
 
 def test_no_file_cites_outside_the_repository():

@@ -1,10 +1,11 @@
-"""The repository's fixed top level and the package's layers (docs/decisions.md#layout, #layers).
+"""The repository's fixed top level and the package's layers (docs/guide/decisions.md#layout,
+#layers).
 
 The package is seven subpackages, lowest first (``shipcolav.SUBPACKAGES``), and four top-level
 modules (``__init__``, ``__main__``, ``cli``, ``paths``). Each subpackage's docstring says which
 layers below it it may import ("May import:"); every import of every module, including imports
 inside functions, is read with ``ast`` (no module is imported) and checked against it. ``sim/``
-imports nothing outside itself and opens no file. docs/layout.md's module map is what
+imports nothing outside itself and opens no file. docs/guide/layout.md's module map is what
 ``replication/layout.py`` writes.
 """
 
@@ -41,7 +42,7 @@ TOP_MODULES = {"__init__": {"sim"}, "paths": set(), "__main__": {"cli"},
                "cli": {*SUBPACKAGES, "paths"}}
 """What each top-level module may import (subpackages, or top modules by name)."""
 
-# replication/ reads results; it never trains (docs/decisions.md#layers).
+# replication/ reads results; it never trains (docs/guide/decisions.md#layers).
 TRAINING_MODULES = {"agent.replay", "agent.dqn", "agent.bf16", "agent.transfer",
                     "agent.checkpoint", "study.grid", "study.regeneration", "study.verify",
                     "cli", "__main__"}
@@ -176,12 +177,13 @@ def test_replication_scripts_never_train(script: Path) -> None:
     assert not training, f"{script.name} reaches training code: {training}"
 
 
-# --- The module map of docs/layout.md -------------------------------------------------------------
+# --- The module map of docs/guide/layout.md -------------------------------------------------------
 
 
 def test_the_module_map_of_the_docs_is_the_package() -> None:
     text = layout.LAYOUT.read_text(encoding="utf-8")
     begin, end = layout.MARKERS
-    assert begin in text and end in text, f"docs/layout.md lacks the markers {layout.MARKERS}"
+    assert begin in text and end in text, f"docs/guide/layout.md lacks the markers {layout.MARKERS}"
     found = text.split(begin, 1)[1].split(end, 1)[0].strip()
-    assert found == layout.section(), "docs/layout.md's map is stale: run replication/layout.py"
+    assert found == layout.section(), ("docs/guide/layout.md's map is stale: run "
+                                       "replication/layout.py")

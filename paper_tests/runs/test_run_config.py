@@ -23,7 +23,7 @@ def test_every_hyperparameter_says_where_its_value_comes_from():
         text = f.metadata["help"]
         assert text, f.name
         if f.name not in RUN_FIELDS:
-            assert text.startswith(("anchor: docs/decisions.md#", "our choice: ")), f.name
+            assert text.startswith(("anchor: docs/guide/decisions.md#", "our choice: ")), f.name
 
 
 def test_anchors_are_specs_values():

@@ -1,8 +1,8 @@
 """COLREG situations, §2.1 (Fig. 1) and §4.2.2: encounter types, zones, and what follows the rule.
 
-Sectors (docs/decisions.md#encounter-sectors; the paper's Fig. 1 draws them without numbers), by the
-relative bearing beta of the target from the own bow and beta_t of the own ship from the target's
-bow, clockwise:
+Sectors (docs/guide/decisions.md#encounter-sectors; the paper's Fig. 1 draws them without numbers),
+by the relative bearing beta of the target from the own bow and beta_t of the own ship from the
+target's bow, clockwise:
 
 * head-on: each within +-6 deg of the other's bow (COLREG Rule 14);
 * crossing give-way: target on the starboard side, beta up to 112.5 deg (Rule 15);

@@ -1,7 +1,7 @@
 """Every constant the paper gives has the paper's value; every value it leaves open says why.
 
 Wang & Jin (2024): §3.1 (Eq. 6-11), Table 1, §3.2.2, §4.1, §4.2.1-4.2.3, §4.3 (Eq. 12-17).
-The table of constants in docs/constants.md is ``shipcolav.sim.config.constants_table()``, word for
+The table of constants in docs/guide/constants.md is ``shipcolav.sim.config.constants_table()``, word for
 word.
 """
 
@@ -116,7 +116,7 @@ def test_colregs_reward_follows_the_text() -> None:
     violates the COLREG rules, like turning left or keeping the current direction, a -5 penalty
     will be assigned with R_colregs." Only the text's way round makes sense: a reward for breaking
     the rule would teach the agent to break it, and §4.1's case 4 calls breaking it a "temporary
-    sacrifice". The equation's values are swapped; we follow the text (docs/decisions.md#reward).
+    sacrifice". The equation's values are swapped; we follow the text (docs/guide/decisions.md#reward).
     """
     assert config.R_COLREG_FOLLOW == 2.0
     assert config.R_COLREG_VIOLATE == -5.0
@@ -139,21 +139,21 @@ def test_every_choice_of_ours_says_why() -> None:
     assert not missing, f"our choices without a reason: {missing}"
 
 
-DOCS = Path(__file__).resolve().parents[2] / "docs"
+DOCS = Path(__file__).resolve().parents[2] / "docs" / "guide"
 
 
 def test_the_constants_table_of_the_docs_is_generated_from_config() -> None:
     text = (DOCS / "constants.md").read_text(encoding="utf-8")
     found = re.search(r"<!-- constants:start -->\n(.*?)\n<!-- constants:end -->", text, re.S)
-    assert found, "docs/constants.md lacks the <!-- constants:start --> / <!-- constants:end -->"
+    assert found, "docs/guide/constants.md lacks the <!-- constants:start --> / <!-- constants:end -->"
     assert found.group(1).strip() == config.constants_table().strip(), (
-        "docs/constants.md's table is stale: paste the output of `python -m shipcolav constants` "
+        "docs/guide/constants.md's table is stale: paste the output of `python -m shipcolav constants` "
         "between the markers"
     )
 
 
 def test_the_departures_quote_the_simulator_as_it_is() -> None:
-    """The numbers of docs/departures.md ("Where this replication departs") are the simulator's:
+    """The numbers of docs/guide/departures.md ("Where this replication departs") are the simulator's:
     the gain, the completion thresholds, and a 25 deg starboard turn of the base ship (peak
     heading, duration in simulation steps of SIM_DT, distance covered)."""
     import math
@@ -177,5 +177,5 @@ def test_the_departures_quote_the_simulator_as_it_is() -> None:
         f"after at least {config.MIN_ACTION_DURATION:.0f} s": "the minimum action length",
     }
     missing = [f"{what}: {text!r}" for text, what in quoted.items() if text not in readme]
-    assert not missing, ("docs/departures.md quotes other numbers than the simulator has:\n"
+    assert not missing, ("docs/guide/departures.md quotes other numbers than the simulator has:\n"
                          + "\n".join(missing))

@@ -333,7 +333,7 @@ OBSERVED_STEPS = {
 @pytest.mark.parametrize("change_deg", TURNS_DEG)
 def test_case1_ship_completes_every_turn_in_fewer_steps(change_deg: float) -> None:
     """§4.1: "Since the own-ship becomes lighter, it has less delay and becomes capable of achieving
-    the desired angle in fewer steps" (docs/decisions.md#action-completion): for every turning
+    the desired angle in fewer steps" (docs/guide/decisions.md#action-completion): for every turning
     action of Table 1, the case-1 ship (K = 0.05, T = 50) completes in fewer SIM_DT steps than the
     base ship (K = 0.1555, T = 73.77)."""
     assert completion_steps(CASE1_SHIP, change_deg) < completion_steps(BASE_SHIP, change_deg)
@@ -377,7 +377,7 @@ def test_heading_only_criterion_breaks_the_ordering() -> None:
     turns end mid-swing (its 25 deg turn passes within 1 deg of the command on the way back from a
     41 deg overshoot), and the case-1 ship is then no longer faster for every action: it takes
     longer for +-15 deg (13 vs 11 steps) and +-20 deg (9 vs 8). That is why completion also
-    requires the yaw rate to have decayed (docs/decisions.md#action-completion)."""
+    requires the yaw rate to have decayed (docs/guide/decisions.md#action-completion)."""
     slower = {
         a for a in TURNS_DEG
         if completion_steps(CASE1_SHIP, a, heading_only) >= completion_steps(BASE_SHIP, a,

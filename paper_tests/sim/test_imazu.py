@@ -113,7 +113,7 @@ def test_imazu_cases_are_built_in() -> None:
 
 
 def test_the_registered_study_plans_660_runs_from_the_bf16_base() -> None:
-    """docs/imazu_study.md: 22 situations x 6 lines x seeds 1-5, bf16, 400 episodes."""
+    """docs/record/imazu_study.md: 22 situations x 6 lines x seeds 1-5, bf16, 400 episodes."""
     from shipcolav.study import imazu_study
 
     plan = imazu_study.planned(imazu_study.PROFILES["registered"])

@@ -101,8 +101,8 @@ def test_own_ship_at_centre(renderer: Renderer) -> None:
 
 
 def test_circles_R_and_r_have_their_radii(renderer: Renderer) -> None:
-    """Whole circle R in view (docs/decisions.md#observation), both circles centred on the own ship
-    at radius R and r."""
+    """Whole circle R in view (docs/guide/decisions.md#observation), both circles centred on the own
+    ship at radius R and r."""
     frame = renderer.draw(OWN, [], WAYPOINT)
     for colour, radius in ((config.COLOUR_R, config.COLREG_R), (config.COLOUR_r, config.COLREG_r)):
         rows, cols = np.nonzero(mask(frame, colour))

@@ -55,8 +55,8 @@ def test_colregs_reward_follows_the_text() -> None:
 
     Eq. 14 prints the two values the other way round ("if the own ship follows COLREGs: R_colregs =
     -5; if the own ship violates COLREGs: R_colregs = 2"), which would reward breaking the rule and
-    contradict the paragraph that explains it. We follow the text (docs/decisions.md#reward): +2 for
-    following, -5 for violating."""
+    contradict the paragraph that explains it. We follow the text (docs/guide/decisions.md#reward):
+    +2 for following, -5 for violating."""
     assert (config.R_COLREG_FOLLOW, config.R_COLREG_VIOLATE) == (2.0, -5.0)
     assert colregs_reward(Encounter.GIVE_WAY, Zone.COLREG, RIGHT) == 2.0
     assert colregs_reward(Encounter.GIVE_WAY, Zone.COLREG, LEFT) == -5.0
@@ -262,7 +262,7 @@ SCRIPTED = {
 @pytest.mark.parametrize("case", CASE_NAMES)
 def test_shaping_stays_well_below_the_episodic_terms(case: str) -> None:
     """§4.3: k1 and k2 make "the shaping components not dominate over episodic and COLREG-related
-    components" (docs/decisions.md#reward-scale: summed shaping well below 1000). Over a whole
+    components" (docs/guide/decisions.md#reward-scale: summed shaping well below 1000). Over a whole
     scripted episode in every case (avoid as the case requires, then the waypoint; and keeping
     course) R_dist + R_dev sums to under 500. Observed: about 236-241 for the avoiding episodes, 144
     for keep course."""

@@ -1,13 +1,13 @@
 """The base case and target cases 1-4 of §4.1 (Fig. 4), and the minimal ship domain of §4.2.1.
 
 These tests are what keep the scenarios honest. The paper describes each case by the behaviour it
-calls for (docs/decisions.md#cases): in the base case the own ship must give way to a ship crossing
-from starboard, turn right and pass astern; case 1 is the same task with a lighter ship; case 2 adds
-a head-on ship (turn right for both); case 3 adds a ship from port, close, that standing on does not
-avoid (turn right); case 4 adds a close ship from starboard that a right turn runs into (the learner
-must break the rule and turn left). The geometry is ours (Imazu convention, Sawada et al. 2021), so
-each statement is checked here by running scripted policies that read the true state through the
-real environment:
+calls for (docs/guide/decisions.md#cases): in the base case the own ship must give way to a ship
+crossing from starboard, turn right and pass astern; case 1 is the same task with a lighter ship;
+case 2 adds a head-on ship (turn right for both); case 3 adds a ship from port, close, that standing
+on does not avoid (turn right); case 4 adds a close ship from starboard that a right turn runs into
+(the learner must break the rule and turn left). The geometry is ours (Imazu convention, Sawada et
+al. 2021), so each statement is checked here by running scripted policies that read the true state
+through the real environment:
 
 * ``keep_course``: Table 1's a4 at every decision;
 * ``FirstTurnThenLookahead(a)``: action ``a`` first ("turn early"), then at each decision the
@@ -44,8 +44,8 @@ NM = 1852.0
 
 # --- the cases as data ----------------------------------------------------------------------------
 def test_cases_are_data() -> None:
-    """§4.1 / docs/decisions.md#cases: the five cases are entries of one dict, named as the package
-    names them, each a frozen Case; get_case returns the same object."""
+    """§4.1 / docs/guide/decisions.md#cases: the five cases are entries of one dict, named as the
+    package names them, each a frozen Case; get_case returns the same object."""
     assert tuple(CASES) == CASE_NAMES == ("base", "case1", "case2", "case3", "case4")
     for name, case in CASES.items():
         assert isinstance(case, Case) and case.name == name
@@ -56,15 +56,15 @@ def test_cases_are_data() -> None:
 
 @pytest.mark.parametrize("name", ["case5", "Base", "", None, 3])
 def test_unknown_case_is_refused_by_name(name: object) -> None:
-    """docs/decisions.md#cases: a case that does not exist is a ValueError that names it."""
+    """docs/guide/decisions.md#cases: a case that does not exist is a ValueError that names it."""
     with pytest.raises(ValueError, match=re.escape(repr(name))):
         get_case(name)  # type: ignore[arg-type]
 
 
 def test_imazu_start_and_waypoint() -> None:
-    """§4.1 (Imazu convention, docs/decisions.md#cases): the own ship starts 6 nm = 11112 m south of
-    the meeting point heading north, its waypoint 6 nm north of it; keeping course it would reach
-    the meeting point after 11112 / 15 = 740.8 s (MEETING_TIME)."""
+    """§4.1 (Imazu convention, docs/guide/decisions.md#cases): the own ship starts 6 nm = 11112 m
+    south of the meeting point heading north, its waypoint 6 nm north of it; keeping course it would
+    reach the meeting point after 11112 / 15 = 740.8 s (MEETING_TIME)."""
     assert MEETING_TIME == pytest.approx(740.8)
     for case in CASES.values():
         assert case.own_start == (-6 * NM, 0.0, 0.0)
@@ -102,9 +102,9 @@ def test_target_ships_per_case() -> None:
 
 
 def test_imazu_target_ships_reach_the_meeting_point_with_the_own_ship() -> None:
-    """§4.1 (Imazu convention, docs/decisions.md#cases): target ship 1 (all cases) and target ship 2
-    of case 2 start on a 6 nm circle and reach the meeting point at MEETING_TIME, when the own ship
-    would, keeping course: same DCPA (0) for both ships of case 2."""
+    """§4.1 (Imazu convention, docs/guide/decisions.md#cases): target ship 1 (all cases) and target
+    ship 2 of case 2 start on a 6 nm circle and reach the meeting point at MEETING_TIME, when the
+    own ship would, keeping course: same DCPA (0) for both ships of case 2."""
     aimed = [CASES["base"].target_ships[0], CASES["case2"].target_ships[1]]
     for ts in aimed:
         assert math.hypot(ts.x, ts.y) == pytest.approx(6 * NM)
@@ -273,7 +273,7 @@ def test_case3_port_turns_collide(first: int) -> None:
 
 def test_case3_right_beats_left_and_case4_left_beats_right() -> None:
     """§4.1: each case's geometry makes its described behaviour the better one
-    (docs/decisions.md#cases): in case 3 the starboard-first episode returns more than the
+    (docs/guide/decisions.md#cases): in case 3 the starboard-first episode returns more than the
     port-first one (which collides), in case 4 the other way round."""
     assert run("case3", "first6")["return"] > run("case3", "first0")["return"]
     assert run("case4", "first0")["return"] > run("case4", "first6")["return"]

@@ -1,6 +1,6 @@
 """The grid on Dask gives the same runs as on this machine's processes
-(docs/decisions.md#profiles-and-budget: "on a GPU or a Dask cluster, faster"): the smoke grid of the
-base case and case 1 (11 runs) on
+(docs/guide/decisions.md#profiles-and-budget: "on a GPU or a Dask cluster, faster"): the smoke grid
+of the base case and case 1 (11 runs) on
 
 - the local backend (loky processes),
 - ``backend="dask"`` with no scheduler (the grid starts a ``distributed.LocalCluster`` on

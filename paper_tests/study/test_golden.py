@@ -8,7 +8,7 @@ otherwise, its own replay recorded by ``shipcolav.study.golden`` must. On a CPU 
 replay (an emulated CPU is a kind of its own) it skips in one line naming the kind, and the
 portable check (``test_portable.py``) guards the learner there. It must pass before and after
 any refactor; a change of behaviour is made on purpose, as a new reading
-(docs/decisions.md#readings).
+(docs/guide/decisions.md#readings).
 
 About 70 s on one core (2,102 decisions, ~1,800 gradient steps), hence ``slow``; CI runs it.
 """

@@ -1,4 +1,4 @@
-"""The machine check's runner (docs/machine_check.md): it trains only on an AMD EPYC with
+"""The machine check's runner (docs/record/machine_check.md): it trains only on an AMD EPYC with
 AVX512-BF16 and no AMX, unemulated, and its grid is the ``bf16`` reading's from the stored base
 network. No run is trained here."""
 

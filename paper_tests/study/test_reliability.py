@@ -1,6 +1,7 @@
 """The grid survives being killed, and one configuration and seed give one result however it runs.
 
-- Kill and resume (docs/decisions.md#profiles-and-budget: resumable after any interruption): the
+- Kill and resume (docs/guide/decisions.md#profiles-and-budget: resumable after any interruption):
+the
   smoke grid is started as a subprocess and its whole process group SIGKILLed again and again (at
   random moments, while a file is being written, and just after a run has started), then resumed; at
   the end every run is complete, no ``*.tmp`` is left, no partial file ever sat under a real name,

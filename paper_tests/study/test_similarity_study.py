@@ -1,5 +1,5 @@
-"""``python -m shipcolav study similarity`` (docs/similarity_study.md): the similarity study over
-any list of cases. Over 2 generated case files, a tiny profile (two-episode runs, seed 1, fp32)
+"""``python -m shipcolav study similarity`` (docs/guide/similarity_study.md): the similarity study
+over any list of cases. Over 2 generated case files, a tiny profile (two-episode runs, seed 1, fp32)
 trains, measures and writes its analysis; a rerun trains and measures nothing; bad input gives one
 ``error:`` line, exit 2 and no file; and the Imazu study is one instance of it, its stored runs
 planned with their stored hashes and its stored analysis recomputed exactly (data tests).

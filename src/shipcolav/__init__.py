@@ -5,10 +5,10 @@ Importing the package registers one Gymnasium environment per built-in case: the
 ``shipcolav/Case4-v0``,
 Imazu's situations (``shipcolav.sim.imazu``) as ``shipcolav/Imazu01-v0`` ...
 ``shipcolav/Imazu22-v0``, and ``shipcolav/Custom-v0`` for a case of one's own:
-``gym.make("shipcolav/Custom-v0", case="my_case.toml")`` (docs/cases.md). Torch is not imported
-here.
+``gym.make("shipcolav/Custom-v0", case="my_case.toml")`` (docs/guide/cases.md). Torch is not
+imported here.
 
-The package is layered, lowest first (``SUBPACKAGES``; docs/layout.md draws it): ``sim`` (the
+The package is layered, lowest first (``SUBPACKAGES``; docs/guide/layout.md draws it): ``sim`` (the
 simulator), ``design`` (what a run is made of), ``runs`` (a run on disk), ``agent`` (the learner),
 ``analysis`` (the stored study judged), ``study`` (the grid) and ``report`` (figures and
 watching). Each subpackage's docstring says what it may import; ``paper_tests/repo/test_layout.py``

@@ -21,7 +21,7 @@ Examples::
     python -m shipcolav verify --sample 5          # retrain 5 stored runs, compare byte for byte
     python -m shipcolav verify --lines 2           # any CPU: 2 lines' seeds retrained, tested
     python -m shipcolav verify --claim 5.1.1-e.case2   # any CPU: one claim's runs, its verdict
-    python -m shipcolav cases generate --n 5 --seed 1 --out my_cases   # docs/cases.md
+    python -m shipcolav cases generate --n 5 --seed 1 --out my_cases   # docs/guide/cases.md
 """
 
 from __future__ import annotations
@@ -89,7 +89,7 @@ class TrainArgs:
     (config.json, curve.csv, model.pt, then result.json as the completion marker)."""
 
     case: str = option(cases.BASE_CASE, "a built-in case (python -m shipcolav cases) or a case "
-                       "file FILE.toml (docs/cases.md); default: base", metavar="CASE")
+                       "file FILE.toml (docs/guide/cases.md); default: base", metavar="CASE")
     seed: int = _run_flag("seed", parse=non_negative_int)
     episodes: int = _run_flag("episodes", parse=positive_int)
     out: Path = option(REQUIRED, "results root: the run directory is created under it",
@@ -147,7 +147,7 @@ class EvaluateArgs:
 
     model: Path = option(REQUIRED, "a run's model.pt (format shipcolav-qnet-v1)", metavar="PATH")
     case: str = option(REQUIRED, "a built-in case (python -m shipcolav cases) or a case file "
-                       "FILE.toml (docs/cases.md)", parse=_case, metavar="CASE")
+                       "FILE.toml (docs/guide/cases.md)", parse=_case, metavar="CASE")
     episodes: int = option(REQUIRED, "number of greedy episodes", parse=positive_int,
                            metavar="K")
     seed: int = option(0, "seed of the first reset", parse=non_negative_int)
@@ -187,7 +187,7 @@ COMMANDS: dict[str, tuple[type | None, str]] = {
               "GIF/MP4"),
     "constants": (None, "print the table of every model constant (Markdown)"),
     "cases": (None, "list the built-in cases (the paper's five, Imazu's 22), one a line; a case "
-              "of one's own is a TOML file (docs/cases.md)"),
+              "of one's own is a TOML file (docs/guide/cases.md)"),
     "verify": (verify.VerifyArgs, "retrain stored runs from their config.json and compare them "
                "byte for byte"),
     "grid": (grid_command.GridArgs, "run the whole study (see python -m shipcolav grid --help)"),

@@ -10,8 +10,8 @@ output is 1 x 1 x 200 and 84 is the only input side that makes the paper's 7 x 7
 
 Speed: the whole module runs in channels-last memory format (NHWC strides on NCHW tensors),
 which makes a batch-32 training step on one CPU core about 30 % cheaper than NCHW
-(docs/decisions.md#the-machines; ``benchmarks/variants.py`` measures it). The environment already
-yields NHWC frames, so converting them is a free stride permutation.
+(docs/guide/decisions.md#the-machines; ``benchmarks/variants.py`` measures it). The environment
+already yields NHWC frames, so converting them is a free stride permutation.
 
 The ``template`` reading's network (``TemplateQNetwork``, ``DQNConfig.network``) is the same
 trunk without biases and a dueling head that reads conv4's two halves, as the Double-Dueling-DQN

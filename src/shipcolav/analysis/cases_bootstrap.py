@@ -1,5 +1,5 @@
 """A similarity study's lines, its measures, its statistic and its registered nested bootstrap
-(docs/imazu_study.md registers them; every similarity study over a case set uses them).
+(docs/record/imazu_study.md registers them; every similarity study over a case set uses them).
 
 Per measure (``MEASURES``) and transfer line: Spearman's rho over the situations between the
 line's gain (mean AUC of its seeds less the baseline's) and its similarity; (a) the mean rho of

@@ -1,5 +1,5 @@
-"""A similarity study over a list of cases judged by the rule docs/imazu_study.md registers: the
-measures per situation, the gains, hypotheses (a) and (b) with their verdicts, the partial
+"""A similarity study over a list of cases judged by the rule docs/record/imazu_study.md registers:
+the measures per situation, the gains, hypotheses (a) and (b) with their verdicts, the partial
 correlation beside them, the secondary measures and the sensitivity analyses.
 
 A study is a ``Design``: its cases (by name, in order), the seeds and episodes each run has
@@ -305,7 +305,7 @@ class Analysis:
 
 def analyse(root: str | os.PathLike, design: Design, reps: int = cases_bootstrap.REPS,
             seed: int = cases_bootstrap.SEED) -> Analysis:
-    """Everything docs/imazu_study.md registers, from the runs and measures under ``root``.
+    """Everything docs/record/imazu_study.md registers, from the runs and measures under ``root``.
 
     Raises:
         load.StudyDataError: a foreign or inconsistent run.

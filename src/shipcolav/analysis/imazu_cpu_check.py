@@ -1,4 +1,5 @@
-"""The Imazu study's CPU check (docs/imazu_study_cpu.md): what a second CPU changes in a situation.
+"""The Imazu study's CPU check (docs/record/imazu_study_cpu.md): what a second CPU changes in a
+situation.
 
 The study's runs were made on two CPUs, whose bf16 kernels sum and round differently; the check
 retrains the 30 runs of ``CASE`` (the six lines, seeds 1-5, the registered configurations) on the
@@ -93,8 +94,9 @@ def several_cpus(a: imazu.Analysis) -> bool:
 
 
 def one_cpu_sensitivity(a: imazu.Analysis) -> Any:
-    """Registered (docs/imazu_study_cpu.md), no verdict: (a) and (b) by the registered bootstrap
-    on the situations made on ``first_cpu`` alone (``cases_bootstrap.Result``); None on one CPU."""
+    """Registered (docs/record/imazu_study_cpu.md), no verdict: (a) and (b) by the registered
+    bootstrap on the situations made on ``first_cpu`` alone (``cases_bootstrap.Result``); None on
+    one CPU."""
     from shipcolav.analysis import cases_bootstrap
 
     if not several_cpus(a):

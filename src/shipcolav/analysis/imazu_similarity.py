@@ -1,5 +1,6 @@
-"""The similarity study over Imazu's 22 situations (docs/imazu_study.md): one instance of the study
-over a case set (``shipcolav.analysis.cases_similarity``), its design and its stored root bound.
+"""The similarity study over Imazu's 22 situations (docs/record/imazu_study.md): one instance of the
+study over a case set (``shipcolav.analysis.cases_similarity``), its design and its stored root
+bound.
 
 ``DESIGN``: Imazu's 22 situations in order, seeds 1-5 of 400 episodes, checked against the
 ``bf16`` reading's base network; its runs and measures are under ``ROOT`` (``data/imazu/``). The
@@ -51,7 +52,8 @@ N_RUNS = len(SITUATIONS) * len(LINES) * len(SEEDS)
 ROOT = paths.PAPER_DATA / "imazu"
 BASE_CONFIG = paths.PAPER_DATA / "readings" / "bf16" / "base" / results.CONFIG_FILE
 DESCRIPTORS = paths.PAPER_DATA / "imazu.json"
-GRID = load.Grid("imazu (docs/imazu_study.md)", SEEDS, EPISODES, "docs/imazu_study.md")
+GRID = load.Grid("imazu (docs/record/imazu_study.md)", SEEDS, EPISODES,
+                 "docs/record/imazu_study.md")
 
 
 def design(base_config: str | os.PathLike = BASE_CONFIG, grid: load.Grid = GRID

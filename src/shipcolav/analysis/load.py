@@ -4,7 +4,7 @@ This module reads files and imports no torch; the statistics are ``study_statist
 configurations' names ``shipcolav.design.labels``'s, the claims ``paper_claims``'. Each refusal
 below is checked here, where the runs are loaded, so that no reader loads a run unchecked.
 
-**The grid** (docs/decisions.md#the-study): per target case ten configurations
+**The grid** (docs/guide/decisions.md#the-study): per target case ten configurations
 (``CONFIGURATIONS``), each over the same seeds. Its seeds and episodes come from
 ``data/grid.json`` (``read_grid``), else from the runs present (seeds 0 ... the largest found,
 episodes the value most runs were configured with), and the report says which.

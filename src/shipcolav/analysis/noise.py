@@ -1,8 +1,8 @@
 """Reading effects told apart from seed noise: the null of flips, the test of a changed statistic.
 
-The rule is ``docs/robustness_rule.md``, registered before any of its numbers existed; this module
-follows it. A reading R is compared with its comparison reading C (``Reading.compare_with``) on
-the version-2 claims R measures (``measured``, the rule of ``robustness.classify``). Runs that
+The rule is ``docs/record/robustness_rule.md``, registered before any of its numbers existed; this
+module follows it. A reading R is compared with its comparison reading C (``Reading.compare_with``)
+on the version-2 claims R measures (``measured``, the rule of ``robustness.classify``). Runs that
 are byte-identical in R and C are **shared** (``Pair.shared``) and cancel exactly.
 
 - ``null_flips``: how many claims two replicates of one reading flip, resampling each line's
@@ -36,7 +36,7 @@ from statsmodels.stats.multitest import multipletests
 from shipcolav.analysis import claims, load, robustness, study_statistics
 from shipcolav.design import readings
 
-RULE = "docs/robustness_rule.md"
+RULE = "docs/record/robustness_rule.md"
 NULL_REPLICATES = 2000
 """B, the replicates of the null of flips per reading (the rule)."""
 TREND_RESAMPLES = 2000

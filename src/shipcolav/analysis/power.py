@@ -1,6 +1,6 @@
 """Power of the verdict rule: how many seeds per line would settle the claims ten seeds leave open.
 
-The rules are docs/power.md's, fixed before any of these numbers existed. For a claim that is
+The rules are docs/record/power.md's, fixed before any of these numbers existed. For a claim that is
 inconclusive, each check's observed effect and per-line variances are taken as true, and two
 numbers of seeds per line are computed (``check_power``):
 
@@ -16,8 +16,8 @@ numbers of seeds per line are computed (``check_power``):
   the exact Owen's-Q form); ``NEVER`` where |effect| >= margin, ``NOT_DEFINED`` for a trend.
 
 A claim takes the largest count of its undecided checks (``claim_power``). ``registered`` picks
-the claims 30 seeds would decide (docs/thirty_seeds.md); ``thirty_seed_study`` joins seeds 10-29
-(``EXTRA_SEEDS_DIR``) to a reading's seeds 0-9, the only function here that reads files.
+the claims 30 seeds would decide (docs/record/thirty_seeds.md); ``thirty_seed_study`` joins seeds
+10-29 (``EXTRA_SEEDS_DIR``) to a reading's seeds 0-9, the only function here that reads files.
 ``allows_both`` and ``with_other_statistic`` are the statistic sensitivity; ``variance_ratio``
 the variance between base networks. No torch.
 """
@@ -82,7 +82,7 @@ def tost_power(effect: float, se: float, df: float, margin: float = EQUIVALENCE_
 def decide_power(relation: str, effect: float, se: float, df: float,
                  margin: float = EQUIVALENCE_MARGIN, alpha: float = ALPHA) -> float:
     """Probability that the rule decides a difference check (reproduced or not reproduced) at
-    standard error ``se`` and ``df`` when the contrast is ``effect`` (docs/power.md, (a))."""
+    standard error ``se`` and ``df`` when the contrast is ``effect`` (docs/record/power.md, (a))."""
     if relation in ("greater", "less"):
         t = float(stats.t.ppf(1 - alpha / 2, df))
         return _sf(t, df, effect / se) + 1.0 - _sf(-t, df, effect / se)
@@ -171,7 +171,7 @@ class CheckPower:
     leans_against: bool
     """The observed effect lies on the side that makes the check "not reproduced"."""
     against: bool
-    """It points significantly against its claim (docs/power.md, "Points against")."""
+    """It points significantly against its claim (docs/record/power.md, "Points against")."""
 
 
 def _weights(check: Check) -> dict[Line, float]:
@@ -232,7 +232,7 @@ def largest(counts: Sequence[Seeds]) -> Seeds:
 
 @dataclass(frozen=True)
 class ClaimPower:
-    """An inconclusive claim's seed counts: those of its undecided checks (docs/power.md)."""
+    """An inconclusive claim's seed counts: those of its undecided checks (docs/record/power.md)."""
 
     claim: Claim
     checks: tuple[CheckPower, ...]
@@ -279,7 +279,7 @@ def within(count: Seeds, seeds: int) -> bool:
 
 def registered(powers: Sequence[ClaimPower], seeds: int = 30) -> list[ClaimPower]:
     """The claims ``seeds`` per line would decide: (a) or (b) at most ``seeds``, not marked
-    against (docs/power.md, "Thirty seeds")."""
+    against (docs/record/power.md, "Thirty seeds")."""
     return [p for p in powers if not p.against
             and (within(p.decide, seeds) or within(p.equivalent, seeds))]
 
@@ -336,8 +336,8 @@ def thirty_seed_study(ten: load.Study, reading_root: Path, lines: Sequence[Line]
 
 PINNING_WORDS = {"auc": ("converg", "training efficiency", "training time"),
                  "final_mean": ("finally", "eventually", "accumulated reward")}
-"""Words of a sentence that pin its statistic (docs/power.md): the speed of learning (AUC), the
-end of training (the last 20 %)."""
+"""Words of a sentence that pin its statistic (docs/record/power.md): the speed of learning (AUC),
+the end of training (the last 20 %)."""
 OTHER_STATISTIC = {"auc": "final_mean", "final_mean": "auc"}
 
 
@@ -385,7 +385,7 @@ class VarianceRatio:
 def variance_ratio(a: load.Study, b: load.Study, statistic: str = "auc",
                    transfer_only: bool = True) -> VarianceRatio:
     """Per line complete in both, var_a / var_b of the per-seed ``statistic`` (ddof 1), and the
-    pooled ratio (docs/power.md, "Variance between base networks")."""
+    pooled ratio (docs/record/power.md, "Variance between base networks")."""
     keys = [k for k in a.curves if k in b.curves and (k[1] != "baseline" or not transfer_only)]
     if not keys:
         raise ValueError("no line complete in both studies")

@@ -6,8 +6,8 @@ readings run in bf16; the readings are named, and those that reverse it, between
 not reproduced), **not flipped** when every such reading gives the same verdict, and **untested**
 while only the reference has measured it. A flip counts every verdict that differs, seed noise
 included; which flips are reading effects beyond that noise is ``shipcolav.analysis.noise``'s rule
-(docs/robustness_rule.md). A reading measures a claim only if the claim reads a case the reading
-retrains: a claim about cases a reading reuses from the reference reads the same runs, which
+(docs/record/robustness_rule.md). A reading measures a claim only if the claim reads a case the
+reading retrains: a claim about cases a reading reuses from the reference reads the same runs, which
 tests nothing.
 
 Pure functions over loaded studies (``load.load_reading``); ``replication/claims.py`` writes the
@@ -51,7 +51,7 @@ def readings_with_runs(root: Path | None = None) -> list[str]:
 BASE_GOALS_REQUIRED = 9
 """A reading whose base network reaches the waypoint in its greedy episode for fewer than 9 of its
 10 base seeds does not learn the base case (which the freeze requires of the reference,
-docs/decisions.md#findings-and-the-freeze), which is itself a finding."""
+docs/guide/decisions.md#findings-and-the-freeze), which is itself a finding."""
 
 
 def base_goals(name: str, root: Path | None = None) -> tuple[int, int] | None:

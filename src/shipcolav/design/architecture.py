@@ -16,8 +16,8 @@ N_ACTIONS: int = len(config.ACTIONS_DEG)
 
 OBS_SHAPE: tuple[int, int, int] = (config.OBS_SIZE, config.OBS_SIZE, 3)
 """One observation: height, width, RGB channels, uint8 (§3.2.1,
-docs/decisions.md#observation): the network's input, as the environment draws it and the replay
-stores it."""
+docs/guide/decisions.md#observation): the network's input, as the environment draws it and the
+replay stores it."""
 
 LAYERS: tuple[str, ...] = ("conv1", "conv2", "conv3", "conv4", "fc_value", "fc_advantage")
 """The six layers of §4, input to output; the names used in every checkpoint and transfer."""
@@ -54,4 +54,5 @@ METHOD_LEVELS: dict[str, tuple[str, ...]] = {
 CONFIGURATIONS: tuple[tuple[str, str], ...] = tuple(
     (method, level) for method in METHODS for level in METHOD_LEVELS[method]
 )
-"""The ten (method, level) configurations of every target case (docs/decisions.md#the-study)."""
+"""The ten (method, level) configurations of every target case
+(docs/guide/decisions.md#the-study)."""

@@ -3,7 +3,7 @@ point of ``shipcolav/Custom-v0``.
 
 The one place a case is read from a file. The simulator (``shipcolav.sim``) receives the checked
 description (``encounters.CaseSpec``), never a path; the format and its checks are
-``shipcolav.sim.encounters``'s (docs/cases.md). A file may also carry a ``[generator]`` table
+``shipcolav.sim.encounters``'s (docs/guide/cases.md). A file may also carry a ``[generator]`` table
 (``RECORD_TABLES``): how it was made and what its checks found (``shipcolav.design.generate``),
 which is not part of the case and is left out of it here.
 """

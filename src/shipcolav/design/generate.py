@@ -1,5 +1,6 @@
 """Generated encounters: a seeded population of situations like Imazu's, each target ship on a
-collision course with the own ship, every one checked and kept (docs/cases.md#generated-encounters).
+collision course with the own ship, every one checked and kept
+(docs/guide/cases.md#generated-encounters).
 
 The frame is Imazu's (``shipcolav.sim.imazu``): the base own ship starts 6 nm south of the origin
 heading north at 15 m/s to a waypoint 6 nm north of it. A situation has 1-3 target ships

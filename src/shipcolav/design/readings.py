@@ -1,6 +1,6 @@
 """Readings: named, pre-registered sets of changes to the frozen reference.
 
-Why readings exist, and the rule they follow, are in docs/decisions.md#readings.
+Why readings exist, and the rule they follow, are in docs/guide/decisions.md#readings.
 
 The paper leaves much unsaid, so the reference configuration (frozen at the commit in
 ``data/base/FREEZE.json``) is one reading of it among several. A ``Reading`` changes the reference
@@ -174,7 +174,7 @@ _register(Reading(
 IN_BF16 = Change(
     "precision fp32 -> bf16 (as the bf16 reading), compared with the bf16 reading, never with "
     "the fp32 reference",
-    "bf16 is harmless by the criterion pre-registered in docs/performance.md "
+    "bf16 is harmless by the criterion pre-registered in docs/guide/performance.md "
     "(data/bf16_grid.md): the base case is equivalent, 4 of the 43 claims of version 2 flip, "
     "each to or from inconclusive, and 4 of the 40 grid cells differ from fp32 in AUC "
     "(binomial p 0.138), 1 in the last-20 % reward (p 0.871); and a bf16 run costs about half "

@@ -30,9 +30,9 @@ FIGURE_DPI = 100
 @dataclass(frozen=True, kw_only=True)
 class GenerateArgs:
     """Generate N encounter situations from a seed, each target ship on a collision course with the
-    own ship (docs/cases.md#generated-encounters): DIR/generated-s{S}-{i}.toml, each with its draws
-    and scripted checks, and the set's table (DIR/cases.md) and figure (DIR/cases.png). The same
-    seed always gives the same files."""
+    own ship (docs/guide/cases.md#generated-encounters): DIR/generated-s{S}-{i}.toml, each with its
+    draws and scripted checks, and the set's table (DIR/cases.md) and figure (DIR/cases.png). The
+    same seed always gives the same files."""
 
     n: int = option(REQUIRED, "number of situations", parse=positive_int, metavar="N")
     seed: int = option(REQUIRED, "seed of the draws (a non-negative integer)",
@@ -65,7 +65,7 @@ def table(situation_set: list[generate.Situation]) -> str:
         f"# Generated encounters: {len(situation_set)} situations of seed "
         f"{', '.join(map(str, seeds))}", "",
         "Written by `python -m shipcolav cases generate` (`shipcolav.design.generate`, generator "
-        f"version {generate.GENERATOR_VERSION}; distributions and tolerances: docs/cases.md"
+        f"version {generate.GENERATOR_VERSION}; distributions and tolerances: docs/guide/cases.md"
         "#generated-encounters). Per target ship, in order: the drawn type (H head-on, GW "
         "crossing give-way, SO crossing stand-on, OT overtaking), relative bearing from the own "
         "bow, relative course, speed ratio and meeting time. The checks are "

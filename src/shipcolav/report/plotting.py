@@ -144,7 +144,7 @@ def load_curves(name: str, cases: Sequence[str], args: argparse.Namespace) -> lo
     """The runs of ``cases`` as ``curve_arguments`` asked for them (``args.data``, or the reading
     ``args.reading``), checked by ``load.load_study``; with ``--partial`` prints which lines are
     left out. Exits 1 naming every missing, short or foreign run
-    (docs/decisions.md#figure-scripts)."""
+    (docs/guide/decisions.md#figure-scripts)."""
     data = args.data
     try:
         if args.reading != "reference":

@@ -42,7 +42,7 @@ HASH_VERSION = 2
 
 SIMULATOR_MODULES = ("config", "dynamics", "colregs", "reward", "scenarios", "render", "env")
 """The modules of ``shipcolav.sim`` whose constants define the simulator (the layers up to
-env/render of docs/decisions.md#layers)."""
+env/render of docs/guide/decisions.md#layers)."""
 
 IDENTITY_CONSTANTS: tuple[tuple[str, str], ...] = tuple((module, name) for module, names in (
     ("colregs", ("TWO_PI", "_HEAD_ON", "_PORT_START", "_STBD_END")),

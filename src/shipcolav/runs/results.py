@@ -5,7 +5,7 @@ below included), so that a writer and its reader never drift apart; what config.
 the code and the machine is ``shipcolav.runs.provenance``'s.
 
 Layout: one directory per run, named by what made it, never by time
-(docs/decisions.md#run-files)::
+(docs/guide/decisions.md#run-files)::
 
     {root}/runs/{case}/{method}/layers={level}/seed={seed}/
         config.json   the full DQNConfig, its hash, shipcolav version, git commit, library versions

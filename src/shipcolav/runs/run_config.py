@@ -1,8 +1,8 @@
 """The configuration of one training run, and its hash, without the learner (no torch).
 
 ``DQNConfig`` holds every setting of a run, each hyperparameter with the source of its value:
-"anchor: docs/decisions.md#dqn" for the usual DQN starting points stated there (the paper gives
-none), "our choice" with the reason otherwise; the help texts are also the CLI's ``--help``
+"anchor: docs/guide/decisions.md#dqn" for the usual DQN starting points stated there (the paper
+gives none), "our choice" with the reason otherwise; the help texts are also the CLI's ``--help``
 (after CleanRL's ``Args``).
 ``config_hash`` is the run's identity (``shipcolav.runs.identity``): a grid, a figure script or a
 test can name and look up a run from its configuration without importing torch or the learner
@@ -124,7 +124,7 @@ class DQNConfig:
         "reach the environment",
     )
 
-    # --- DQN (anchors: docs/decisions.md#dqn; the paper gives no hyperparameters) -----------------
+    # --- DQN (anchors: docs/guide/decisions.md#dqn; the paper gives no hyperparameters) -----------
     network: str = _f(
         "paper", "our choice: the Q-network, paper (network.QNetwork: §4's layers with biases, "
         "both dueling streams reading all 200 features) or template (network.TemplateQNetwork: the "
@@ -138,21 +138,22 @@ class DQNConfig:
         "Double-Dueling-DQN notebook's (template reading)",
     )
     loss: str = _f(
-        "huber", "anchor: docs/decisions.md#dqn (Huber, huber_delta); mse: the mean squared TD "
-        "error, the "
+        "huber", "anchor: docs/guide/decisions.md#dqn (Huber, huber_delta); mse: the mean "
+        "squared TD error, the "
         "Double-Dueling-DQN notebook's (template reading)",
         choices=LOSSES,
     )
-    learning_rate: float = _f(1e-4, "anchor: docs/decisions.md#dqn (Adam learning rate)")
+    learning_rate: float = _f(1e-4, "anchor: docs/guide/decisions.md#dqn (Adam learning rate)")
     batch_size: int = _f(
-        32, "anchor: docs/decisions.md#dqn (minibatch of transitions per gradient step)"
+        32, "anchor: docs/guide/decisions.md#dqn (minibatch of transitions per gradient step)"
     )
     gamma: float = _f(
-        0.99, "anchor: docs/decisions.md#dqn (discount per decision; its horizon 1 / (1 - gamma) "
-        "decisions is longer than any episode, so the terminal reward reaches the first decision)",
+        0.99, "anchor: docs/guide/decisions.md#dqn (discount per decision; its horizon "
+        "1 / (1 - gamma) decisions is longer than any episode, so the terminal reward reaches the "
+        "first decision)",
     )
     huber_delta: float = _f(
-        1.0, "anchor: docs/decisions.md#dqn (Huber loss); delta 1 = smooth L1, applied to "
+        1.0, "anchor: docs/guide/decisions.md#dqn (Huber loss); delta 1 = smooth L1, applied to "
         "reward-scaled targets"
     )
     reward_scale: float = _f(
@@ -187,10 +188,10 @@ class DQNConfig:
         "reading). The target network starts equal to the online network either way",
     )
     epsilon_start: float = _f(
-        1.0, "anchor: docs/decisions.md#dqn (exploration rate of the first episode)"
+        1.0, "anchor: docs/guide/decisions.md#dqn (exploration rate of the first episode)"
     )
     epsilon_end: float = _f(
-        0.05, "anchor: docs/decisions.md#dqn (exploration rate after the decay)"
+        0.05, "anchor: docs/guide/decisions.md#dqn (exploration rate after the decay)"
     )
     exploration_fraction: float = _f(
         0.5, "our choice: epsilon falls linearly over this fraction of the episodes, then stays; "
@@ -217,7 +218,7 @@ class DQNConfig:
         "step), plain Adam otherwise",
     )
     torch_threads: int = _f(
-        1, "anchor: docs/decisions.md#dqn (one run per core, one thread each: 1.5x the "
+        1, "anchor: docs/guide/decisions.md#dqn (one run per core, one thread each: 1.5x the "
         "throughput of 2 threads)"
     )
     precision: str = _f(
@@ -231,7 +232,8 @@ class DQNConfig:
     case_spec: str | None = _f(
         None, "the case's description (encounters.CaseSpec) as canonical JSON, for a case "
         "outside the paper's five: an Imazu situation (filled in from its name) or a case file "
-        "(docs/cases.md). None for the paper's cases, whose geometry the simulator's hash covers",
+        "(docs/guide/cases.md). None for the paper's cases, whose geometry the simulator's hash "
+        "covers",
     )
 
     def __post_init__(self) -> None:

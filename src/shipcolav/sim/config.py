@@ -5,8 +5,8 @@ Learning in Autonomous Ships' Navigation", ASME JCISE, DOI 10.1115/1.4065831.
 
 Constants the paper gives cite their equation or section. Values the paper leaves open are marked
 ``our choice`` with the reason. ``CONSTANTS`` lists all of them in order; the table of
-docs/constants.md is generated from it (``python -m shipcolav constants``) and a test keeps the
-two in agreement.
+docs/guide/constants.md is generated from it (``python -m shipcolav constants``) and a test keeps
+the two in agreement.
 
 Conventions (as at sea): x points north, y points east (Eq. 8-9 with heading measured clockwise
 from north), headings and bearings are clockwise from north, a positive heading change turns the
@@ -236,7 +236,7 @@ def deg(x: float) -> float:
 
 
 def constants_table() -> str:
-    """The Markdown table of every constant, as shown in docs/constants.md."""
+    """The Markdown table of every constant, as shown in docs/guide/constants.md."""
     lines = ["| name | value | unit | source | note |", "|---|---|---|---|---|"]
     for c in CONSTANTS:
         lines.append(f"| `{c.name}` | {c.value} | {c.unit} | {c.source} | {c.note} |")

@@ -5,7 +5,8 @@ A case (``CaseSpec``) is the own ship's dynamics within the paper's model (Nomot
 and the constant speed of Eq. 10), its start and waypoint, and each target ship's start, course
 and speed (target ships keep course and speed, §4.1). ``CaseSpec.build()`` gives the simulator's
 ``scenarios.Case``; ``CaseSpec.from_case`` gives the description of a built-in case, so the
-paper's cases are expressed in this form and round-trip exactly. In a TOML file (docs/cases.md)::
+paper's cases are expressed in this form and round-trip exactly. In a TOML file
+(docs/guide/cases.md)::
 
     name = "port-crossing"
     description = "one target ship crossing from port: stand on"

@@ -1,6 +1,6 @@
 """A similarity study's measures, made from its networks: ``ROOT/similarity.json``.
 
-Per situation (docs/imazu_study.md, "Measures"), as ``shipcolav.study.probing`` measures the
+Per situation (docs/record/imazu_study.md, "Measures"), as ``shipcolav.study.probing`` measures the
 paper's cases but with the study's base network (``Spec.base``) and the situation's own baselines
 (the study's seeds under ``ROOT/runs``):
 
@@ -210,7 +210,7 @@ def measure(spec: Spec, out: Path, cases: list[str] | None = None, partial: bool
                  else ""), flush=True)
         atomic.write_json(path, {  # after every situation: an interruption loses one
             "what": f"shipcolav.study.cases_measures: the similarity measures of {spec.name} "
-                    "(docs/imazu_study.md; read by shipcolav.analysis.cases_similarity)",
+                    "(docs/record/imazu_study.md; read by shipcolav.analysis.cases_similarity)",
             "base": {"model": stored_paths.relative_path(spec.base, paths.PAPER_DATA),
                      "model_sha256": results.file_sha256(spec.base)},
             "precision": spec.precision,

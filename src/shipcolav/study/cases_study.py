@@ -1,5 +1,5 @@
-"""The runs of a similarity study over a list of cases, resumably (docs/imazu_study.md registers
-what one runs; ``python -m shipcolav study similarity`` is its command).
+"""The runs of a similarity study over a list of cases, resumably (docs/record/imazu_study.md
+registers what one runs; ``python -m shipcolav study similarity`` is its command).
 
 A study (``Spec``): its cases (built-in situations by name, case files by their checked
 description), its seeds, its precision and the base network every transfer starts from. Per case

@@ -89,7 +89,7 @@ def get_profile(name: str) -> Profile:
 
 def base_runs(profile: Profile) -> list[RunSpec]:
     """The baseline in the base case, one run per seed: the base case must learn
-    (docs/decisions.md#findings-and-the-freeze)."""
+    (docs/guide/decisions.md#findings-and-the-freeze)."""
     return [RunSpec(BASE_CASE, "baseline", BASELINE_LEVEL, seed) for seed in range(profile.seeds)]
 
 
@@ -157,7 +157,7 @@ def per_seed_base(out: Path, seed: int) -> Path:
     return results.run_dir(out, BASE_CASE, "baseline", BASELINE_LEVEL, seed) / results.MODEL_FILE
 
 
-# --- Seeds beyond a grid's own, of some of its lines (thirty seeds, docs/thirty_seeds.md) --------
+# --- Seeds beyond a grid's own, of some of its lines (thirty seeds, docs/record/thirty_seeds.md) --
 
 
 def parse_seeds(text: str) -> tuple[int, ...]:

@@ -1,15 +1,15 @@
-"""The similarity study over Imazu's 22 situations (docs/imazu_study.md): its runs, resumably, as
-one instance of the study over a case set (``shipcolav.study.cases_study``).
+"""The similarity study over Imazu's 22 situations (docs/record/imazu_study.md): its runs,
+resumably, as one instance of the study over a case set (``shipcolav.study.cases_study``).
 
-What it runs is registered in docs/imazu_study.md (committed before any run): from the ``bf16``
-reading's base network (``BASE``, seed 0, bf16), per situation ``imazu-01`` ... ``imazu-22`` the
-six ``LINES`` for seeds 1-5, at the reference's schedule in bf16: 660 runs into ``data/imazu/``
-(``runs/{case}/{method}/layers={L}/seed={S}``, as the grid stores its runs).
+What it runs is registered in docs/record/imazu_study.md (committed before any run): from the
+``bf16`` reading's base network (``BASE``, seed 0, bf16), per situation ``imazu-01`` ...
+``imazu-22`` the six ``LINES`` for seeds 1-5, at the reference's schedule in bf16: 660 runs into
+``data/imazu/`` (``runs/{case}/{method}/layers={L}/seed={S}``, as the grid stores its runs).
 
 Resumable, in parallel, a failure reported (``cases_study.run``); ``python -m shipcolav study
 similarity --cases imazu-01 ... imazu-22 --seeds 1-5 --precision bf16 --out data/imazu`` runs the
 same 660 runs (``similarity_study``). ``cpu_check`` is the registered CPU check
-(docs/imazu_study_cpu.md): imazu-01's 30 runs of the registered profile, the same
+(docs/record/imazu_study_cpu.md): imazu-01's 30 runs of the registered profile, the same
 configurations, into ``data/imazu/cpu_check/`` (its default out), to be trained on another CPU
 than the study's first. ``tiny`` is a profile for the tests (two
 situations, two lines, one seed, two episodes).

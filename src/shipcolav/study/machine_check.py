@@ -1,4 +1,4 @@
-"""The machine check (docs/machine_check.md): the ``bf16`` reading's 410 runs retrained
+"""The machine check (docs/record/machine_check.md): the ``bf16`` reading's 410 runs retrained
 on an AMD EPYC with AVX512-BF16 and without AMX, its transfer lines from the stored ``bf16`` base
 network (made on the Xeon), so that only the CPU differs; compared with ``bf16`` by the
 noise-calibrated rule once complete.

@@ -1,5 +1,6 @@
 """``python -m shipcolav study similarity``: the similarity study over any list of cases, trained,
-measured and judged by the rule docs/imazu_study.md registers (docs/similarity_study.md), e.g.
+measured and judged by the rule docs/record/imazu_study.md registers
+(docs/guide/similarity_study.md), e.g.
 ``study similarity --cases my_cases/*.toml --seeds 1-5 --precision fp32 --out my_study``.
 
 Every value is checked before anything is written (one ``error:`` line, exit 2): the cases (case
@@ -46,8 +47,8 @@ REGISTERED: dict[Path, cases_study.Spec] = {
     imazu_similarity.ROOT: _imazu(imazu_similarity.SITUATIONS),
     imazu_similarity.ROOT / "cpu_check": _imazu(("imazu-01",)),
 }
-"""The registered roots under data/ and the study each holds (docs/imazu_study.md,
-docs/imazu_study_cpu.md); no other folder of data/ is written."""
+"""The registered roots under data/ and the study each holds (docs/record/imazu_study.md,
+docs/record/imazu_study_cpu.md); no other folder of data/ is written."""
 
 
 class UsageError(ValueError):
@@ -61,14 +62,15 @@ def registered(out: Path) -> cases_study.Spec | None:
 
 @dataclass(frozen=True, kw_only=True)
 class SimilarityArgs:
-    """Train, measure and judge the similarity study (docs/imazu_study.md's lines, measures and
-    rule) over a list of cases: per case the baseline and five transfer lines from one base
+    """Train, measure and judge the similarity study (docs/record/imazu_study.md's lines, measures
+    and rule) over a list of cases: per case the baseline and five transfer lines from one base
     network, every seed; resumable (a complete run with the expected configuration hash is
     skipped). Writes OUT/runs/..., OUT/similarity.json and OUT/analysis.json
-    (docs/similarity_study.md)."""
+    (docs/guide/similarity_study.md)."""
 
-    cases: tuple[str, ...] = option(REQUIRED, "case files FILE.toml (docs/cases.md) or built-in "
-                                    "cases by name (python -m shipcolav cases)", metavar="CASE")
+    cases: tuple[str, ...] = option(REQUIRED, "case files FILE.toml (docs/guide/cases.md) or "
+                                    "built-in cases by name (python -m shipcolav cases)",
+                                    metavar="CASE")
     seeds: str = option("1-5", "seeds of every line: FIRST-LAST or a comma list (default: 1-5, "
                         "as registered)", metavar="SEEDS")
     out: Path = option(REQUIRED, "results root: a folder outside data/, or a study's registered "
@@ -196,7 +198,7 @@ def summary(a: cases_similarity.Analysis, spec: cases_study.Spec) -> dict[str, A
     primary = a.primary.measures[PRIMARY]
     return {
         "what": "python -m shipcolav study similarity: the study's analysis by the rule "
-                "docs/imazu_study.md registers (shipcolav.analysis.cases_similarity)",
+                "docs/record/imazu_study.md registers (shipcolav.analysis.cases_similarity)",
         "cases": list(spec.names), "seeds": list(spec.seeds), "precision": spec.precision,
         "base": {"model": str(spec.base), "model_sha256": results.file_sha256(spec.base)},
         "n_runs": a.n_runs, "n_expected": a.n_expected, "complete": a.complete,
@@ -240,7 +242,7 @@ def no_subcommand(_: None) -> int:
 
 COMMANDS = {"study": (None, "a study over cases of one's own (study similarity --help)")}
 SUBCOMMANDS = {"study": {"similarity": (SimilarityArgs, "the similarity study "
-                                        "(docs/imazu_study.md's lines, measures and rule) over "
-                                        "any list of cases")}}
+                                        "(docs/record/imazu_study.md's lines, measures and rule) "
+                                        "over any list of cases")}}
 RUNS = {"study": no_subcommand, "study similarity": run}
 """The command as ``shipcolav.cli`` adds it to its ``COMMANDS``, ``SUBCOMMANDS`` and ``_RUNS``."""

@@ -19,7 +19,7 @@ What cannot repeat bit for bit on this machine is named with the reason and is n
   pygame: their kernels and the renderer make the bits);
 * a bf16 run on a CPU without the bf16 kernels it was made with. The runs stored before this check
   existed record no CPU (config.json's ``cpu``, ``provenance.cpu_info``, since). Every stored bf16
-  run was made on the project's Intel Xeon with AMX-BF16 (docs/decisions.md#the-machines: the
+  run was made on the project's Intel Xeon with AMX-BF16 (docs/guide/decisions.md#the-machines: the
   bf16 readings came after the move from the AMD EPYC), so such a run needs AMX-BF16 here: oneDNN's
   AVX512-BF16 kernels sum in another order and round otherwise. A run that records its CPU needs
   the bf16 instructions that CPU had (AMX-BF16, else AVX512-BF16);

@@ -19,7 +19,7 @@ mean reward over all episodes; ``study_statistics.final_mean``, over the last 20
   episode, and only the kernels' rounding separates the two runs, so the pair shares the seed's
   luck and the paired test removes that seed-to-seed spread (Welch would leave it in);
 * TOST for equivalence within ``study_statistics.EQUIVALENCE_MARGIN`` (±100 reward units, the
-  margin the bf16 criterion registered, docs/performance.md), paired likewise
+  margin the bf16 criterion registered, docs/guide/performance.md), paired likewise
   (``statsmodels.stats.weightstats.ttost_paired``);
 * Benjamini-Hochberg (``statsmodels.stats.multitest.multipletests``, ``fdr_bh``) over every
   p-value that enters, both tests of both statistics of every line drawn (``adjust``); a q below
