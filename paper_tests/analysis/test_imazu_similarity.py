@@ -466,7 +466,8 @@ def test_the_registration_precedes_every_run_of_the_study():
 
     if git("rev-parse", "--is-shallow-repository").stdout.strip() != "false":
         pytest.skip("no full git history here (a shallow clone or no git)")
-    added = git("log", "--diff-filter=A", "--format=%H", "--", "docs/record/imazu_study.md")
+    added = git("log", "--follow", "--diff-filter=A", "--format=%H", "--",
+                "docs/record/imazu_study.md")  # --follow: through the move into record/
     registration = added.stdout.split()[-1]
     assert registration.startswith("8ffd6b5")
     commits = {json.loads((d / results.CONFIG_FILE).read_text(encoding="utf-8"))["git_commit"]

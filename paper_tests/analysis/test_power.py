@@ -275,7 +275,8 @@ def test_the_stated_registration_commit_is_the_one_that_added_the_registration()
 
     if git("rev-parse", "--is-shallow-repository") != "false":
         pytest.skip("no full git history here (a shallow clone or no git)")
-    added = git("log", "--diff-filter=A", "--format=%H", "--", str(script.REGISTRATION)).split()
+    added = git("log", "--follow", "--diff-filter=A", "--format=%H", "--",  # through its move
+                str(script.REGISTRATION)).split()
     assert added, "git names no commit adding docs/record/thirty_seeds.md"
     assert added[-1].startswith(script.REGISTERED_IN)
     first_run = git("log", "--diff-filter=A", "--format=%H", "--",
