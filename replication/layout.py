@@ -1,9 +1,10 @@
-"""docs/guide/layout.md's map of the package, generated from the code: every subpackage in the layers'
-order (``shipcolav.SUBPACKAGES``, lowest first) with its docstring's first paragraph and what it
-may import, then each of its modules with the first paragraph of its docstring. Needs no results.
+"""docs/guide/layout.md's map of the package, generated from the code: every subpackage in the
+layers' order (``shipcolav.SUBPACKAGES``, lowest first) with its docstring's first paragraph and
+what it may import, then each of its modules with the first paragraph of its docstring. Needs no
+results.
 
-Rewrites the block between ``MARKERS`` in docs/guide/layout.md; ``paper_tests/repo/test_layout.py`` checks
-that the block is what this script writes.
+Rewrites the block between ``MARKERS`` in docs/guide/layout.md; ``paper_tests/repo/test_layout.py``
+checks that the block is what this script writes.
 """
 
 from __future__ import annotations

@@ -102,3 +102,22 @@ def test_every_test_file_a_text_names_exists() -> None:
                     elif test and f"def {test[2:]}(" not in target.read_text(encoding="utf-8"):
                         stale.append(where)
     assert not stale, "test files or tests named that do not exist:\n" + "\n".join(stale)
+
+
+NAMED_PAGES = re.compile(r"(?<![\w./])(docs/[\w/-]+\.md)")
+"""A page of docs/ named by its path in a text (``docs/guide/using.md``)."""
+
+
+def test_every_doc_page_a_text_names_exists() -> None:
+    """A page named by its path in the docs, a docstring, a message or a script exists, so moving a
+    page between docs/guide/ and docs/record/ cannot leave a text naming its old place."""
+    stale = []
+    for entry in NAMING_TEXTS:
+        top = REPO / entry
+        for path in [top] if top.is_file() else sorted(top.rglob("*")):
+            if path.suffix not in (".md", ".py", ".sh", "") or not path.is_file():
+                continue
+            for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+                stale += [f"{path.relative_to(REPO)}:{number}: {page}"
+                          for page in NAMED_PAGES.findall(line) if not (REPO / page).is_file()]
+    assert not stale, "doc pages named that do not exist:\n" + "\n".join(stale)

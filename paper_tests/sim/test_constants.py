@@ -1,8 +1,8 @@
 """Every constant the paper gives has the paper's value; every value it leaves open says why.
 
 Wang & Jin (2024): §3.1 (Eq. 6-11), Table 1, §3.2.2, §4.1, §4.2.1-4.2.3, §4.3 (Eq. 12-17).
-The table of constants in docs/guide/constants.md is ``shipcolav.sim.config.constants_table()``, word for
-word.
+The table of constants in docs/guide/constants.md is ``shipcolav.sim.config.constants_table()``,
+word for word.
 """
 
 from __future__ import annotations
@@ -116,7 +116,8 @@ def test_colregs_reward_follows_the_text() -> None:
     violates the COLREG rules, like turning left or keeping the current direction, a -5 penalty
     will be assigned with R_colregs." Only the text's way round makes sense: a reward for breaking
     the rule would teach the agent to break it, and §4.1's case 4 calls breaking it a "temporary
-    sacrifice". The equation's values are swapped; we follow the text (docs/guide/decisions.md#reward).
+    sacrifice". The equation's values are swapped; we follow the text
+    (docs/guide/decisions.md#reward).
     """
     assert config.R_COLREG_FOLLOW == 2.0
     assert config.R_COLREG_VIOLATE == -5.0
@@ -145,17 +146,18 @@ DOCS = Path(__file__).resolve().parents[2] / "docs" / "guide"
 def test_the_constants_table_of_the_docs_is_generated_from_config() -> None:
     text = (DOCS / "constants.md").read_text(encoding="utf-8")
     found = re.search(r"<!-- constants:start -->\n(.*?)\n<!-- constants:end -->", text, re.S)
-    assert found, "docs/guide/constants.md lacks the <!-- constants:start --> / <!-- constants:end -->"
+    assert found, ("docs/guide/constants.md lacks the <!-- constants:start --> / "
+                   "<!-- constants:end -->")
     assert found.group(1).strip() == config.constants_table().strip(), (
-        "docs/guide/constants.md's table is stale: paste the output of `python -m shipcolav constants` "
-        "between the markers"
+        "docs/guide/constants.md's table is stale: paste the output of "
+        "`python -m shipcolav constants` between the markers"
     )
 
 
 def test_the_departures_quote_the_simulator_as_it_is() -> None:
-    """The numbers of docs/guide/departures.md ("Where this replication departs") are the simulator's:
-    the gain, the completion thresholds, and a 25 deg starboard turn of the base ship (peak
-    heading, duration in simulation steps of SIM_DT, distance covered)."""
+    """The numbers of docs/guide/departures.md ("Where this replication departs") are the
+    simulator's: the gain, the completion thresholds, and a 25 deg starboard turn of the base ship
+    (peak heading, duration in simulation steps of SIM_DT, distance covered)."""
     import math
 
     from shipcolav.sim.env import ShipEnv

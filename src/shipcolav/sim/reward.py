@@ -6,7 +6,8 @@ sum of R_tot over every simulation step the action lasts (§3.2.2, Fig. 2).
 Eq. 14 prints "follows: -5, violates: 2"; the paper's own text (§4.3) says "if the agent turns
 right, following the COLREG rules, a small reward will be given, R_colregs = 2. If the action
 violates the COLREG rules, like turning left or keeping the current direction, a -5 penalty will be
-assigned". We follow the text (docs/guide/decisions.md#reward); paper_tests/sim/test_reward.py says so.
+assigned". We follow the text (docs/guide/decisions.md#reward); paper_tests/sim/test_reward.py says
+so.
 """
 
 from __future__ import annotations
