@@ -127,16 +127,16 @@ class Result:
     seed: int
 
 
-def _draw(sits: Sequence[Any], rng: np.random.Generator | None
+def _draw(sits: Sequence[Any], rng: np.random.Generator | None, size: int | None = None
           ) -> list[tuple[Any, np.ndarray, dict[Line, np.ndarray]]]:
     """(situation, baseline seed indices, line -> seed indices), all drawn with replacement in
     this order (situations, then per drawn situation its baseline, then its lines), or the
-    sample itself when ``rng`` is None."""
+    sample itself when ``rng`` is None; ``size`` situations (default: as many as ``sits``)."""
     if rng is None:
         return [(s, np.arange(s.base_auc.size),
                  {ln: np.arange(a.size) for ln, a in s.line_auc.items()}) for s in sits]
     out = []
-    for i in rng.integers(len(sits), size=len(sits)):
+    for i in rng.integers(len(sits), size=len(sits) if size is None else size):
         s = sits[i]
         base = rng.integers(s.base_auc.size, size=s.base_auc.size)
         lines = {ln: rng.integers(s.line_auc[ln].size, size=s.line_auc[ln].size)
@@ -206,3 +206,35 @@ def run(sits: Sequence[Any], reps: int = REPS, seed: int = SEED) -> Result:
             a=estimate(measure, "a", len(DEEP)), b=estimate(measure, "b", len(DEEP) + 1),
             partial_mean=estimate(measure, "partial", len(DEEP)))
     return Result(tuple(s.case for s in sits), measures, reps, seed)
+
+
+@dataclass(frozen=True)
+class Spread:
+    """The registered bootstrap's sampling spread of (a) and (b) at ``n`` situations drawn like
+    the given ones (``spread``): the SD of each over the draws and the widths of its 95 % and
+    90 % percentile intervals."""
+
+    n: int
+    reps: int
+    sd: Mapping[str, float]
+    width95: Mapping[str, float]
+    width90: Mapping[str, float]
+
+
+def spread(sits: Sequence[Any], n: int, measure: str = PRIMARY, reps: int = REPS,
+           seed: int = SEED) -> Spread:
+    """How wide (a)'s and (b)'s intervals are expected to be over ``n`` situations that vary as
+    ``sits`` do, seeds within a situation as theirs: the registered nested bootstrap (situations,
+    then seeds, with replacement), but drawing ``n`` situations from ``sits`` in each resample.
+    With ``n == len(sits)`` it is the bootstrap ``run`` computes; with more, the power of a
+    larger study of situations like these (docs/record/population_study.md)."""
+    rng = np.random.default_rng(seed)
+    draws = [_statistics(_draw(sits, rng, n))[measure] for _ in range(reps)]
+    out: dict[str, dict[str, float]] = {"sd": {}, "width95": {}, "width90": {}}
+    for key in ("a", "b"):
+        d = np.array([row[key] for row in draws], dtype=float)
+        d = d[np.isfinite(d)]
+        out["sd"][key] = float(d.std(ddof=1))
+        out["width95"][key] = float(np.subtract(*np.percentile(d, [97.5, 2.5])))
+        out["width90"][key] = float(np.subtract(*np.percentile(d, [95.0, 5.0])))
+    return Spread(n, reps, out["sd"], out["width95"], out["width90"])

@@ -28,7 +28,7 @@ from shipcolav.analysis.cases_bootstrap import MEASURES, PRIMARY, TRANSFER_LINES
 from shipcolav.analysis.estimates import Estimate
 from shipcolav.design.options import REQUIRED, option, positive_int
 from shipcolav.runs import atomic, results, stored_paths
-from shipcolav.study import cases_study
+from shipcolav.study import cases_study, population
 
 ANALYSIS_FILE = "analysis.json"
 BASES = {"bf16": paths.PAPER_DATA / "readings" / "bf16" / "base" / results.MODEL_FILE,
@@ -43,12 +43,18 @@ def _imazu(cases: tuple[str, ...]) -> cases_study.Spec:
                             doc=imazu_similarity.GRID.source)
 
 
+POPULATION = cases_study.Spec(population.NAME, population.names(), population.SEEDS, "bf16",
+                              population.BASE, doc=population.DOC)
+
 REGISTERED: dict[Path, cases_study.Spec] = {
     imazu_similarity.ROOT: _imazu(imazu_similarity.SITUATIONS),
     imazu_similarity.ROOT / "cpu_check": _imazu(("imazu-01",)),
+    population.ROOT: POPULATION,
 }
 """The registered roots under data/ and the study each holds (docs/record/imazu_study.md,
-docs/record/imazu_study_cpu.md); no other folder of data/ is written."""
+docs/record/imazu_study_cpu.md, docs/record/population_study.md; the population study's check
+runs of another CPU kind, ``data/population/other_kinds/{slug}``, hold it too); no other folder
+of data/ is written."""
 
 
 class UsageError(ValueError):
@@ -57,6 +63,8 @@ class UsageError(ValueError):
 
 def registered(out: Path) -> cases_study.Spec | None:
     """The study registered at ``out`` (``REGISTERED``), if any."""
+    if out.resolve().parent == population.OTHER_KINDS.resolve():
+        return POPULATION
     return {root.resolve(): s for root, s in REGISTERED.items()}.get(out.resolve())
 
 
@@ -158,9 +166,14 @@ def study_spec(args: SimilarityArgs) -> cases_study.Spec:
     if args.precision == "bf16":
         from shipcolav.agent.bf16 import bf16_unavailable
 
-        if (why := bf16_unavailable()) is not None:
+        if (why := bf16_unavailable()) is not None and held is POPULATION:
+            raise UsageError(f"the population study is registered in bf16: {why} "
+                             f"({population.DOC})")
+        if why is not None:
             raise UsageError(f"--precision bf16: {why}; run the study in fp32 (--precision fp32, "
                              "from an fp32 base network)")
+    if held is POPULATION and (why := population.kind_error(args.out)) is not None:
+        raise UsageError(f"--out {args.out}: {why}")
     return spec
 
 
@@ -235,6 +248,28 @@ def run(args: SimilarityArgs) -> int:
     return 1 if failed else 0
 
 
+@dataclass(frozen=True, kw_only=True)
+class PopulationArgs:
+    """Train, measure and judge the registered population study (docs/record/population_study.md):
+    its 81 situations, seeds 1-5, in bf16, into data/population, on the study's CPU kind;
+    resumable. --apart trains this CPU kind's check runs into data/population/other_kinds/."""
+
+    apart: bool = option(False, "train this CPU kind's check runs, kept apart from the "
+                         "study's (data/population/other_kinds/KIND)")
+    jobs: int = option(1, "runs trained in parallel (default: 1)", parse=positive_int,
+                       metavar="J")
+
+
+def run_population(args: PopulationArgs) -> int:
+    """``study population``: ``study similarity`` with the registered study's values."""
+    from shipcolav.runs import provenance
+
+    out = (population.OTHER_KINDS / population.kind_slug(provenance.machine_kind())
+           if args.apart else population.ROOT)
+    return run(SimilarityArgs(cases=population.case_arguments(), seeds="1-5", out=out,
+                              precision="bf16", jobs=args.jobs))
+
+
 def no_subcommand(_: None) -> int:
     """``python -m shipcolav study`` alone."""
     raise UsageError("study needs a subcommand: python -m shipcolav study similarity --help")
@@ -242,7 +277,9 @@ def no_subcommand(_: None) -> int:
 
 COMMANDS = {"study": (None, "a study over cases of one's own (study similarity --help)")}
 SUBCOMMANDS = {"study": {"similarity": (SimilarityArgs, "the similarity study "
-                                        "(docs/record/imazu_study.md's lines, measures and rule) "
-                                        "over any list of cases")}}
-RUNS = {"study": no_subcommand, "study similarity": run}
+                                        "(docs/record/imazu_study.md's lines, measures and "
+                                        "rule) over any list of cases"),
+                         "population": (PopulationArgs, "the registered population study "
+                                        "(docs/record/population_study.md)")}}
+RUNS = {"study": no_subcommand, "study similarity": run, "study population": run_population}
 """The command as ``shipcolav.cli`` adds it to its ``COMMANDS``, ``SUBCOMMANDS`` and ``_RUNS``."""

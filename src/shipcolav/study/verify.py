@@ -3,7 +3,8 @@
 ``python -m shipcolav verify`` retrains a random sample of the stored runs (numpy
 ``default_rng(--seed)`` over every complete run of every results root, ``RESULTS_ROOTS``:
 ``data/runs/``, ``data/readings/*/runs/``, the 30-seed lines' ``data/readings/*/extra_seeds/runs``,
-``data/bf16_base/runs``, the Imazu study's ``data/imazu/runs/`` and its CPU check's; the base runs
+``data/bf16_base/runs``, the Imazu study's ``data/imazu/runs/`` and its CPU check's, the population
+study's ``data/population/runs/`` and its other CPU kinds' check runs; the base runs
 and every reading included; a root's ``base/`` is a copy of its base seed 0 and is not drawn twice;
 ``--reading`` keeps one reading's) from their config.json, in a
 temporary folder, never over the stored run, and compares curve.csv and the greedy episode
@@ -106,7 +107,7 @@ def cpu_flags() -> set[str]:
 
 
 RESULTS_ROOTS = ("", "readings/*", "readings/*/extra_seeds", "bf16_base", "imazu",
-                 "imazu/cpu_check")
+                 "imazu/cpu_check", "population", "population/other_kinds/*")
 """The results roots under ``data/`` (globs; "" is ``data/`` itself, the reference) whose
 ``runs/`` verify draws from."""
 
