@@ -1,8 +1,9 @@
-"""The population study's registration numbers in its document
-(docs/record/population_study.md): the power table, the base network's zero-shot returns (table and ``figures/population_zero_shot.png``,
-generated and Imazu situations apart), written between ``MARKERS`` from
-``data/population/registration.json``. ``python -m shipcolav.study.population_numbers`` computes
-that file (it runs the base network; this script does not), before any run of the study.
+"""The population study's registration numbers in its document (docs/record/population_study.md):
+the power table, the base network's zero-shot returns (table and
+``figures/population_zero_shot.png``, generated and Imazu situations apart), written between
+``MARKERS`` from ``data/population/registration.json``. ``python -m
+shipcolav.study.population_numbers`` computes that file (it runs the base network; this script does
+not), before any run of the study.
 
     python replication/population_registration.py
 """

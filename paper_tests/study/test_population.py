@@ -1,6 +1,6 @@
 """The registered population study (docs/record/population_study.md): its situations are the
-committed generated files and Imazu's 21 distinct ones, it plans 2,430 runs, its CPU-kind rule holds (on
-made-up folders and on the stored runs), its registration commit precedes every one of its runs,
+committed generated files and Imazu's 21 distinct ones, it plans 2,430 runs, its CPU-kind rule holds
+(on made-up folders and on the stored runs), its registration commit precedes every one of its runs,
 and its registration numbers are what the script computes."""
 
 from __future__ import annotations

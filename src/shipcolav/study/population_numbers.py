@@ -1,5 +1,5 @@
-"""The population study's registration numbers (docs/record/population_study.md), computed
-before any of its runs exists and committed with the registration as ``data/population/registration.json``.
+"""The population study's registration numbers (docs/record/population_study.md), computed before
+any of its runs exists and committed with the registration as ``data/population/registration.json``.
 
 * **Power**: the registered nested bootstrap's spread of (a) and (b) (primary measure, CKA at the
   transferred layer) at the Imazu study's 21 distinct situations and at the population's 81, each
