@@ -1,14 +1,14 @@
 """``python -m benchmarks [--quick] [--out DIR] [--only NAME ...]``: every benchmark in one go.
 
-Runs the simulator, learner, peer (Stable-Baselines3), grid, memory, variants and bf16
-benchmarks in that order, then writes ``RESULTS.md`` (the machine, library versions, one table of
-every figure with its median over the repeats, target and verdict) and ``results.csv`` to ``--out``
-(default: this folder), atomically. With the default ``--out`` the table in
+Runs the simulator, learner, peer (Stable-Baselines3), grid, real-runs, memory, variants and
+bf16 benchmarks in that order, then writes ``RESULTS.md`` (the machine, library versions, one
+table of every figure with its median over the repeats, target and verdict) and ``results.csv``
+to ``--out`` (default: this folder), atomically. With the default ``--out`` the table in
 ``benchmarks/README.md`` is refreshed too. Every ratio is measured within this one run, never
 against a stored number. A benchmark that fails becomes an ``<name>/error`` row (exit status 1);
 a missed target is a result, not a failure (exit status 0).
 
-Full mode takes several minutes on an idle 2-core machine; ``--quick`` under one minute (the
+Full mode takes several minutes on an idle 2-core machine; ``--quick`` a minute or two (the
 figures are then rougher). Timings mean little while anything else runs: RESULTS.md records
 the load average before and after.
 """
@@ -34,7 +34,7 @@ os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
 HERE = Path(__file__).resolve().parent
-BENCHMARKS = ("sim", "learner", "peer", "grid", "memory", "variants", "bf16")
+BENCHMARKS = ("sim", "learner", "peer", "grid", "real_runs", "memory", "variants", "bf16")
 CSV_COLUMNS = ("name", "value", "unit", "target", "met", "note")
 README_START = "<!-- results:start -->"
 README_END = "<!-- results:end -->"
@@ -167,7 +167,7 @@ def results_markdown(rows: list[dict[str, Any]], info: dict[str, str], mode: str
     ]
     if mode == "quick":
         lines += ["Quick mode: tiny sizes, few repeats; the figures are rough, the grid "
-                  "projection especially.", ""]
+                  "projections especially.", ""]
     return "\n".join(lines)
 
 

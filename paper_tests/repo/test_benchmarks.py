@@ -31,6 +31,15 @@ EXPECTED_ROWS = (
     "grid/seconds_per_tiny_run", "grid/seconds_per_episode_tiny_run",
     "grid/decisions_per_episode", "grid/ms_per_training_decision",
     "grid/paper_projected_hours", "grid/paper_projected_hours_at_5000_decisions",
+    *(f"real/{name}" for name in (
+        "matmul_gflops", "step_gflop", "step_floor_ms", "ms_per_bare_td_update",
+        "bare_td_update_over_floor", "runs_per_hour_1_job", "runs_per_hour_2_jobs",
+        "scaling_2_jobs_real", "ms_per_decision", "ms_per_decision_floor",
+        "ms_per_decision_over_floor", "grid_mean_decisions_per_run", "paper_projected_hours",
+        "paper_floor_hours", "paper_projected_over_floor")),
+    *(f"real/seed={seed}/{name}" for seed in (1, 2) for name in (
+        "seconds_1_job", "seconds_2_jobs", "decisions", "gradient_steps", "ms_per_decision",
+        "floor_s", "seconds_over_floor")),
     "memory/peak_rss_small_training_run_mb", "memory/peak_rss_full_replay_mb",
     "memory/replay_full_mb", "memory/bytes_per_transition",
     "memory/bytes_per_transition_measured",
