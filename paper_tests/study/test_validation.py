@@ -1,15 +1,14 @@
-"""Every boundary refuses bad input in one line, exits non-zero and writes nothing; bad data on disk
-is detected, reported and redone by the grid, and never read as data by the study or its scripts.
+"""The library refuses bad input by name; bad data on disk is detected, reported and redone by the
+grid, and never read as data by the study or its scripts (the command line's refusals are
+cli/test_cli.py's).
 
-Boundaries: the command line (``python -m shipcolav grid|train|evaluate``, run as subprocesses,
-all at once), the library (``DQNConfig``, ``grid.run_grid``), checkpoints (missing, truncated,
+Boundaries: the library (``DQNConfig``, ``grid.run_grid``), checkpoints (missing, truncated,
 foreign, stale), result directories (truncated curve.csv, invalid result.json, another
-configuration hash), the output directory (under a file, read-only) and a full disk.
+configuration hash), the figure and claims scripts, and a full disk.
 """
 
 from __future__ import annotations
 
-import contextlib
 import errno
 import io
 import json
@@ -20,183 +19,23 @@ import sys
 from pathlib import Path
 
 import pytest
-import torch
 
+from _checkpoints import GOOD_CONFIG, broken_checkpoints
 from _fake_study import write_run, write_study
 from _grid_runs import subprocess_env
 from shipcolav import cli, paths
-from shipcolav.agent.checkpoint import write_checkpoint
-from shipcolav.agent.transfer import build_network
 from shipcolav.analysis import load
 from shipcolav.runs import atomic, results
 from shipcolav.runs.run_config import DQNConfig, config_hash
 from shipcolav.study import grid
 
 REPLICATION = Path(__file__).resolve().parents[2] / "replication"
-STALE_HASH = "0123456789ab"
 
 
 @pytest.fixture(scope="module")
 def checkpoints(tmp_path_factory) -> dict[str, Path]:
     """A good base checkpoint and its broken variants: missing, truncated, foreign, stale."""
-    root = tmp_path_factory.mktemp("checkpoints")
-    cfg = DQNConfig(episodes=3)
-    net = build_network("baseline", None, None, None, seed=0)
-    good = root / "good.pt"
-    write_checkpoint(good, net.state_dict(), cfg.to_dict(), config_hash(cfg))
-    truncated = root / "truncated.pt"
-    truncated.write_bytes(good.read_bytes()[:2000])
-    foreign = root / "foreign.pt"  # a torch file, but not ours: a bare state dict
-    torch.save(net.state_dict(), foreign)
-    text = root / "notes.pt"
-    text.write_text("not a checkpoint at all\n")
-    stale = root / "stale.pt"  # records a hash its own configuration does not give
-    write_checkpoint(stale, net.state_dict(), cfg.to_dict(), STALE_HASH)
-    a_file = root / "a_file"
-    a_file.write_text("")
-    return {"good": good, "missing": root / "absent.pt", "truncated": truncated,
-            "foreign": foreign, "text": text, "stale": stale, "file": a_file}
-
-
-# (command, flags, text the one error line must name); {name} is a path of ``checkpoints``.
-BAD_COMMAND_LINES = [
-    ("grid", ["--profile", "bogus"], "bogus"),
-    ("grid", ["--backend", "spark"], "spark"),
-    ("grid", ["--cases", "base", "case9"], "case9"),
-    ("grid", ["--jobs", "0"], "got 0"),
-    ("grid", ["--jobs", "-2"], "got -2"),
-    ("grid", ["--jobs", "two"], "'two'"),
-    ("grid", ["--scheduler", "tcp://127.0.0.1:1"], "--scheduler needs --backend dask"),
-    ("grid", ["--base", "{missing}"], "does not exist"),
-    ("grid", ["--base", "{truncated}"], "truncated"),
-    ("grid", ["--base", "{foreign}"], "not a shipcolav checkpoint"),
-    ("grid", ["--base", "{text}"], "not a shipcolav checkpoint"),
-    ("grid", ["--base", "{stale}"], STALE_HASH),
-    ("grid", ["--out", "{file}/sub", "--cases", "base"], "a_file"),
-    ("grid", ["--out", "{file}", "--cases", "base"], "a_file is a file"),
-    ("train", ["--case", "case9"], "case9"),
-    ("train", ["--method", "bogus"], "bogus"),
-    ("train", ["--method", "baseline", "--layers", "2"], "--layers 2"),
-    ("train", ["--method", "feature-extraction", "--layers", "4+2fc", "--from-checkpoint",
-               "{good}"], "4+2fc"),
-    ("train", ["--method", "finetune", "--layers", "5", "--from-checkpoint", "{good}"], "'5'"),
-    ("train", ["--episodes", "0"], "'0'"),
-    ("train", ["--episodes", "-4"], "'-4'"),
-    ("train", ["--seed", "-1"], "'-1'"),
-    ("train", ["--method", "finetune", "--layers", "2", "--from-checkpoint", "{foreign}"],
-     "not a shipcolav checkpoint"),
-    ("train", ["--method", "finetune", "--layers", "2", "--from-checkpoint", "{stale}"],
-     STALE_HASH),
-    ("train", ["--out", "{file}/sub"], "a_file is not a directory"),
-    ("evaluate", ["--model", "{text}", "--case", "base", "--episodes", "1"],
-     "not a shipcolav checkpoint"),
-]
-
-
-def _argv(command: str, flags: list[str], checkpoints: dict[str, Path], out: Path) -> list[str]:
-    flags = [f.format(**checkpoints) for f in flags]
-    defaults = {"grid": ["--profile", "smoke", "--out", str(out), "--jobs", "1"],
-                "train": ["--out", str(out), "--episodes", "2"],
-                "evaluate": ["--out", str(out / "e.json")]}[command]
-    # Later flags win with argparse: the case's own --out, --jobs or --profile replaces the default.
-    return [command, *defaults, *flags]
-
-
-def _one_line_refusal(code: int, stderr: str, named: str, out: Path) -> list[str]:
-    """What is wrong with a refusal: exit status 2, one error line naming ``named``, no
-    traceback, nothing written. Empty when it is right."""
-    lines = [line for line in stderr.splitlines() if "error:" in line]
-    return [problem for problem, bad in (
-        (f"exit status {code}", code != 2),
-        ("a traceback", "Traceback" in stderr),
-        (f"error lines {lines} do not name {named!r} once",
-         len(lines) != 1 or named not in lines[0]),
-        (f"{out} was written", out.exists()),
-    ) if bad]
-
-
-IDS = [f"{c}{''.join(f[:2])}" for c, f, _ in BAD_COMMAND_LINES]
-
-
-@pytest.mark.parametrize("command, flags, named", BAD_COMMAND_LINES, ids=IDS)
-def test_a_bad_command_line_fails_in_one_line_and_writes_nothing(tmp_path, capsys, checkpoints,
-                                                                 command, flags, named):
-    out = tmp_path / "out"
-    try:
-        code = cli.main(_argv(command, flags, checkpoints, out))
-    except SystemExit as exc:  # argparse's own refusals
-        code = exc.code
-    assert _one_line_refusal(code, capsys.readouterr().err, named, out) == []
-
-
-@pytest.mark.slow
-def test_every_bad_command_line_fails_the_same_as_python_m_shipcolav(tmp_path, checkpoints):
-    """The same refusals through the real entry point, all started at once (each one is mostly
-    interpreter and torch start-up)."""
-    started = []
-    for i, (command, flags, named) in enumerate(BAD_COMMAND_LINES):
-        out = tmp_path / f"out{i}"
-        argv = [sys.executable, "-m", "shipcolav", *_argv(command, flags, checkpoints, out)]
-        process = subprocess.Popen(argv, env=subprocess_env(), stdout=subprocess.DEVNULL,
-                                   stderr=subprocess.PIPE, text=True)
-        started.append((IDS[i], process, named, out))
-    problems = {}
-    for name, process, named, out in started:
-        _, stderr = process.communicate(timeout=600)
-        found = _one_line_refusal(process.returncode, stderr, named, out)
-        if found:
-            problems[name] = (found, stderr[-500:])
-    assert problems == {}
-
-
-@contextlib.contextmanager
-def _read_only_directory(path: Path):
-    """``path`` as a directory nobody can write into, root included: ``chmod 500`` for a normal
-    user; for root (who ignores permission bits) the immutable attribute (``chattr +i``), or else
-    a read-only tmpfs mounted there. Fails, naming what was tried, when none works."""
-    path.mkdir()
-    if os.geteuid() != 0:
-        path.chmod(0o500)
-        try:
-            yield path
-        finally:
-            path.chmod(0o700)
-        return
-    tried = []
-    for lock, unlock in ((["chattr", "+i", str(path)], ["chattr", "-i", str(path)]),
-                         (["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(path)],
-                          ["umount", str(path)])):
-        try:
-            done = subprocess.run(lock, capture_output=True, text=True, timeout=30, check=False)
-        except FileNotFoundError as exc:
-            tried.append(f"{lock[0]}: {exc}")
-            continue
-        if done.returncode == 0:
-            try:
-                yield path
-            finally:
-                subprocess.run(unlock, capture_output=True, timeout=30, check=False)
-            return
-        tried.append(f"{' '.join(lock[:2])}: {done.stderr.strip()}")
-    pytest.fail("cannot make a directory read-only for root here: " + "; ".join(tried))
-
-
-def test_a_read_only_output_directory_is_refused_in_one_line(tmp_path):
-    with _read_only_directory(tmp_path / "read_only") as read_only:
-        probe = read_only / "probe"
-        with pytest.raises(OSError):
-            probe.mkdir()  # the mechanism works: nothing can be created there
-        for command, extra in (("grid", ["--profile", "smoke", "--cases", "base"]),
-                               ("train", ["--episodes", "2"])):
-            for out in (read_only, read_only / "sub"):
-                done = subprocess.run([sys.executable, "-m", "shipcolav", command, "--out",
-                                       str(out), *extra], env=subprocess_env(),
-                                      capture_output=True, text=True, timeout=300, check=False)
-                assert done.returncode == 2, (command, out, done.stderr)
-                assert "Traceback" not in done.stderr
-                lines = [line for line in done.stderr.splitlines() if "error:" in line]
-                assert len(lines) == 1 and str(read_only) in lines[0], done.stderr
-        assert list(read_only.iterdir()) == []
+    return broken_checkpoints(tmp_path_factory.mktemp("checkpoints"))
 
 
 # --- The library's own boundaries -----------------------------------------------------------------
@@ -243,7 +82,7 @@ def test_the_grid_checks_an_external_base_before_training_anything(tmp_path, che
             grid.run_grid("smoke", out, jobs=1, progress=False, base=checkpoints[name],
                           cases=("base", "case1"))
         assert not out.exists(), name
-    assert grid.check_base(checkpoints["good"]) == config_hash(DQNConfig(episodes=3))
+    assert grid.check_base(checkpoints["good"]) == config_hash(GOOD_CONFIG)
 
 
 # --- Bad data on disk: the grid redoes it, the study refuses it -----------------------------------
@@ -286,7 +125,25 @@ def pristine_base_run(tmp_path_factory) -> Path:
     return out
 
 
+REDONE_FAST = ("truncated_curve", "config_hash_mismatch")
+"""The damages whose redo runs in the fast tier (a write cut short, a foreign run); the other
+redos retrain the same way and run with the slow tests. Every damage is found fast."""
+
+
 @pytest.mark.parametrize("damage", sorted(DAMAGE))
+def test_every_damage_is_found_and_named_by_the_completeness_check(tmp_path, pristine_base_run,
+                                                                   damage):
+    out = tmp_path / "out"
+    shutil.copytree(pristine_base_run, out)
+    directory = results.run_dir(out, "base", "baseline", "0", 0)
+    expected = results.load_run(directory).config_hash
+    assert results.incomplete_reason(directory, expected) is None
+    DAMAGE[damage](directory)
+    assert str(directory) in results.incomplete_reason(directory, expected)
+
+
+@pytest.mark.parametrize("damage", [
+    d if d in REDONE_FAST else pytest.param(d, marks=pytest.mark.slow) for d in sorted(DAMAGE)])
 def test_the_grid_reports_and_redoes_a_damaged_run(tmp_path, pristine_base_run, damage):
     out = tmp_path / "out"
     shutil.copytree(pristine_base_run, out)
@@ -354,10 +211,12 @@ def test_the_study_names_every_bad_run_and_averages_none(tmp_path):
 
 @pytest.mark.parametrize("script, flags, named", [
     ("fig7", [], (0, 1, 2)),
-    ("claims", ["--strict"], (0, 1, 2)),
+    # The claims script's refusals run in process in the fast tier (data/test_claims.py); here
+    # through the script's own command line, with the slow tests.
+    pytest.param("claims", ["--strict"], (0, 1, 2), marks=pytest.mark.slow),
     # By default the claims report treats a missing run as "pending" (grid still training), but
     # a short or foreign run is still refused.
-    ("claims", [], (0, 2)),
+    pytest.param("claims", [], (0, 2), marks=pytest.mark.slow),
 ])
 def test_figure_and_claims_scripts_refuse_bad_data_by_name(tmp_path, script, flags, named):
     data, bad = _bad_study(tmp_path / "data")
