@@ -2,8 +2,8 @@
 bf16; the bf16 network computes the fp32 one to bf16 rounding, keeps fp32 masters and frozen layers;
 and the claim that bf16 does not change the base case, recomputed from the stored runs.
 
-Speed is not tested here (benchmarks/bf16.py measures it); the fp32 path's bit-identity is the
-golden replay's (test_golden.py).
+Speed is not tested here (benchmarks/bf16.py measures it); bit-identity, a bf16 run trained twice
+and the bf16 golden replay included, is study/test_golden.py's.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from _scripts import load_script
 from shipcolav import cli, paths
 from shipcolav.agent import bf16, dqn, network, transfer
 from shipcolav.agent.bf16 import bf16_weights
-from shipcolav.agent.checkpoint import load_checkpoint, write_checkpoint
+from shipcolav.agent.checkpoint import write_checkpoint
 from shipcolav.agent.network import QNetwork
 from shipcolav.agent.replay import Batch
 from shipcolav.runs import identity, results
@@ -231,19 +231,6 @@ def test_a_bf16_step_updates_fp32_masters_and_leaves_frozen_layers_alone(tmp_pat
     assert torch.equal(bf16_weights(q).tensors()[4], q.conv_trunk.conv3.weight.to(torch.bfloat16))
 
 
-@needs_bf16
-def test_bf16_training_is_reproducible_and_stores_the_usual_run(tmp_path):
-    first = dqn.train(TINY, tmp_path / "a", progress=False)
-    second = dqn.train(TINY, tmp_path / "b", progress=False)
-    for name in (results.CURVE_FILE, results.MODEL_FILE):
-        assert (first / name).read_bytes() == (second / name).read_bytes(), name
-    run = results.load_run(first)
-    assert run.config["precision"] == "bf16" and run.config_hash == config_hash(TINY)
-    checkpoint = load_checkpoint(first / results.MODEL_FILE, config_hash(TINY))
-    for name, value in checkpoint["state_dict"].items():  # fp32 masters, as every model.pt
-        assert value.dtype == torch.float32 and value.is_contiguous(), name
-
-
 # --- The claim: bf16 does not change the base case ---------------------------------------------
 
 
@@ -268,35 +255,6 @@ def test_bf16_is_equivalent_to_fp32_in_the_base_case_recomputed_from_the_stored_
     assert (s["goals"]["fp32"], s["goals"]["bf16"]) == (10, 9) and s["goals_p"] > 0.5
     assert s["outcomes_differ"] == {8: ("goal", "collision")}
     assert -60 < s["comparisons"]["final_mean"]["contrast"].estimate < -40
-
-
-@pytest.mark.data
-@pytest.mark.slow
-@needs_bf16
-def test_retraining_bf16_seed_0_gives_the_stored_bf16_run(tmp_path):
-    """The bf16 golden replay: the stored bf16 base runs are what this code makes (about 60 s).
-    bf16 sums are only reproducible on the same kernels: on a CPU of the stored runs' kind
-    (AMX-BF16, torch 2.13.0) the stored run, elsewhere this CPU's recorded replay
-    (``shipcolav.study.golden``)."""
-    from shipcolav.study import golden
-
-    stored_dir = paths.PAPER_DATA / "bf16_base" / "runs" / "base" / "baseline" / "layers=0" / \
-        "seed=0"
-    stored = json.loads((stored_dir / results.CONFIG_FILE).read_text(encoding="utf-8"))
-    cfg = DQNConfig.from_dict(stored["config"])
-    assert cfg.precision == "bf16" and config_hash(cfg) == stored["config_hash"]
-    assert stored_dir == golden.REPLAYS["bf16"]
-    expected = golden.expected("bf16")
-    if expected is None:  # a CPU kind known to no bf16 replay: one line
-        pytest.skip(golden.unknown("bf16"))
-    run = dqn.train(cfg, tmp_path, progress=False)
-    if expected != golden.committed("bf16"):  # this CPU's bf16 kernels: its own recorded replay
-        assert golden.digests(run) == expected, (
-            f"the bf16 replay drifted here ({golden.describe()})")
-        return
-    assert (run / results.CURVE_FILE).read_bytes() == (stored_dir / results.CURVE_FILE).read_bytes()
-    # model.pt is not committed (.gitignore); result.json keeps its digest
-    assert golden.digests(run)["model_sha256"] == expected["model_sha256"]
 
 
 def test_a_reading_in_bf16_is_refused_in_one_line_too(no_bf16_cpu, tmp_path, capsys):

@@ -1,7 +1,7 @@
 """The golden replays on every CPU: base seed 0 retrained bit for bit, in fp32 and in bf16.
 
-The golden replays (``paper_tests/study/test_golden.py``, ``test_bf16.py``) retrain a committed base
-run, ``REPLAYS``: ``fp32`` the reference's (``data/base``), ``bf16`` the bf16 reading's base run.
+The golden replays (``paper_tests/study/test_golden.py``) retrain a committed base run,
+``REPLAYS``: ``fp32`` the reference's (``data/base``), ``bf16`` the bf16 reading's base run.
 A run repeats bit for bit only where torch's kernels sum and round as they did when it was made.
 The committed fp32 run repeats on the project's first AMD EPYC and on the Intel Xeon with
 AMX-BF16; the bf16 run, made on that Xeon, needs its AMX-BF16 kernels. On an AMD EPYC of family
