@@ -97,7 +97,7 @@ def test_layer_parameters_names_weights_and_biases(net):
         layer_parameters(net, "5")
 
 
-def test_dueling_identity(net):
+def test_q_is_the_value_plus_the_advantage_minus_its_mean(net):
     """Q = V + A - mean(A): Q - mean(Q) = A - mean(A), and mean(Q) = V."""
     parts = {}
     hooks = [

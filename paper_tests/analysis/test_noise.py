@@ -156,7 +156,7 @@ def test_the_difference_test_is_welch_on_the_runs_that_differ(planted) -> None:
         assert (delta, p_trend) == (0.0, 1.0)  # its lines are all shared
 
 
-def test_classes_by_hand() -> None:
+def test_a_claim_is_changed_by_a_reading_robust_if_only_moved_within_noise_else_untested() -> None:
     def change(cid: str, status: str) -> noise.ClaimChange:
         return noise.ClaimChange(cid, "x", "y", (), (), status)
 

@@ -29,7 +29,8 @@ def _results(**verdicts: str) -> list[_Result]:
     return [_Result(_Claim(cid), v) for cid, v in verdicts.items()]
 
 
-def test_classes_by_hand(monkeypatch) -> None:
+def test_a_claim_is_flipped_by_each_reading_that_changes_its_verdict_against_its_comparison(
+        monkeypatch) -> None:
     ref = _results(a="reproduced", b="inconclusive", c="not reproduced", d="reproduced")
     head_on = _results(a="reproduced", b="reproduced", c="pending", d="reproduced")
     bf16 = _results(a="reproduced", b="inconclusive", c="not reproduced", d="inconclusive")

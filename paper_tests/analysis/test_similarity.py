@@ -103,7 +103,7 @@ def test_a_network_against_itself_and_against_its_filters_permuted():
     np.testing.assert_allclose(moved["q"], acts["q"], rtol=1e-4, atol=1e-4)
 
 
-def test_agreement_and_normalisation():
+def test_agreement_is_the_share_of_equal_actions_and_normalised_maps_the_range_to_0_1():
     assert similarity_measures.agreement(np.array([1, 2, 3, 4]), np.array([1, 0, 3, 0])) == 0.5
     assert similarity_measures.agreement(np.array([1, 2, 3, 4]), np.array([1, 0, 3, 0]),
                                 np.array([True, True, False, False])) == 0.5

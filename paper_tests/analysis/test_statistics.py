@@ -110,7 +110,7 @@ def test_one_seed_gives_no_variance_and_an_inconclusive_verdict():
     ([500, 501, 502], [0, 1, 2], "not_greater", "not reproduced"),
     ([60, 130, 200], [0, 10, 20], "not_greater", "inconclusive"),  # +120: above the margin,
 ])  # but not significantly
-def test_verdict_rule(a, b, relation, expected):
+def test_the_verdict_follows_the_rule_for_each_relation(a, b, relation, expected):
     result = compare(np.array(a, dtype=float), np.array(b, dtype=float))
     assert verdict(result, relation) == expected
 
@@ -139,7 +139,7 @@ def test_large_trends_use_spearmans_approximation_and_one_seed_decides_nothing()
     assert verdict(one_seed, "increasing") == "inconclusive"
 
 
-def test_combining_checks():
+def test_a_claim_is_reproduced_only_when_every_check_is_and_not_reproduced_outranks_inconclusive():
     assert combine(["reproduced", "reproduced"]) == "reproduced"
     assert combine(["reproduced", "inconclusive"]) == "inconclusive"
     assert combine(["reproduced", "not reproduced", "inconclusive"]) == "not reproduced"

@@ -75,7 +75,7 @@ def test_sub_steps_and_integration_pieces():
     assert config.SIM_DT / dynamics.SUBSTEPS <= dynamics.MAX_PIECE
 
 
-def test_drawing_notes():
+def test_the_numbers_of_the_drawing_notes_hold():
     px84, px600 = config.OBS_SIZE / VIEW_SIDE, config.WINDOW_SIZE / VIEW_SIDE  # px per metre
     assert (config.OBS_SIZE, config.WINDOW_SIZE) == (84, 600)
     # VIEW_HALF_WIDTH: "the 5 nm circle R plus a 0.5 nm margin"
@@ -98,7 +98,7 @@ def test_drawing_notes():
     assert (config.COLREG_R, config.COLREG_r) == (5 * config.NM, 2 * config.NM)
 
 
-def test_network_notes():
+def test_the_numbers_of_the_network_notes_hold():
     # network: "the dueling head (1,608 weights, 0.1 % of the work)"; "a second 2.7 MB pass at
     # batch 32"; "conv4 ... its 627,200 weights"
     from shipcolav.agent.network import QNetwork
@@ -111,7 +111,7 @@ def test_network_notes():
 
 
 @pytest.mark.data
-def test_results_notes():
+def test_the_numbers_of_the_results_notes_hold():
     # results.load_run: "all 410 networks would be 1.2 GB" (model.pt is not committed)
     runs = sorted(paths.PAPER_DATA.glob("runs/*/*/layers=*/seed=*/result.json"))
     assert len(runs) == 410
@@ -119,7 +119,7 @@ def test_results_notes():
     assert round(len(runs) * size / 1e9, 1) == 1.2
 
 
-def test_dqn_help_texts():
+def test_the_numbers_of_the_dqn_help_texts_hold():
     cfg = DQNConfig()
     # gamma: "its horizon 1 / (1 - gamma) decisions is longer than any episode"
     assert 1 / (1 - cfg.gamma) > config.TIME_LIMIT / config.MIN_ACTION_DURATION

@@ -142,7 +142,8 @@ def test_crossing_and_stern_sector_edges(beta: float, beta_t: float, expected: E
         (60.0, 200.0, Encounter.OVERTAKING),
     ],
 )
-def test_overtaking_edges(beta: float, beta_t: float, expected: Encounter) -> None:
+def test_overtaking_holds_abaft_the_target_s_beam_and_crossing_just_outside_it(
+        beta: float, beta_t: float, expected: Encounter) -> None:
     """§2.1, Fig. 1 (a) and COLREG Rule 13: the own ship is overtaking (and keeps clear) when it
     is abaft the target's beam, 112.5 <= beta_t <= 247.5, with the target not in its own stern
     sector; just outside that sector of the target the encounter is a crossing again, on the side
@@ -182,7 +183,8 @@ R, r = 5 * 1852.0, 2 * 1852.0  # m: 9260 and 3704
         (50_000.0, Zone.SAFE),
     ],
 )
-def test_colreg_zone_edges(distance: float, zone: Zone) -> None:
+def test_colreg_zone_boundaries_count_R_as_the_colreg_zone_and_r_as_mandatory(
+        distance: float, zone: Zone) -> None:
     """§4.2.2: "When target_dist is larger than R [5 nm = 9260 m], the target-ship is in the safe
     zone ... When r < target_dist < R, the target-ship enters the collision avoidance zone ... When
     target_dist < r [2 nm = 3704 m], ... the mandatory collision avoidance zone". The paper leaves

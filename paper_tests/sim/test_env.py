@@ -51,7 +51,7 @@ def test_check_env_passes(case: str, render_mode: str | None) -> None:
     env.close()
 
 
-def test_registered_ids() -> None:
+def test_each_case_is_one_registered_environment() -> None:
     """§4.1: one registered environment per case."""
     assert shipcolav.ENV_IDS == {
         "base": "shipcolav/Base-v0", "case1": "shipcolav/Case1-v0", "case2": "shipcolav/Case2-v0",
@@ -61,7 +61,7 @@ def test_registered_ids() -> None:
         assert env_id in gymnasium.registry
 
 
-def test_spaces() -> None:
+def test_seven_actions_of_table_1_and_an_84_by_84_rgb_observation() -> None:
     """Table 1: seven actions (Discrete(7)), heading changes -25 ... 25 deg, a4 keeps course;
     §3.2.1 / §4: the observation is the 84 x 84 RGB gameplay window, uint8."""
     env = ShipEnv("base")
@@ -128,7 +128,7 @@ def test_step_after_the_end_raises() -> None:
 
 
 @pytest.mark.parametrize("case", CASE_NAMES)
-def test_info_keys(case: str) -> None:
+def test_info_holds_sim_steps_outcome_reward_terms_and_every_ship(case: str) -> None:
     """§3.2.2 and the module doc: info has sim_steps (the simulation steps the action lasted),
     outcome (None while running), reward_terms (Eq. 12's five terms), own_ship [x, y, heading] and
     target_ships [[x, y, course], ...], one per target ship of the case."""
@@ -226,7 +226,7 @@ def test_same_seed_same_episode(case: str) -> None:
 
 
 # --- rendering ------------------------------------------------------------------------------------
-def test_render_rgb_array() -> None:
+def test_rgb_array_renders_the_gameplay_window_and_no_mode_renders_none() -> None:
     """§4, Fig. 5: render_mode="rgb_array" returns the full gameplay window, (600, 600, 3) uint8;
     without a render mode render() returns None; an unknown mode is refused by name."""
     env = ShipEnv("case2", render_mode="rgb_array")

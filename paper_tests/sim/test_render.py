@@ -214,7 +214,7 @@ def test_several_targets_each_drawn(renderer: Renderer) -> None:
     assert green[:, :CENTRE].any() and green[:, CENTRE:].any()
 
 
-def test_deterministic() -> None:
+def test_one_state_draws_one_frame_whatever_was_drawn_before() -> None:
     state = ((OWN[0], OWN[1], 0.4), [(-3 * NM, 3 * NM, 4.7), (-4 * NM, -1 * NM, 1.0)], WAYPOINT)
     first, second = Renderer(SIZE), Renderer(SIZE)
     a = first.draw(*state)

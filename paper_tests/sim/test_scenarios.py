@@ -43,7 +43,7 @@ NM = 1852.0
 
 
 # --- the cases as data ----------------------------------------------------------------------------
-def test_cases_are_data() -> None:
+def test_the_five_cases_are_frozen_entries_of_one_registry() -> None:
     """§4.1 / docs/guide/decisions.md#cases: the five cases are entries of one dict, named as the
     package names them, each a frozen Case; get_case returns the same object."""
     assert tuple(CASES) == CASE_NAMES == ("base", "case1", "case2", "case3", "case4")
@@ -219,7 +219,7 @@ def run(case: str, policy_name: str) -> dict:
 
 
 @pytest.mark.parametrize("case", CASE_NAMES)
-def test_keep_course_collides(case: str) -> None:
+def test_keeping_course_collides_in_every_case(case: str) -> None:
     """§4.1: keeping course collides in the base case ("turn right, pass astern": target ship 1
     reaches the meeting point with the own ship) and therefore in every case, which all keep
     target ship 1. Observed: collision after 12 decisions (36 steps, 720 s) in every case; returns
