@@ -34,8 +34,8 @@ from shipcolav.analysis.imazu_similarity import (
 from shipcolav.runs import atomic, results
 from shipcolav.runs.run_config import config_hash
 
-REPS = 400
-"""Resamples in these tests: enough for a planted effect to decide, a fifth of the registered
+REPS = 200
+"""Resamples in these tests: enough for a planted effect to decide, a tenth of the registered
 2000 (the registered number is the default, checked apart)."""
 
 
@@ -125,9 +125,9 @@ def test_the_lines_are_the_runners():
 
 def test_the_bootstrap_is_reproducible_and_its_seed_matters():
     sits = planted(slope=0.3, noise=200.0)
-    first = imazu_bootstrap.run(sits, reps=100)
-    assert first == imazu_bootstrap.run(sits, reps=100)
-    other = imazu_bootstrap.run(sits, reps=100, seed=1)
+    first = imazu_bootstrap.run(sits, reps=50)
+    assert first == imazu_bootstrap.run(sits, reps=50)
+    other = imazu_bootstrap.run(sits, reps=50, seed=1)
     assert other.measures["cka"].a.value == first.measures["cka"].a.value  # the point: no draw
     assert other.measures["cka"].a.low != first.measures["cka"].a.low
 

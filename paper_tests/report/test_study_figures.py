@@ -182,16 +182,28 @@ def test_fig2_traces_one_real_action_whose_steps_sum_to_r_a():
     assert trace[-1]["cum_colregs"] > 0  # giving way to starboard inside R is rewarded
 
 
-def test_every_figure_script_shares_the_data_and_figures_options(tmp_path):
+def _help(name: str, entry: str, cwd: Path, capsys) -> str:
+    """``replication/NAME.py --help``'s text: its ``main`` in this process, or the script run
+    as a program from ``cwd``."""
+    if entry == "in_process":
+        with pytest.raises(SystemExit) as done:
+            script(name).main(["--help"])
+        assert done.value.code == 0, name
+        return capsys.readouterr().out
+    return subprocess.run([sys.executable, str(REPLICATION / f"{name}.py"), "--help"],
+                          capture_output=True, text=True, cwd=cwd, check=True).stdout
+
+
+@pytest.mark.parametrize("entry", ["in_process",
+                                   pytest.param("python_script", marks=pytest.mark.slow)])
+def test_every_figure_script_shares_the_data_and_figures_options(tmp_path, capsys, entry):
     """``--data`` and ``--figures`` come from ``plotting.arguments`` in every script that reads
-    stored results; each runs from the repository root, importing no other script."""
+    stored results; run as programs (slow), each runs from anywhere, importing no other script."""
     for name in ("fig4", "fig7", "fig8", "base_learning"):
-        shown = subprocess.run([sys.executable, str(REPLICATION / f"{name}.py"), "--help"],
-                               capture_output=True, text=True, cwd=tmp_path, check=True).stdout
+        shown = _help(name, entry, tmp_path, capsys)
         assert "--data" in shown and "--figures" in shown, name
     for name in ("fig1", "fig2", "fig3", "fig5", "fig6"):  # drawn from the configuration only
-        shown = subprocess.run([sys.executable, str(REPLICATION / f"{name}.py"), "--help"],
-                               capture_output=True, text=True, cwd=tmp_path, check=True).stdout
+        shown = _help(name, entry, tmp_path, capsys)
         assert "--figures" in shown and "--data" not in shown, name
 
 
