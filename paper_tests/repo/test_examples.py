@@ -148,6 +148,9 @@ SMOKE: dict[str, Smoke] = {
     "--precision bf16 --out data/imazu": Smoke(
         "python -m shipcolav study similarity --help", "the registered study (bf16, 660 runs) "
         "into the stored data/imazu; the command above runs the same code at smoke size"),
+    "python -m shipcolav study population --jobs 2": Smoke(
+        "python -m shipcolav study population --help", "the registered population study (bf16, "
+        "81 situations of 30 runs); the similarity command above runs its code at smoke size"),
     # the registered Imazu study: bf16 only, hours, written into data/imazu and REPORT.md
     ".venv/bin/python -m shipcolav.study.imazu_study --profile registered --jobs 2": Smoke(
         "python -m shipcolav.study.imazu_study --help", "660 bf16 runs (hours; a bf16 CPU)"),
