@@ -149,7 +149,7 @@ if [ "$profile" = paper ]; then  # the readings (data/readings/) are the paper p
   # Every script that writes from data/readings/ or into REPORT.md runs here, claims.py above
   # first (test_run_all checks that no replication script is left out).
   for name in bf16_base bf16_grid forest reading_figures similarity summary template_settled \
-              power imazu imazu_study population_registration; do
+              power imazu imazu_study population_registration population_study; do
     echo "-- replication/$name.py"
     "$PY" "replication/$name.py"
   done

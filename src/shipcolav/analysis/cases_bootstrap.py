@@ -115,6 +115,9 @@ class MeasureResult:
     """Hypothesis (b): the mean deep rho less the shallow control's."""
     partial_mean: Estimate
     """Beside (a): the mean partial correlation of the deep lines (no verdict)."""
+    b90: tuple[float, float] = (math.nan, math.nan)
+    """(b)'s 90 % percentile interval from the same resamples: what an equivalence bound is
+    read against (``estimates.verdict_with_bound``)."""
 
 
 @dataclass(frozen=True)
@@ -187,6 +190,15 @@ def _mean(values: Sequence[float]) -> float:
     return float(np.mean(finite)) if finite else math.nan
 
 
+def _interval90(draws: Sequence[float]) -> tuple[float, float]:
+    d = np.asarray(draws, dtype=float)
+    d = d[np.isfinite(d)]
+    if d.size == 0:
+        return (math.nan, math.nan)
+    low, high = np.percentile(d, [5.0, 95.0])
+    return (float(low), float(high))
+
+
 def run(sits: Sequence[Any], reps: int = REPS, seed: int = SEED) -> Result:
     """The statistics on ``sits`` (``cases_similarity.Situation``) and their bootstrap."""
     point = _statistics(_draw(sits, None))
@@ -204,7 +216,8 @@ def run(sits: Sequence[Any], reps: int = REPS, seed: int = SEED) -> Result:
             rho={ln: estimate(measure, f"rho {ln}", n[f"n {ln}"]) for ln in TRANSFER_LINES},
             partial={ln: estimate(measure, f"partial {ln}", n[f"n partial {ln}"]) for ln in DEEP},
             a=estimate(measure, "a", len(DEEP)), b=estimate(measure, "b", len(DEEP) + 1),
-            partial_mean=estimate(measure, "partial", len(DEEP)))
+            partial_mean=estimate(measure, "partial", len(DEEP)),
+            b90=_interval90([d[measure]["b"] for d in draws]))
     return Result(tuple(s.case for s in sits), measures, reps, seed)
 
 

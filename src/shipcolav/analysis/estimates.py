@@ -32,6 +32,23 @@ def verdict(low: float, high: float) -> str:
     return UNDECIDED
 
 
+NO_DEPENDENCE = "no depth-specific dependence"
+SMALLER = "smaller than the bound"
+
+
+def verdict_with_bound(low: float, high: float, low90: float, high90: float,
+                       bound: float) -> str:
+    """A registered rule with an equivalence bound (docs/record/population_study.md, (b)): the
+    95 % interval's verdict (``verdict``) where it excludes 0, with "(smaller than the bound)"
+    when the 90 % interval also lies inside +-``bound``; else ``NO_DEPENDENCE`` when the 90 %
+    interval lies inside +-``bound`` (two one-sided 5 % tests); else not decided by the data."""
+    inside = math.isfinite(low90) and math.isfinite(high90) and -bound < low90 and high90 < bound
+    first = verdict(low, high)
+    if first != UNDECIDED:
+        return f"{first} ({SMALLER})" if inside else first
+    return NO_DEPENDENCE if inside else UNDECIDED
+
+
 @dataclass(frozen=True)
 class Estimate:
     """A statistic and its interval over ``n`` values: ``kind`` "t", the 95 % t interval of a

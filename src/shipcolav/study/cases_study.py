@@ -53,6 +53,11 @@ class Spec:
     checks: dict[str, dict[str, Any]] = field(default_factory=dict, compare=False)
     doc: str = ""
     """Where the study is registered (its grid's ``source``; default: its name)."""
+    equivalence_bound: float | None = None
+    """Where the study registers one: (b) is read with it (``estimates.verdict_with_bound``)."""
+    groups: tuple[tuple[str, tuple[str, ...]], ...] = ()
+    """Named subsets of the cases whose statistics are reported beside the verdicts, not as
+    verdicts (the population study's Imazu-only and generated-only results)."""
 
     @property
     def names(self) -> tuple[str, ...]:

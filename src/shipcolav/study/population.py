@@ -60,6 +60,12 @@ def names(cases: Path = CASES) -> tuple[str, ...]:
     return tuple(p.stem for p in generated_files(cases)) + IMAZU
 
 
+def groups(cases: Path = CASES) -> tuple[tuple[str, tuple[str, ...]], ...]:
+    """The subsets reported beside the verdicts, not as verdicts: the generated situations and
+    Imazu's."""
+    return (("generated", tuple(p.stem for p in generated_files(cases))), ("imazu", IMAZU))
+
+
 def case_arguments(cases: Path = CASES) -> tuple[str, ...]:
     """``study similarity --cases`` for the study: the generated files, then Imazu's names."""
     return tuple(str(p) for p in generated_files(cases)) + IMAZU

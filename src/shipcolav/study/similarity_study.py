@@ -23,9 +23,9 @@ from pathlib import Path
 from typing import Any
 
 from shipcolav import paths
-from shipcolav.analysis import cases_similarity, imazu_similarity
+from shipcolav.analysis import cases_bootstrap, cases_similarity, imazu_similarity
 from shipcolav.analysis.cases_bootstrap import MEASURES, PRIMARY, TRANSFER_LINES
-from shipcolav.analysis.estimates import Estimate
+from shipcolav.analysis.estimates import Estimate, verdict_with_bound
 from shipcolav.design.options import REQUIRED, option, positive_int
 from shipcolav.runs import atomic, results, stored_paths
 from shipcolav.study import cases_study, population
@@ -44,7 +44,9 @@ def _imazu(cases: tuple[str, ...]) -> cases_study.Spec:
 
 
 POPULATION = cases_study.Spec(population.NAME, population.names(), population.SEEDS, "bf16",
-                              population.BASE, doc=population.DOC)
+                              population.BASE, doc=population.DOC,
+                              equivalence_bound=population.EQUIVALENCE_BOUND,
+                              groups=population.groups())
 
 REGISTERED: dict[Path, cases_study.Spec] = {
     imazu_similarity.ROOT: _imazu(imazu_similarity.SITUATIONS),
@@ -161,7 +163,9 @@ def study_spec(args: SimilarityArgs) -> cases_study.Spec:
     held = registered(args.out)
     spec = cases_study.Spec(held.name if held else f"the study of {args.out}", cases, seeds,
                             args.precision, base, args.episodes, checks=checks,
-                            doc=held.doc if held else "")
+                            doc=held.doc if held else "",
+                            equivalence_bound=held.equivalence_bound if held else None,
+                            groups=held.groups if held else ())
     _check_out(args.out, spec)
     if args.precision == "bf16":
         from shipcolav.agent.bf16 import bf16_unavailable
@@ -209,19 +213,36 @@ def summary(a: cases_similarity.Analysis, spec: cases_study.Spec) -> dict[str, A
                         "normalisable": s.measures.normalisable,
                         "descriptors": s.measures.descriptors.__dict__}
     primary = a.primary.measures[PRIMARY]
+    b_verdict = primary.b.verdict
+    extra: dict[str, Any] = {}
+    if spec.equivalence_bound is not None:
+        bound = spec.equivalence_bound
+        b_verdict = verdict_with_bound(primary.b.low, primary.b.high, *primary.b90, bound)
+        extra["equivalence"] = {
+            "bound": bound, "rule": "docs/record/population_study.md, (b)",
+            "b90": {m: list(r.b90) for m, r in a.primary.measures.items()},
+            "b_verdict": {m: verdict_with_bound(r.b.low, r.b.high, *r.b90, bound)
+                          for m, r in a.primary.measures.items()}}
+    if spec.groups:
+        extra["groups"] = {}
+        for name, members in spec.groups:
+            sits_in = [s for s in a.situations if s.case in members]
+            result = cases_bootstrap.run(sits_in, a.primary.reps, a.primary.seed)
+            extra["groups"][name] = {"cases": len(members), "measured": len(sits_in),
+                                     "statistics": _result(result)}
     return {
         "what": "python -m shipcolav study similarity: the study's analysis by the rule "
                 "docs/record/imazu_study.md registers (shipcolav.analysis.cases_similarity)",
         "cases": list(spec.names), "seeds": list(spec.seeds), "precision": spec.precision,
         "base": {"model": str(spec.base), "model_sha256": results.file_sha256(spec.base)},
         "n_runs": a.n_runs, "n_expected": a.n_expected, "complete": a.complete,
-        "verdicts": ({"a": primary.a.verdict, "b": primary.b.verdict} if a.complete
+        "verdicts": ({"a": primary.a.verdict, "b": b_verdict} if a.complete
                      else "pending: the rule reads (a) and (b) once every run is in"),
         "bootstrap": {"reps": a.primary.reps, "seed": a.primary.seed},
         "primary": _result(a.primary), "sensitivity": _result(a.sensitivity),
         "sensitivity_situations": list(a.sensitivity.situations),
         "situations": sits, "undefined": list(a.undefined), "missing": list(a.missing),
-        "cpus": {c: list(v) for c, v in a.cpus.items()}}
+        "cpus": {c: list(v) for c, v in a.cpus.items()}, **extra}
 
 
 def run(args: SimilarityArgs) -> int:
@@ -241,7 +262,9 @@ def run(args: SimilarityArgs) -> int:
     a = cases_similarity.analyse(args.out, spec.design())
     atomic.write_json(args.out / ANALYSIS_FILE, summary(a, spec))
     r = a.primary.measures[PRIMARY]
-    verdicts = (f"(a) {r.a.verdict}, (b) {r.b.verdict}" if a.complete else
+    b_verdict = (verdict_with_bound(r.b.low, r.b.high, *r.b90, spec.equivalence_bound)
+                 if spec.equivalence_bound is not None else r.b.verdict)
+    verdicts = (f"(a) {r.a.verdict}, (b) {b_verdict}" if a.complete else
                 "(a) and (b) pending until every run is in")
     print(f"{a.n_runs} of {a.n_expected} runs, {len(a.situations)} of {len(spec.names)} "
           f"situations measured: {verdicts}; wrote {args.out / ANALYSIS_FILE}")
