@@ -24,6 +24,11 @@ paper's cases show. A results root without the study (every profile but the stor
 said so; a situation whose runs are there but whose rollout is missing or does not replay stops
 the script, as for the paper's cases.
 
+One generated situation of the population study (``data/population``,
+docs/record/population_study.md), fixed by configuration before any of its runs existed
+(``shipcolav.study.population.GIF``): ``generated-s2024-002``, the first generated situation with
+three target ships, finetuning 3 conv, seed 1; skipped, and said so, until its run is there.
+
 Frames: ``shipcolav.report.watch.FrameMaker`` at scale 0.75 (672 x 450 px: the scene shrunk with a
 box filter, the overlay drawn at that size), every second simulation step (40 s of simulated time)
 and always the last, 5 frames per second. Each GIF stays well under 1 MB (a test checks the
@@ -31,7 +36,8 @@ committed ones). Every profile trains seed 0 of every configuration, so the runs
 results root; another profile's GIFs go to its own figure folder and show its own (less trained)
 networks. A missing or unreproducible rollout is named and the script exits 1.
 
-Writes figures/watch_{case}.gif and figures/watch_imazu-NN.gif.
+Writes figures/watch_{case}.gif, figures/watch_imazu-NN.gif and
+figures/watch_generated-s2024-002.gif.
 
     python replication/gifs.py [--data DIR] [--figures DIR]
 """
@@ -42,11 +48,13 @@ import sys
 import time
 from pathlib import Path
 
+from shipcolav.design import case_files
 from shipcolav.report import plotting, watch
 from shipcolav.runs import stored_rollout
 from shipcolav.runs.results import GREEDY_FILE, run_dir
 from shipcolav.sim import rollout
 from shipcolav.sim.encounters import builtin_case
+from shipcolav.study import population
 
 RUNS = {
     "base": ("baseline", "0", "the base network"),
@@ -64,8 +72,15 @@ IMAZU_SEED = 1
 SCALE, EVERY, FPS = 0.75, 2, 5.0
 
 
+GENERATED_CASE, GENERATED_METHOD, GENERATED_LEVEL, GENERATED_SEED = population.GIF
+
+
 def greedy_file(data: Path, case: str) -> Path:
-    """The rollout animated for ``case`` (a paper's case or one of ``IMAZU``)."""
+    """The rollout animated for ``case`` (a paper's case, one of ``IMAZU`` or the population
+    study's generated situation)."""
+    if case == GENERATED_CASE:
+        return run_dir(data / "population", case, GENERATED_METHOD, GENERATED_LEVEL,
+                       GENERATED_SEED) / GREEDY_FILE
     if case in IMAZU:
         method, level, _ = IMAZU[case]
         return run_dir(data / "imazu", case, method, level, IMAZU_SEED) / GREEDY_FILE
@@ -96,6 +111,11 @@ def main(argv: list[str] | None = None) -> None:
     episodes, problems = {}, []
     labels = {case: label for case, (_, _, label) in RUNS.items()}
     labels |= {case: IMAZU[case][2] for case in imazu_landed(data)}
+    if greedy_file(data, GENERATED_CASE).parent.is_dir():
+        labels[GENERATED_CASE] = f"{GENERATED_CASE}: finetune 3 conv, seed {GENERATED_SEED}"
+    elif (data / "population").is_dir():
+        print(f"gifs: {GENERATED_CASE}: the population study's run is not in "
+              f"{data / 'population'} yet; skipped")
     for case in labels:
         try:
             stored = stored_rollout.read_rollout(greedy_file(data, case), case)
@@ -106,7 +126,9 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit("gifs: cannot make them:\n  " + "\n  ".join(problems))
     for case, moments in episodes.items():
         target = args.figures / f"watch_{case}.gif"
-        make_frame = watch.FrameMaker(builtin_case(case), labels[case], scale=SCALE)
+        scene = (case_files.load_toml(population.CASES / f"{case}.toml").build()
+                 if case == GENERATED_CASE else builtin_case(case))
+        make_frame = watch.FrameMaker(scene, labels[case], scale=SCALE)
         start = time.perf_counter()
         count = watch.save(frames_of(moments), make_frame, target, fps=FPS, progress=False)
         last = moments[-1]
