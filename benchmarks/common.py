@@ -71,7 +71,7 @@ def random_env_steps(case: str, decisions: int, seed: int = 0) -> tuple[float, i
     The loop calls ``env.step`` bare, not through ``rollout.Episode``, whose bookkeeping (paths,
     reward terms) would be timed with the simulator.
     """
-    from shipcolav.design.architecture import N_ACTIONS
+    from shipcolav.architecture import N_ACTIONS
     from shipcolav.sim.config import KEEP_COURSE_ACTION
     from shipcolav.sim.env import ShipEnv
 

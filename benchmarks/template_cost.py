@@ -25,8 +25,9 @@ import time
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 
+from shipcolav import readings  # noqa: E402 (after the environment settings)
 from shipcolav.agent import dqn  # noqa: E402 (after the environment settings)
-from shipcolav.design import readings, template  # noqa: E402 (after the environment settings)
+from shipcolav.readings import template  # noqa: E402
 from shipcolav.runs.run_config import DQNConfig  # noqa: E402
 
 

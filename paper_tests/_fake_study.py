@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from shipcolav.design import architecture
+from shipcolav import architecture
 from shipcolav.runs import atomic, results
 from shipcolav.sim.cases import TARGET_CASES
 

@@ -16,7 +16,7 @@ import torch
 from torch import nn
 
 from shipcolav.agent.replay import Batch
-from shipcolav.design.architecture import N_ACTIONS
+from shipcolav.architecture import N_ACTIONS
 
 
 class QTable(nn.Module):

@@ -21,9 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from shipcolav import paths
+from shipcolav import architecture, paths
 from shipcolav.analysis import claims, load, study_statistics
-from shipcolav.design import labels
 from shipcolav.report import claim_tables, markdown
 from shipcolav.runs import results
 from shipcolav.sim.cases import case_in_text
@@ -196,7 +195,7 @@ def _group(loaded: load.Study, line: Line) -> list[results.Run]:
 
 def _line_name(line: Line) -> str:
     case, method, level = line
-    return f"{case_in_text(case)}, {labels.label(method, level)}"
+    return f"{case_in_text(case)}, {architecture.label(method, level)}"
 
 
 def final_rewards(group: Sequence[results.Run]) -> np.ndarray:

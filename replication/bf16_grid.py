@@ -28,9 +28,8 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 from scipy import stats
 
-from shipcolav import paths
+from shipcolav import architecture, paths
 from shipcolav.analysis import load, robustness, study_statistics
-from shipcolav.design import architecture, labels
 from shipcolav.report import plotting
 from shipcolav.report.markdown import table
 from shipcolav.sim.cases import TARGET_CASES, case_label
@@ -155,7 +154,7 @@ def markdown(all_cells: list[Cell]) -> str:
             mark = " **differs**" if c.differs else ""
             entries.append(f"{c.contrast.estimate:+.0f} [{low:+.0f}, {high:+.0f}], "
                            f"{c.p:.2g}{mark}")
-        rows.append([case_label(case), labels.label(method, level), *entries])
+        rows.append([case_label(case), architecture.label(method, level), *entries])
     lines += [table(["case", "line", *(f"{label}: bf16 - fp32 [95 % CI], p"
                                        for label, _ in STATISTICS.values())], rows), ""]
     return "\n".join(lines)
@@ -180,7 +179,7 @@ def draw(all_cells: list[Cell], figures: Path | None) -> list[Path]:
         ax.set_title(label, fontsize=8)
         ax.set_xlabel("bf16 - fp32 (reward units), 95 % CI", fontsize=8)
     axes[0].set_yticks(range(len(keys)),
-                       [f"{case_label(c)}: {labels.label(m, lv)}" for c, m, lv in keys],
+                       [f"{case_label(c)}: {architecture.label(m, lv)}" for c, m, lv in keys],
                        fontsize=6)
     axes[0].invert_yaxis()
     fig.text(0.5, 0.97, "bf16 reading against the reference, per cell (10 seeds each); "

@@ -41,9 +41,8 @@ import numpy as np
 
 import _prose as prose  # replication/_prose.py, beside this script
 import _tables as tables  # replication/_tables.py, the tables the prose stands around
-from shipcolav import paths
+from shipcolav import architecture, paths, readings
 from shipcolav.analysis import claims, load, noise, paper_claims, robustness, study_statistics
-from shipcolav.design import labels, readings
 from shipcolav.report import claim_tables, markdown, sections
 from shipcolav.runs.atomic import atomic_write_text
 
@@ -200,7 +199,7 @@ def outcome_table(loaded: load.Study) -> str:
             greedy = (f"goal {outcomes.count('goal')}/{len(outcomes)}" if outcomes
                       else "no greedy rollout")
             cells.append(f"{final.mean():.0f}{spread}; {greedy}")
-        rows.append([labels.label(method, level), *cells])
+        rows.append([architecture.label(method, level), *cells])
     return "\n".join([*lines, markdown.table(["configuration", *cases], rows)])
 
 
@@ -345,7 +344,7 @@ def robustness_section(by_reading: dict[str, load.Study],
     return "\n".join([
         "## Robustness: which verdicts survive the paper's unknowns",
         "",
-        "Each reading (`shipcolav.design.readings`) changes the reference one factor at a time, "
+        "Each reading (`shipcolav.readings`) changes the reference one factor at a time, "
         "each "
         "change resting on the paper's words or a measurement, and was committed with claims "
         "version 2 before its runs existed. Each reading is compared with the reading it names "

@@ -4,10 +4,10 @@ configuration does to each layer.
 Rows: the ten configurations of every target case (baseline; finetuning 1-4 conv and
 4 conv + 2 fc; feature extraction 1-4 conv). Columns: the network's six layers, input to output.
 Each cell: randomly initialised, copied from the base network and trained on, or copied and
-frozen. Drawn from ``shipcolav.design.architecture.CONFIGURATIONS`` and ``labels.layer_roles``,
-which paper_tests/study/test_study.py checks against the network's ``TRANSFER_LEVELS`` and
-against what ``transfer.build_network`` copies and freezes. Needs no results. Writes
-figures/fig3.png and figures/fig3.pdf.
+frozen. Drawn from ``shipcolav.architecture.CONFIGURATIONS`` and ``architecture.layer_roles``,
+which paper_tests/study/test_study.py checks against the network's ``TRANSFER_LEVELS`` and against what
+``transfer.build_network`` copies and freezes. Needs no results. Writes figures/fig3.png and
+figures/fig3.pdf.
 
     python replication/fig3.py [--figures DIR]
 """
@@ -17,7 +17,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 from matplotlib.patches import Patch, Rectangle
 
-from shipcolav.design import architecture, labels
+from shipcolav import architecture
 from shipcolav.report import plotting
 
 ROLE_STYLE = {  # role -> (legend text, fill, hatch)
@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> None:
     rows = architecture.CONFIGURATIONS
     fig, ax = plt.subplots(figsize=(plotting.WIDTH_DOUBLE, 4.6))
     for r, (method, level) in enumerate(rows):
-        for c, role in enumerate(labels.layer_roles(method, level).values()):
+        for c, role in enumerate(architecture.layer_roles(method, level).values()):
             _, fill, hatch = ROLE_STYLE[role]
             ax.add_patch(Rectangle((c + 0.04, r + 0.06), 0.92, 0.88, facecolor=fill,
                                    edgecolor="0.35", lw=0.6, hatch=hatch))
@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> None:
                   [LAYER_TEXT[layer] for layer in architecture.LAYERS])
     ax.xaxis.tick_top()
     ax.set_yticks([r + 0.5 for r in range(len(rows))],
-                  [labels.LEVEL_LABELS[level] for _, level in rows])
+                  [architecture.LEVEL_LABELS[level] for _, level in rows])
     ax.tick_params(length=0)
     for spine in ax.spines.values():
         spine.set_visible(False)
@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> None:
         top, bottom = min(members), max(members) + 1
         x = -0.95
         ax.plot([x, x], [top + 0.12, bottom - 0.12], color="0.2", lw=1, clip_on=False)
-        ax.text(x - 0.08, (top + bottom) / 2, labels.METHOD_LABELS[method], rotation=90,
+        ax.text(x - 0.08, (top + bottom) / 2, architecture.METHOD_LABELS[method], rotation=90,
                 ha="right", va="center", fontsize=8.5, clip_on=False)
     ax.axvline(4, color="0.2", lw=1, ls=(0, (2, 2)))
     ax.text(2, len(rows) + 0.35, "feature extractor (4 conv)", ha="center", va="top", fontsize=8)

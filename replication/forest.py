@@ -18,8 +18,8 @@ import sys
 import matplotlib.pyplot as plt
 from matplotlib.lines import Line2D
 
+from shipcolav import architecture, readings
 from shipcolav.analysis import load, noise, robustness
-from shipcolav.design import architecture, labels, readings
 from shipcolav.report import plotting
 from shipcolav.sim.cases import TARGET_CASES, case_label
 
@@ -60,7 +60,7 @@ def main(argv: list[str] | None = None) -> None:
         ax.set_title(case_label(case))
         ax.set_xlabel("AUC gain", fontsize=8)
     axes[0].set_yticks(range(len(lines)),
-                       [labels.label(m, lv) for m, lv in lines], fontsize=7)
+                       [architecture.label(m, lv) for m, lv in lines], fontsize=7)
     axes[0].invert_yaxis()
     found = {label: handle for ax in axes
              for handle, label in zip(*ax.get_legend_handles_labels(), strict=True)}

@@ -29,11 +29,10 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from shipcolav import paths
+from shipcolav import architecture, paths
 from shipcolav.analysis import imazu_cpu_check, load, similarity, similarity_measures
 from shipcolav.analysis import imazu_similarity as imazu
 from shipcolav.analysis.estimates import Estimate
-from shipcolav.design import labels
 from shipcolav.report import markdown, plotting
 from shipcolav.report.sections import update_section
 from shipcolav.runs import results
@@ -60,7 +59,7 @@ def fmt_est(e: Estimate) -> str:
 
 
 def line_label(line: tuple[str, str]) -> str:
-    return labels.label(*line)
+    return architecture.label(*line)
 
 
 # --- Not run ---------------------------------------------------------------------------------

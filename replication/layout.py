@@ -20,7 +20,7 @@ from shipcolav.report import sections
 PACKAGE = paths.REPO_ROOT / "src" / "shipcolav"
 LAYOUT = paths.REPO_ROOT / "docs" / "guide" / "layout.md"
 MARKERS = ("<!-- modules: begin (written by replication/layout.py) -->", "<!-- modules: end -->")
-TOP = ("__init__", "__main__", "cli", "paths")
+TOP = ("__init__", "__main__", "cli", "paths", "architecture", "options")
 """The modules that stay at the package's top."""
 
 

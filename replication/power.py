@@ -28,11 +28,10 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from shipcolav import paths
+from shipcolav import paths, readings
 from shipcolav.analysis import claims, load, paper_claims, power, robustness, study_statistics
 from shipcolav.analysis.claims import ClaimResult, Line
 from shipcolav.analysis.study_statistics import EQUIVALENCE_MARGIN
-from shipcolav.design import readings
 from shipcolav.report import markdown, sections
 from shipcolav.runs.atomic import atomic_write_text
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import argparse
 
+from shipcolav import readings
 from shipcolav.analysis import load, robustness
-from shipcolav.design import readings
 from shipcolav.report import plotting
 
 

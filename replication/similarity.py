@@ -28,12 +28,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
-from shipcolav import paths
+from shipcolav import architecture, paths
 from shipcolav.analysis import load, robustness, similarity, similarity_measures
 from shipcolav.analysis.estimates import Estimate
 from shipcolav.analysis.similarity_measures import MEASURE_LAYERS, SHARED_INIT_SEED
-from shipcolav.design import architecture, labels
-from shipcolav.design.architecture import BASELINE_LEVEL
+from shipcolav.architecture import BASELINE_LEVEL
 from shipcolav.report import markdown, plotting, sections
 from shipcolav.runs import results
 from shipcolav.sim.cases import BASE_CASE, TARGET_CASES, case_in_text, case_label
@@ -117,7 +116,7 @@ def figure_gain(sg: similarity.SimilarityGain, name: str, title: str,
                             fmt="o", ms=4, color=CASE_COLOURS[g.case], lw=0.9,
                             label=case_in_text(g.case))
             r = sg.rho[(m_, level)]
-            ax.set_title(f"{labels.label(m_, level)}\nrho = {fmt(r.value)} "
+            ax.set_title(f"{architecture.label(m_, level)}\nrho = {fmt(r.value)} "
                          f"[{fmt(r.low)}, {fmt(r.high)}]", fontsize=7)
             ax.set_xlabel(f"CKA at {similarity.TRANSFERRED_LAYER[level]}", fontsize=7)
             ax.tick_params(labelsize=6)
@@ -252,7 +251,7 @@ def gain_table(sg: similarity.SimilarityGain) -> str:
             cells.append("pending" if p is None else
                          f"{fmt(p.similarity, 3)}, {p.gain.estimate:.0f} [{p.gain.low:.0f}, "
                          f"{p.gain.high:.0f}]")
-        out.append([labels.label(method, level), similarity.TRANSFERRED_LAYER[level], *cells,
+        out.append([architecture.label(method, level), similarity.TRANSFERRED_LAYER[level], *cells,
                     f"{fmt(r.value)} [{fmt(r.low)}, {fmt(r.high)}]"])
     return markdown.table(["line", "layer", *(f"{case_in_text(c)}: CKA, gain [95 % CI]"
                                               for c in TARGET_CASES), "rho [95 % bootstrap CI]"],
@@ -260,7 +259,7 @@ def gain_table(sg: similarity.SimilarityGain) -> str:
 
 
 def verdict_lines(sg: similarity.SimilarityGain) -> str:
-    deep = ", ".join(f"{labels.label(m, lv)}" for m, lvs in similarity.DEEP_LEVELS.items()
+    deep = ", ".join(f"{architecture.label(m, lv)}" for m, lvs in similarity.DEEP_LEVELS.items()
                      for lv in lvs)
     return (f"- **Deep lines** ({deep}): mean rho {fmt_ci(sg.deep)}; **shallow lines** (1 and 2 "
             f"conv, both methods): mean rho {fmt_ci(sg.shallow)}; deep minus shallow "

@@ -31,9 +31,8 @@ import numpy as np
 from rliable import library as rly
 from rliable import metrics
 
-from shipcolav import paths
+from shipcolav import architecture, paths
 from shipcolav.analysis import load, similarity_measures, study_statistics
-from shipcolav.design import architecture, labels
 from shipcolav.report import markdown, plotting, sections
 from shipcolav.sim.cases import TARGET_CASES, case_in_text, case_label
 
@@ -127,7 +126,8 @@ def fmt(e: tuple[float, float, float] | None) -> str:
 
 
 def table(values: dict[tuple[str, str, str], tuple[float, float, float]], baseline: bool) -> str:
-    rows = [[labels.label(method, level), *(fmt(values.get((t, method, level))) for t in TASKS)]
+    rows = [[architecture.label(method, level),
+             *(fmt(values.get((t, method, level))) for t in TASKS)]
             for method, level in architecture.CONFIGURATIONS
             if baseline or method != "baseline"]
     return markdown.table(["line", *(t if t == ALL else case_in_text(t) for t in TASKS)], rows)
@@ -160,7 +160,7 @@ def figure(iqm: dict, poi: dict, figures: Path) -> list[Path]:
                 ax.set_title(case_label(task) if task != ALL else "All cases",
                              fontsize=8)
     for row in range(2):
-        axes[row, 0].set_yticks(range(len(lines)), [labels.label(m, lv) for m, lv in lines],
+        axes[row, 0].set_yticks(range(len(lines)), [architecture.label(m, lv) for m, lv in lines],
                                 fontsize=6)
     axes[0, 0].invert_yaxis()
     fig.text(0.5, 0.005, "rliable: interquartile mean over the 10 seeds (all cases: 40 runs, "

@@ -23,8 +23,8 @@ import statistics
 import sys
 from pathlib import Path
 
-from shipcolav import paths
-from shipcolav.design import readings, template
+from shipcolav import paths, readings
+from shipcolav.readings import template
 from shipcolav.report import sections
 from shipcolav.runs import atomic, results
 from shipcolav.runs.run_config import DQNConfig

@@ -258,7 +258,7 @@ def test_bf16_is_equivalent_to_fp32_in_the_base_case_recomputed_from_the_stored_
 
 
 def test_a_reading_in_bf16_is_refused_in_one_line_too(no_bf16_cpu, tmp_path, capsys):
-    from shipcolav.design import readings
+    from shipcolav import readings
 
     reading = readings.get_reading("bf16")  # registered before its runs
     assert reading is not None and reading.dqn["precision"] == "bf16"

@@ -12,9 +12,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from shipcolav import paths
+from shipcolav import architecture, paths, readings
 from shipcolav.analysis import claims, load, noise, paper_claims
-from shipcolav.design import architecture, readings
 from shipcolav.sim.cases import TARGET_CASES
 
 SEEDS, EPISODES = 10, 20

@@ -8,9 +8,8 @@ from dataclasses import dataclass
 import pytest
 
 from _scripts import load_script
-from shipcolav import paths
+from shipcolav import paths, readings
 from shipcolav.analysis import paper_claims, robustness
-from shipcolav.design import readings
 from shipcolav.report import claim_tables
 
 

@@ -18,7 +18,7 @@ from gymnasium.utils.env_checker import check_env
 
 import shipcolav
 from shipcolav import cli
-from shipcolav.design import case_files
+from shipcolav.cases import case_files
 from shipcolav.runs.run_config import DQNConfig, config_hash
 from shipcolav.sim import config, encounters, scenarios
 from shipcolav.sim.dynamics import ShipParams, ShipState, Steering

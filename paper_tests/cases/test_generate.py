@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from shipcolav import cli
-from shipcolav.design import case_files, generate
+from shipcolav.cases import case_files, generate
 from shipcolav.runs.run_config import DQNConfig
 from shipcolav.sim import case_checks, encounters, imazu
 from shipcolav.sim.colregs import Encounter

@@ -22,9 +22,8 @@ import pytest
 
 from _fake_study import write_greedy, write_study
 from _scripts import load_script
-from shipcolav import paths
+from shipcolav import architecture, paths
 from shipcolav.analysis import claims, load, paper_claims, study_statistics
-from shipcolav.design import architecture
 from shipcolav.report import claim_tables
 from shipcolav.sim.cases import TARGET_CASES
 

@@ -1,6 +1,6 @@
-"""Readings (docs/guide/decisions.md#readings, ``shipcolav.design.readings``): documented, keyed by
-what they change, applied by one method (``Reading.apply``), and the ``head-on`` reading judged as
-the paper builds case 2 while every other case keeps its meaning.
+"""Readings (docs/guide/decisions.md#readings, ``shipcolav.readings``): documented, keyed by what
+they change, applied by one method (``Reading.apply``), and the ``head-on`` reading judged as the
+paper builds case 2 while every other case keeps its meaning.
 """
 
 from __future__ import annotations
@@ -16,9 +16,8 @@ import numpy as np
 import pytest
 
 from _grid_runs import subprocess_env
-from shipcolav import paths
+from shipcolav import paths, readings
 from shipcolav.analysis import load
-from shipcolav.design import readings
 from shipcolav.runs import identity, stored_paths
 from shipcolav.runs.run_config import DQNConfig, config_hash
 from shipcolav.sim import scripted
@@ -120,7 +119,7 @@ def test_only_the_readings_read_a_reading_s_dqn_settings() -> None:
             if isinstance(node, ast.Attribute) and node.attr in ("dqn", "simulator") and \
                     not ast.unparse(node.value).endswith(("agent", "shipcolav")):
                 readers.append(f"{path.relative_to(package)}:{node.lineno}")
-    assert {r.split(":")[0] for r in readers} == {"design/readings.py"}, readers
+    assert {r.split(":")[0] for r in readers} == {"readings/__init__.py"}, readers
 
 
 def test_a_reading_reuses_only_the_cases_it_neither_retrains_nor_omits() -> None:

@@ -24,13 +24,13 @@ import torch
 from torch import nn
 
 from _q_tables import BATCH, ONLINE, TARGET, QTable
-from shipcolav import paths
+from shipcolav import paths, readings
 from shipcolav.agent import bf16, dqn, network, replay, transfer
 from shipcolav.agent.checkpoint import CheckpointError, load_checkpoint, write_checkpoint
 from shipcolav.agent.network import TemplateQNetwork, layer_parameters
 from shipcolav.analysis import load
-from shipcolav.design import readings, template
-from shipcolav.design.architecture import N_ACTIONS, TRANSFER_LEVELS
+from shipcolav.architecture import N_ACTIONS, TRANSFER_LEVELS
+from shipcolav.readings import template
 from shipcolav.runs.run_config import DQNConfig, config_hash
 from shipcolav.sim.cases import CASE_NAMES, TARGET_CASES
 from shipcolav.study import grid, grid_plan
@@ -366,7 +366,7 @@ def test_the_cost_model_projects_the_settings_it_is_given_and_imports_nothing() 
     assert every["gradient_steps"] == pytest.approx(4 * course["gradient_steps"])
     assert template.template_settled_decisions(30_000, {"learning_starts": 300,
                                                         "exploration_decisions": 0}) == 29_700
-    tree = ast.parse((paths.REPO_ROOT / "src/shipcolav/design/template.py").read_text())
+    tree = ast.parse((paths.REPO_ROOT / "src/shipcolav/readings/template.py").read_text())
     imported = [n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)] + [
         a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
     assert not [m for m in imported if m and m.startswith("shipcolav")], imported

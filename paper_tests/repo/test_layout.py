@@ -1,11 +1,12 @@
 """The repository's fixed top level and the package's layers (docs/guide/decisions.md#layout,
 #layers).
 
-The package is seven subpackages, lowest first (``shipcolav.SUBPACKAGES``), and four top-level
-modules (``__init__``, ``__main__``, ``cli``, ``paths``). Each subpackage's docstring says which
-layers below it it may import ("May import:"); every import of every module, including imports
-inside functions, is read with ``ast`` (no module is imported) and checked against it. ``sim/``
-imports nothing outside itself and opens no file. docs/guide/layout.md's module map is what
+The package is eight subpackages, lowest first (``shipcolav.SUBPACKAGES``), and six top-level
+modules (``__init__``, ``__main__``, ``cli``, and ``paths``, ``architecture`` and ``options``,
+which every layer above ``sim/`` may read). Each subpackage's docstring says which layers below it
+it may import ("May import:"); every import of every module, including imports inside functions,
+is read with ``ast`` (no module is imported) and checked against it. ``sim/`` imports nothing outside
+itself and opens no file. docs/guide/layout.md's module map is what
 ``replication/layout.py`` writes.
 """
 
@@ -35,11 +36,15 @@ TOP_LEVEL = [
     ".ci/run",
 ]
 
-SUBPACKAGES = ("sim", "design", "runs", "agent", "analysis", "study", "report")
+SUBPACKAGES = ("sim", "cases", "readings", "runs", "agent", "analysis", "study", "report")
 """The layers as this test knows them; shipcolav.SUBPACKAGES must say the same."""
 
-TOP_MODULES = {"__init__": {"sim"}, "paths": set(), "__main__": {"cli"},
-               "cli": {*SUBPACKAGES, "paths"}}
+SHARED = ("paths", "architecture", "options")
+"""Top-level modules that every layer above ``sim/`` may import: each imports nothing above
+``sim/``."""
+
+TOP_MODULES = {"__init__": {"sim"}, "paths": set(), "architecture": {"sim"}, "options": set(),
+               "__main__": {"cli"}, "cli": {*SUBPACKAGES, *SHARED}}
 """What each top-level module may import (subpackages, or top modules by name)."""
 
 # replication/ reads results; it never trains (docs/guide/decisions.md#layers).
@@ -134,7 +139,7 @@ def test_imports_flow_one_way(name: str) -> None:
     path = _modules()[name]
     layer = _layer(name)
     if layer in SUBPACKAGES:
-        allowed = {layer, *layout.may_import(layer)} | ({"paths"} if layer != "sim" else set())
+        allowed = {layer, *layout.may_import(layer)} | (set(SHARED) if layer != "sim" else set())
     else:
         allowed = TOP_MODULES[name] | {name}
     wrong = sorted(m for m in _imports(path) if _layer(m) not in allowed)

@@ -12,9 +12,9 @@ import pytest
 
 import shipcolav
 from _scripts import load_script
-from shipcolav import cli
+from shipcolav import cli, readings
 from shipcolav.agent.dqn import DQNConfig
-from shipcolav.design import case_files, readings
+from shipcolav.cases import case_files
 from shipcolav.sim import cases, scenarios
 from shipcolav.sim.env import ShipEnv
 from shipcolav.study import grid, grid_plan

@@ -11,17 +11,17 @@ import pytest
 
 from _fake_study import flat, write_base, write_grid, write_run, write_study
 from _scripts import load_script
+from shipcolav import architecture
 from shipcolav.analysis import load, study_statistics
 from shipcolav.analysis.load import StudyDataError
-from shipcolav.design import architecture, labels
 from shipcolav.runs import results
 
 # --- The grid's configurations mirror the training code -------------------------------------------
 
 
 def test_configurations_mirror_the_network_the_transfer_and_the_grid():
+    from shipcolav import architecture
     from shipcolav.agent import network
-    from shipcolav.design import architecture
     from shipcolav.runs import run_config
     from shipcolav.sim import cases
     from shipcolav.study import grid_plan
@@ -49,7 +49,7 @@ def test_layer_roles_are_what_build_network_copies_and_freezes(tmp_path):
     for method, level in architecture.CONFIGURATIONS:
         net = transfer.build_network(method, level, None if method == "baseline" else path,
                                      None, seed=2)
-        for layer, role in labels.layer_roles(method, level).items():
+        for layer, role in architecture.layer_roles(method, level).items():
             pairs = list(zip(network.layer_module(net, layer).parameters(),
                              network.layer_module(base, layer).parameters(), strict=True))
             copied = all(torch.equal(p, q) for p, q in pairs)

@@ -9,18 +9,22 @@ Imazu's situations (``shipcolav.sim.imazu``) as ``shipcolav/Imazu01-v0`` ...
 imported here.
 
 The package is layered, lowest first (``SUBPACKAGES``; docs/guide/layout.md draws it): ``sim`` (the
-simulator), ``design`` (what a run is made of), ``runs`` (a run on disk), ``agent`` (the learner),
-``analysis`` (the stored study judged), ``study`` (the grid) and ``report`` (figures and
-watching). Each subpackage's docstring says what it may import; ``paper_tests/repo/test_layout.py``
-checks every import against it. At the top sit ``cli`` (the command line), ``__main__`` and
-``paths``.
+simulator), ``cases`` (case files and the encounter generator), ``readings`` (the readings of the
+paper's unknowns), ``runs`` (a run on disk), ``agent`` (the learner), ``analysis`` (the stored
+study judged), ``study`` (the grid, and the checks that a run reproduces) and ``report`` (figures
+and watching). Each subpackage's docstring says what it may import; ``paper_tests/repo/test_layout.py``
+checks every import against it, and that no import circle closes. At the top sit ``cli`` (the
+command line), ``__main__``, and three modules that import nothing above ``sim/`` and that every
+layer above ``sim/`` may read: ``paths`` (where files are), ``architecture`` (the network's layer
+names, the transfer configurations and their words) and ``options`` (a command's options,
+declared once, from which ``cli`` builds its parsers).
 """
 
 from __future__ import annotations
 
 __version__ = "0.1.0"
 
-SUBPACKAGES = ("sim", "design", "runs", "agent", "analysis", "study", "report")
+SUBPACKAGES = ("sim", "cases", "readings", "runs", "agent", "analysis", "study", "report")
 """The layers, lowest first: a subpackage imports only from those before it that its docstring's
 "May import" names."""
 
@@ -45,7 +49,7 @@ def _register() -> None:
                 id=env_id, entry_point="shipcolav.sim.env:ShipEnv", kwargs={"case": name}
             )
     if CUSTOM_ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=CUSTOM_ENV_ID, entry_point="shipcolav.design.case_files:make_env")
+        gymnasium.register(id=CUSTOM_ENV_ID, entry_point="shipcolav.cases.case_files:make_env")
 
 
 _register()

@@ -2,7 +2,7 @@
 
 Each command's options are declared once, as a dataclass whose fields carry type, default and help
 (``TrainArgs``, ``EvaluateArgs``, ``WatchArgs``; ``verify.VerifyArgs``, ``grid_command.GridArgs``),
-from which the parser is built (``shipcolav.design.options``, after CleanRL's ``Args``); the
+from which the parser is built (``shipcolav.options``, after CleanRL's ``Args``); the
 hyperparameter flags of ``train`` are ``DQNConfig``'s own fields, with their help texts.
 
 Every value is checked before anything is written; a wrong flag or value prints one line
@@ -35,9 +35,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from shipcolav.design import options, readings
-from shipcolav.design.architecture import TRANSFER_LEVELS
-from shipcolav.design.options import REQUIRED, non_negative_int, option, positive_int, switch
+from shipcolav import options, readings
+from shipcolav.architecture import TRANSFER_LEVELS
+from shipcolav.options import REQUIRED, non_negative_int, option, positive_int, switch
 from shipcolav.report import generated_set
 from shipcolav.runs.run_config import DQNConfig
 from shipcolav.sim import cases
@@ -55,7 +55,7 @@ class UsageError(ValueError):
 
 
 def _reading(text: str) -> str:
-    """A ``parse`` function: a reading's name (shipcolav.design.readings), refused naming the
+    """A ``parse`` function: a reading's name (shipcolav.readings), refused naming the
     known ones."""
     try:
         readings.get_reading(text)
@@ -67,7 +67,7 @@ def _reading(text: str) -> str:
 def _case(text: str) -> str:
     """An argparse type: a built-in case's name or a case file (read and checked now, so a bad
     one fails in one line before anything runs); the text itself is kept."""
-    from shipcolav.design import case_files
+    from shipcolav.cases import case_files
     from shipcolav.sim.encounters import CaseError
 
     try:
@@ -102,7 +102,7 @@ class TrainArgs:
                                 "whole network", choices=tuple(TRANSFER_LEVELS))
     base_config_hash: str | None = _run_flag("base_config_hash", metavar="HASH")
     reading: str = option(readings.REFERENCE, "the reading of the paper "
-                          "(shipcolav.design.readings): reference (default) or a named set of "
+                          "(shipcolav.readings): reference (default) or a named set of "
                           "changes to it, whose DQN settings become the defaults", parse=_reading,
                           metavar="NAME")
     no_progress: bool = switch("no progress bar")
@@ -114,7 +114,7 @@ class TrainArgs:
         """The run these flags describe, prepared once and checked by ``DQNConfig``: the
         reading's settings (``Reading.apply``) where no flag sets them. Nothing is read or
         written; ``dqn.train`` checks the base checkpoint before it writes."""
-        from shipcolav.design import case_files
+        from shipcolav.cases import case_files
         from shipcolav.sim import encounters
 
         if self.method in (None, "baseline"):
@@ -152,7 +152,7 @@ class EvaluateArgs:
                            metavar="K")
     seed: int = option(0, "seed of the first reset", parse=non_negative_int)
     reading: str = option(readings.REFERENCE, "the reading whose simulator the episodes run in "
-                          "(shipcolav.design.readings)", parse=_reading, metavar="NAME")
+                          "(shipcolav.readings)", parse=_reading, metavar="NAME")
     out: Path = option(REQUIRED, "JSON file to write (atomically)", metavar="FILE")
 
 
@@ -170,7 +170,7 @@ class WatchArgs:
     case: str | None = option(None, "a built-in case or a case file FILE.toml; default: the one "
                               "the model or the run was trained in", parse=_case, metavar="CASE")
     reading: str | None = option(None, "the reading whose simulator plays the episode "
-                                 "(shipcolav.design.readings); default: the one the model or the "
+                                 "(shipcolav.readings); default: the one the model or the "
                                  "run was trained in", parse=_reading, metavar="NAME")
     fps: float = option(10.0, "simulation steps (20 s each) per second (default: 10)",
                         parse=options.positive_float)
@@ -268,7 +268,7 @@ def _evaluate(args: EvaluateArgs) -> int:
     if args.out.is_dir():
         raise UsageError(f"--out {args.out} is a directory, expected a file name")
     _check_out_dir(args.out.parent)
-    from shipcolav.design import case_files
+    from shipcolav.cases import case_files
 
     summary = evaluate(args.model, case_files.case_argument(args.case), args.episodes, args.seed,
                        reading=args.reading)
@@ -303,7 +303,8 @@ def _greedy_policy(model: Path) -> tuple[Any, dict[str, Any]]:
 
 
 def _watch(args: WatchArgs) -> int:
-    from shipcolav.design import case_files, readings
+    from shipcolav import readings
+    from shipcolav.cases import case_files
     from shipcolav.report import watch
     from shipcolav.runs import stored_rollout
     from shipcolav.sim import rollout

@@ -2,5 +2,5 @@
 checkpoints, Algorithm 1's moves and the training loop (the reference's and the template
 reading's, in one module), and greedy evaluation.
 
-May import: ``sim/``, ``design/``, ``runs/``.
+May import: ``sim/``, ``cases/``, ``readings/``, ``runs/``.
 """

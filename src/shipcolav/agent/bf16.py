@@ -19,7 +19,7 @@ from torch import nn
 
 from shipcolav.agent.network import _MODULE_PATHS, TEMPLATE_HALF, QNetwork, TemplateQNetwork
 from shipcolav.agent.replay import Batch
-from shipcolav.design.architecture import LAYERS
+from shipcolav.architecture import LAYERS
 from shipcolav.runs.run_config import DQNConfig
 
 

@@ -66,11 +66,11 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from shipcolav import readings
 from shipcolav.agent import bf16, checkpoint, transfer
 from shipcolav.agent.bf16 import bf16_unavailable
 from shipcolav.agent.replay import Batch, ReplayBuffer
-from shipcolav.design import readings
-from shipcolav.design.architecture import N_ACTIONS
+from shipcolav.architecture import N_ACTIONS
 from shipcolav.runs import atomic, results
 from shipcolav.runs.run_config import PRECISIONS, DQNConfig, config_hash
 

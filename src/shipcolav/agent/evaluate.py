@@ -21,9 +21,9 @@ from typing import Any
 import numpy as np
 import torch
 
+from shipcolav import readings
 from shipcolav.agent.checkpoint import load_checkpoint, stored_network_of
 from shipcolav.agent.network import QNetwork, network_class
-from shipcolav.design import readings
 from shipcolav.runs import results
 from shipcolav.sim.rollout import Episode, Policy
 
@@ -67,10 +67,10 @@ def evaluate(model_path: str | os.PathLike, case: Any, episodes: int, seed: int 
     Args:
         model_path: a ``shipcolav-qnet-v1`` checkpoint (``model.pt`` of a run).
         case: a built-in case's name or a checked description (``encounters.CaseSpec``, as
-            ``design.case_files.case_argument`` reads a case file).
+            ``cases.case_files.case_argument`` reads a case file).
         episodes: number of episodes.
         seed: passed to the first ``env.reset``.
-        reading: the reading whose simulator the episodes run in (``shipcolav.design.readings``).
+        reading: the reading whose simulator the episodes run in (``shipcolav.readings``).
 
     Returns:
         The dict described in the module docstring.

@@ -26,7 +26,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from shipcolav.design.architecture import LAYERS, N_ACTIONS, NETWORKS, OBS_SHAPE, TRANSFER_LEVELS
+from shipcolav.architecture import LAYERS, N_ACTIONS, NETWORKS, OBS_SHAPE, TRANSFER_LEVELS
 
 CONV_FEATURES = 200
 """conv4's 200 filters on a 1 x 1 map: the flattened feature vector the dueling head reads."""

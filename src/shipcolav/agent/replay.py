@@ -19,7 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from shipcolav.design.architecture import OBS_SHAPE
+from shipcolav.architecture import OBS_SHAPE
 
 BYTES_PER_TRANSITION = 2 * int(np.prod(OBS_SHAPE)) + 8 + 4 + 1
 

@@ -1,7 +1,7 @@
 """Layer-level transfer from the base network: baseline, finetuning, feature extraction (§3.3).
 
 Wang & Jin (2024), §3.3 and Fig. 3: the target network is freshly initialised, then the first
-layers (the transfer level, ``shipcolav.design.architecture.TRANSFER_LEVELS``) are overwritten
+layers (the transfer level, ``shipcolav.architecture.TRANSFER_LEVELS``) are overwritten
 with the base network's. With *finetuning* the copied layers keep training; with *feature
 extraction* they are frozen ("a fixed feature extractor") and only the rest is trained. The
 *baseline* copies nothing.

@@ -2,6 +2,6 @@
 as data and their checks, robustness across readings, seed noise, power, and case-pair
 similarity (CKA and the similarity measures).
 
-May import: ``sim/``, ``design/``, ``runs/``. Never the learner: analysis reads stored numbers,
+May import: ``sim/``, ``readings/``, ``runs/``. Never the learner: analysis reads stored numbers,
 and no torch.
 """

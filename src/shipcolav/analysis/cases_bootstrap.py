@@ -26,7 +26,7 @@ import numpy as np
 
 from shipcolav.analysis import similarity
 from shipcolav.analysis.estimates import Estimate
-from shipcolav.design.architecture import BASELINE_LEVEL
+from shipcolav.architecture import BASELINE_LEVEL
 
 BASELINE = ("baseline", BASELINE_LEVEL)
 TRANSFER_LINES: tuple[tuple[str, str], ...] = (

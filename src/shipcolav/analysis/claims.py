@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from shipcolav import architecture
 from shipcolav.analysis import load, study_statistics
 from shipcolav.analysis.study_statistics import (
     DIFFERENCE_RELATIONS,
@@ -38,7 +39,6 @@ from shipcolav.analysis.study_statistics import (
     Contrast,
     Trend,
 )
-from shipcolav.design import labels
 from shipcolav.sim.cases import case_in_text
 
 
@@ -52,7 +52,7 @@ class Line:
 
     @property
     def label(self) -> str:
-        return f"{labels.label(self.method, self.level)} ({case_in_text(self.case)})"
+        return f"{architecture.label(self.method, self.level)} ({case_in_text(self.case)})"
 
 
 Term = tuple[tuple[float, Line], ...]
@@ -66,8 +66,8 @@ def term_label(term: Term) -> str:
     if (len(term) == 2 and term[0][0] == 1.0 and term[1][0] == -1.0
             and term[0][1].case == term[1][1].case):
         a, b = term[0][1], term[1][1]
-        return (f"{case_in_text(a.case)}: {labels.label(a.method, a.level)} − "
-                f"{labels.label(b.method, b.level)}")
+        return (f"{case_in_text(a.case)}: {architecture.label(a.method, a.level)} − "
+                f"{architecture.label(b.method, b.level)}")
     return " ".join(f"{w:+g}·{line.label}" for w, line in term)
 
 
@@ -100,8 +100,8 @@ class Check:
     def description(self) -> str:
         if self.relation in TREND_RELATIONS:
             first = self.terms[0][0][1]
-            levels = ", ".join(labels.LEVEL_LABELS[t[0][1].level] for t in self.terms)
-            return (f"{labels.METHOD_LABELS[first.method]} ({case_in_text(first.case)}) "
+            levels = ", ".join(architecture.LEVEL_LABELS[t[0][1].level] for t in self.terms)
+            return (f"{architecture.METHOD_LABELS[first.method]} ({case_in_text(first.case)}) "
                     f"{self.relation} over {levels}")
         a, b = (term_label(t) for t in self.terms)
         return f"{a} {RELATION_SYMBOLS[self.relation]} {b}"

@@ -1,7 +1,7 @@
 """The study's stored runs, loaded and checked: the grid manifest, the runs, readings, greedy paths.
 
 This module reads files and imports no torch; the statistics are ``study_statistics``'s, the
-configurations' names ``shipcolav.design.labels``'s, the claims ``paper_claims``'. Each refusal
+configurations' names ``shipcolav.architecture``'s, the claims ``paper_claims``'. Each refusal
 below is checked here, where the runs are loaded, so that no reader loads a run unchecked.
 
 **The grid** (docs/guide/decisions.md#the-study): per target case ten configurations
@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from shipcolav import paths
-from shipcolav.design.architecture import CONFIGURATIONS
+from shipcolav.architecture import CONFIGURATIONS
 from shipcolav.runs import identity
 from shipcolav.runs.provenance import cpu_label
 from shipcolav.runs.results import (
@@ -359,7 +359,7 @@ def _hyperparameter_problems(runs: list[Run]) -> list[str]:
 
 def load_reading(name: str, partial: bool = False,
                  reference_root: str | os.PathLike | None = None) -> Study:
-    """The study as reading ``name`` sees it (``shipcolav.design.readings``): the reading's own runs
+    """The study as reading ``name`` sees it (``shipcolav.readings``): the reading's own runs
     under ``data/readings/{name}/`` for the cases it retrains, and the reference's runs for the
     cases it cannot change (reused, not retrained). ``reference`` is ``load_study(data/)``.
 
@@ -367,7 +367,7 @@ def load_reading(name: str, partial: bool = False,
         ValueError: an unknown reading (naming the known ones).
         StudyDataError: as ``load_study``, for either part.
     """
-    from shipcolav.design import readings
+    from shipcolav import readings
 
     reference = Path(reference_root) if reference_root is not None else paths.PAPER_DATA
     definition = readings.get_reading(name)

@@ -33,8 +33,8 @@ import numpy as np
 from scipy import stats
 from statsmodels.stats.multitest import multipletests
 
+from shipcolav import readings
 from shipcolav.analysis import claims, load, robustness, study_statistics
-from shipcolav.design import readings
 
 RULE = "docs/record/robustness_rule.md"
 NULL_REPLICATES = 2000

@@ -62,9 +62,9 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 
+from shipcolav import architecture
 from shipcolav.analysis.claims import Check, Claim, Line, Term
-from shipcolav.design import labels
-from shipcolav.design.architecture import BASELINE_LEVEL, METHOD_LEVELS
+from shipcolav.architecture import BASELINE_LEVEL, METHOD_LEVELS
 from shipcolav.sim.cases import case_in_text
 
 SECTIONS = ("5.1", "5.1.1", "5.1.2", "5.2", "5.2.1", "5.2.2")
@@ -524,8 +524,8 @@ def _version_2() -> list[Claim]:
             f"5.2-a.{method}", central,
             tuple(gains_compared("auc", hi, "greater", lo, method, lv)
                   for lv in levels for hi, lo in (("case2", "case3"), ("case3", "case4"))),
-            f"version 2: {labels.METHOD_LABELS[method]}, deeper levels ("
-            + ", ".join(labels.LEVEL_LABELS[lv] for lv in levels)
+            f"version 2: {architecture.METHOD_LABELS[method]}, deeper levels ("
+            + ", ".join(architecture.LEVEL_LABELS[lv] for lv in levels)
             + "): the gain over the baseline falls as similarity falls, case 2 > case 3 > case 4",
         ))
     for method in ("finetune", "feature_extraction"):
@@ -535,8 +535,8 @@ def _version_2() -> list[Claim]:
             "The similarity between case pairs notably influences the transferability in deeper "
             "convolution layers, regardless of the type of features processed. [§6]",
             (difference("auc", drop["4"], "greater", drop["1"]),),
-            f"version 2: {labels.METHOD_LABELS[method]}: the gain lost from case 2 to case 4 is "
-            "larger for 4 conv than for 1 conv",
+            f"version 2: {architecture.METHOD_LABELS[method]}: the gain lost from case 2 to case 4 "
+            "is larger for 4 conv than for 1 conv",
         ))
     return out
 

@@ -24,9 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from shipcolav import paths
+from shipcolav import paths, readings
 from shipcolav.analysis import claims, load, study_statistics
-from shipcolav.design import readings
 from shipcolav.runs import results
 from shipcolav.sim.cases import TARGET_CASES
 

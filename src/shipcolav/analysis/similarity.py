@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from shipcolav import architecture
 from shipcolav.analysis import load, robustness, study_statistics
 from shipcolav.analysis.estimates import Estimate
 from shipcolav.analysis.similarity_measures import (
@@ -30,7 +31,6 @@ from shipcolav.analysis.similarity_measures import (
     normalised,
     spearman,
 )
-from shipcolav.design import architecture
 from shipcolav.sim.cases import TARGET_CASES
 
 TRANSFERRED_LAYER: dict[str, str] = {"1": "conv1", "2": "conv2", "3": "conv3", "4": "conv4",

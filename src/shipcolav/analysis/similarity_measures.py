@@ -36,7 +36,7 @@ from scipy import stats
 
 from shipcolav import paths
 from shipcolav.analysis.estimates import Estimate
-from shipcolav.design.architecture import BASELINE_LEVEL
+from shipcolav.architecture import BASELINE_LEVEL
 from shipcolav.runs import results
 from shipcolav.sim.cases import TARGET_CASES
 

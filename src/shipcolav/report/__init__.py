@@ -2,7 +2,7 @@
 documents, encounter situations drawn and tabulated (``situations``; a generated set written,
 ``generated_set``), and watching an episode in the gameplay window.
 
-May import: ``sim/``, ``design/``, ``runs/``, ``agent/``, ``analysis/``.
+May import: ``sim/``, ``cases/``, ``readings/``, ``runs/``, ``agent/``, ``analysis/``.
 
 It presents what the analyses give and never needs the grid that trains the runs, so the layer
 just below it, the study's, is not among them.

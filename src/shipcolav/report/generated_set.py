@@ -1,5 +1,5 @@
 """``python -m shipcolav cases generate``: a set of generated encounters written to a folder, each
-situation a case file with its draws and scripted checks (``shipcolav.design.generate``), with the
+situation a case file with its draws and scripted checks (``shipcolav.cases.generate``), with the
 set's table (``cases.md``) and figure (``cases.png``, panels as Imazu's:
 ``shipcolav.report.situations``).
 
@@ -16,11 +16,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from shipcolav.design.options import REQUIRED, non_negative_int, option, positive_int, switch
+from shipcolav.options import REQUIRED, non_negative_int, option, positive_int, switch
 from shipcolav.runs import atomic
 
 if TYPE_CHECKING:
-    from shipcolav.design import generate
+    from shipcolav.cases import generate
 
 TABLE_FILE, FIGURE_FILE = "cases.md", "cases.png"
 FIGURE_DPI = 100
@@ -55,7 +55,7 @@ def file_name(situation: generate.Situation) -> str:
 
 def table(situation_set: list[generate.Situation]) -> str:
     """cases.md: one row per situation, its draws and its scripted checks, and the summary."""
-    from shipcolav.design import generate
+    from shipcolav.cases import generate
     from shipcolav.report import markdown, situations
     from shipcolav.sim import case_checks
 
@@ -64,7 +64,7 @@ def table(situation_set: list[generate.Situation]) -> str:
     lines = [
         f"# Generated encounters: {len(situation_set)} situations of seed "
         f"{', '.join(map(str, seeds))}", "",
-        "Written by `python -m shipcolav cases generate` (`shipcolav.design.generate`, generator "
+        "Written by `python -m shipcolav cases generate` (`shipcolav.cases.generate`, generator "
         f"version {generate.GENERATOR_VERSION}; distributions and tolerances: docs/guide/cases.md"
         "#generated-encounters). Per target ship, in order: the drawn type (H head-on, GW "
         "crossing give-way, SO crossing stand-on, OT overtaking), relative bearing from the own "
@@ -141,7 +141,7 @@ def write(situation_set: list[generate.Situation], out: Path, with_figure: bool 
 
 def run(args: GenerateArgs) -> int:
     """The command: check --out, generate, write, print the folder."""
-    from shipcolav.design import generate
+    from shipcolav.cases import generate
 
     _check_out(args.out)
 

@@ -23,9 +23,8 @@ import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from shipcolav import paths  # noqa: E402
+from shipcolav import architecture, paths  # noqa: E402
 from shipcolav.analysis import load  # noqa: E402
-from shipcolav.design import architecture, labels  # noqa: E402
 from shipcolav.sim.cases import case_label  # noqa: E402
 
 # Figure widths in inches: one journal column and the full page width.
@@ -132,7 +131,7 @@ def curve_arguments(description: str) -> argparse.ArgumentParser:
     into ``{figures}/readings/NAME/``) and ``--partial`` (a grid still training)."""
     parser = arguments(description)
     parser.add_argument("--reading", default="reference", metavar="NAME",
-                        help="draw a reading's runs (shipcolav.design.readings; its unchanged "
+                        help="draw a reading's runs (shipcolav.readings; its unchanged "
                              "cases are the reference's) into figures/readings/NAME/")
     parser.add_argument("--partial", action="store_true",
                         help="grid still training: draw only the lines complete over every seed "
@@ -227,12 +226,12 @@ def learning_curves(loaded: load.Study, cases: Sequence[str],
                 mean = smoothed.mean(axis=0)
                 spread = smoothed.std(axis=0, ddof=1) if len(smoothed) > 1 else 0 * mean
                 colour = level_colour(level)
-                ax.plot(episodes, mean, color=colour, label=labels.LEVEL_LABELS[level],
+                ax.plot(episodes, mean, color=colour, label=architecture.LEVEL_LABELS[level],
                         lw=1.6 if level == "0" else 1.2, zorder=3 if level == "0" else 2)
                 ax.fill_between(episodes, mean - spread, mean + spread, color=colour,
                                 alpha=0.15, lw=0)
             ax.set_title(f"({next(letters)}) {case_label(case)}, "
-                         f"{labels.METHOD_LABELS[method]}")
+                         f"{architecture.METHOD_LABELS[method]}")
             if absent:
                 ax.text(0.02, 0.97, f"runs missing: {absent}", transform=ax.transAxes,
                         ha="left", va="top", fontsize=7, color="tab:red", fontweight="bold")

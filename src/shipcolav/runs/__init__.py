@@ -3,5 +3,5 @@
 fingerprint), and the paths run files record, relative to their results root
 (``stored_paths``).
 
-May import: ``sim/``, ``design/``. No torch.
+May import: ``sim/``, ``readings/``. No torch.
 """

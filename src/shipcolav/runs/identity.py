@@ -36,7 +36,7 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from shipcolav.design import readings
+from shipcolav import readings
 
 HASH_VERSION = 2
 

@@ -18,8 +18,8 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
-from shipcolav.design import readings
-from shipcolav.design.architecture import BASELINE_LEVEL, METHODS, NETWORKS, TRANSFER_LEVELS
+from shipcolav import readings
+from shipcolav.architecture import BASELINE_LEVEL, METHODS, NETWORKS, TRANSFER_LEVELS
 from shipcolav.runs import identity
 from shipcolav.sim import encounters
 
@@ -119,7 +119,7 @@ class DQNConfig:
     )
     reading: str = _f(
         readings.REFERENCE, "the reading of the paper this run belongs to "
-        "(shipcolav.design.readings): reference (the frozen configuration) or a named set of "
+        "(shipcolav.readings): reference (the frozen configuration) or a named set of "
         "changes to it; its DQN changes must be set in the other fields, its simulator changes "
         "reach the environment",
     )

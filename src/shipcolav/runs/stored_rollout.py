@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from shipcolav.design import readings
+from shipcolav import readings
 from shipcolav.runs import results
 from shipcolav.sim.cases import CASE_NAMES
 from shipcolav.sim.encounters import CaseSpec, builtin_case, builtin_names
@@ -57,7 +57,7 @@ class StoredRollout:
     path: Path
     case: str
     reading: str
-    """The reading whose simulator made it (``shipcolav.design.readings``)."""
+    """The reading whose simulator made it (``shipcolav.readings``)."""
     outcome: str | None
     episode_return: float
     own_path: tuple[tuple[float, float], ...]

@@ -90,7 +90,7 @@ def reciprocal(course_a: float, course_b: float, tolerance: float) -> bool:
 
 def head_on_against_route(own: tuple[float, float, float], target: tuple[float, float, float],
                           waypoint: tuple[float, float], half_sector: float) -> bool:
-    """The ``head-on`` reading's test (``shipcolav.design.readings``): ``target`` bears within
+    """The ``head-on`` reading's test (``shipcolav.readings``): ``target`` bears within
     ``half_sector`` [rad] of the own ship's course to ``waypoint`` and steers a course reciprocal
     to it within the same tolerance. The own ship's heading does not enter: a ship that turned
     before the target came within R still meets it head-on on its route."""

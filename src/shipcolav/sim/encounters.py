@@ -27,7 +27,7 @@ paper's cases are expressed in this form and round-trip exactly. In a TOML file
     speed = 15.0
 
 Every problem raises a ``CaseError`` (a ValueError) of one line naming the bad key or value.
-This module reads no file: a case file is read by ``shipcolav.design.case_files`` (``load_toml``,
+This module reads no file: a case file is read by ``shipcolav.cases.case_files`` (``load_toml``,
 ``case_argument``), outside the simulator, which receives the validated description, never a
 path. ``resolve`` is what ``ShipEnv(case=...)`` calls.
 """

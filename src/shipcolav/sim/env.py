@@ -26,7 +26,7 @@ deterministic, so ``reset(seed=...)`` reproduces the episode exactly; all explor
 to the agent.
 
 **Settings** (keyword arguments, as Gymnasium's own environments take their variants; a reading
-of ``shipcolav.design.readings`` hands over its ``simulator`` settings, ``Reading.env_kwargs``):
+of ``shipcolav.readings`` hands over its ``simulator`` settings, ``Reading.env_kwargs``):
 ``head_on`` is how a head-on encounter is judged: ``"sectors"`` (the reference: Fig. 1's sectors,
 ``colregs.encounter_type``) or ``"route"`` (a target ship on a course reciprocal to the own ship's
 route, within ``head_on_half_sector_deg``, is head-on against the route, ``colregs.reciprocal``).

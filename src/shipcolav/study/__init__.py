@@ -2,5 +2,6 @@
 command, the regeneration and probing of the similarity networks, the Imazu study's
 runner, and ``verify`` (stored runs retrained and compared).
 
-May import: every layer below: ``sim/``, ``design/``, ``runs/``, ``agent/``, ``analysis/``.
+May import: every layer below: ``sim/``, ``cases/``, ``readings/``, ``runs/``, ``agent/``,
+``analysis/``.
 """

@@ -29,7 +29,7 @@ from shipcolav.runs import results
 from shipcolav.sim.encounters import CaseSpec
 
 PRECISIONS = {"bf16": "bf16", "fp32": "reference"}
-"""Precision -> the reading whose settings a study's runs take (``shipcolav.design.readings``)."""
+"""Precision -> the reading whose settings a study's runs take (``shipcolav.readings``)."""
 EPISODES = 400
 """The registered schedule's episodes per run."""
 

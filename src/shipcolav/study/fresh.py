@@ -23,8 +23,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from shipcolav import paths
-from shipcolav.design import readings
+from shipcolav import paths, readings
 from shipcolav.sim import imazu
 
 

@@ -31,8 +31,8 @@ import traceback
 from pathlib import Path
 from typing import Any
 
-from shipcolav.design import readings
-from shipcolav.design.architecture import BASELINE_LEVEL
+from shipcolav import readings
+from shipcolav.architecture import BASELINE_LEVEL
 from shipcolav.runs import atomic, results, stored_paths
 from shipcolav.sim.cases import BASE_CASE, CASE_NAMES, TARGET_CASES
 from shipcolav.study import grid_backend

@@ -1,5 +1,5 @@
 """``python -m shipcolav grid``: the grid's options, declared once (``GridArgs``, from which the
-command line builds the command's parser: ``shipcolav.design.options``), and the command
+command line builds the command's parser: ``shipcolav.options``), and the command
 (``run``): the grid of ``shipcolav.study.grid.run_grid``, or with ``--seeds`` and ``--lines``
 more seeds of a finished grid's lines (``run_extra_seeds``). ``--set FIELD=VALUE`` explores a grid
 of other ``DQNConfig`` settings without registering a reading (``parse_settings``), into a scratch
@@ -15,8 +15,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from shipcolav.design import readings
-from shipcolav.design.options import OptionError, option
+from shipcolav import readings
+from shipcolav.options import OptionError, option
 from shipcolav.runs.run_config import PRECISIONS, DQNConfig
 from shipcolav.sim.cases import TARGET_CASES
 from shipcolav.study.grid import reading_profile, run_extra_seeds, run_grid
@@ -49,7 +49,7 @@ class GridArgs:
     cases: tuple[str, ...] | None = option(None, "only these cases (base = the base runs only)",
                                            metavar="CASE")
     reading: str = option("reference", "the reading of the paper to run "
-                          "(shipcolav.design.readings; default: reference); its runs go to "
+                          "(shipcolav.readings; default: reference); its runs go to "
                           "data/readings/NAME, and only the cases it can change are trained",
                           metavar="NAME")
     base: str | None = option(None, "base network to transfer from (default: the committed "

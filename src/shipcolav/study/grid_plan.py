@@ -16,8 +16,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from shipcolav.design import readings
-from shipcolav.design.architecture import BASELINE_LEVEL, CONFIGURATIONS
+from shipcolav import readings
+from shipcolav.architecture import BASELINE_LEVEL, CONFIGURATIONS
 from shipcolav.runs import results
 from shipcolav.sim.cases import BASE_CASE, TARGET_CASES
 
@@ -40,7 +40,7 @@ class Profile:
     """``DQNConfig.precision`` of every run (``--precision``): fp32 is the reference; a bf16 grid
     is another set of runs, compared only with bf16 runs."""
     reading: str = "reference"
-    """The reading of the paper the grid runs (``shipcolav.design.readings``): its DQN changes are
+    """The reading of the paper the grid runs (``shipcolav.readings``): its DQN changes are
     set in every run's configuration (``run_settings``), its simulator changes reach the
     environment."""
     settings: tuple[tuple[str, Any], ...] = ()

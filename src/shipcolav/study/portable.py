@@ -98,7 +98,7 @@ def variant_configs(bf16: bool | None = None) -> dict[str, Any]:
         record = json.loads((run / "config.json").read_text(encoding="utf-8"))
         return DQNConfig.from_dict(record["config"])
 
-    from shipcolav.design import readings
+    from shipcolav import readings
 
     # the variants' learners outside their readings (whose runs fix the precision)
     reference = replace(load(_BASE_RUN), reading=readings.REFERENCE, precision="fp32")
@@ -115,7 +115,7 @@ def fixed_batch(size: int, index: int) -> Any:
     scale (about -100 .. 100) and a quarter of the transitions terminal, from
     ``numpy.random.default_rng((BATCH_SEED, index))``."""
     from shipcolav.agent.replay import Batch
-    from shipcolav.design.architecture import N_ACTIONS
+    from shipcolav.architecture import N_ACTIONS
 
     rng = np.random.default_rng((BATCH_SEED, index))
     frames = rng.integers(0, 256, size=(2, size, 84, 84, 3), dtype=np.uint8)

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from shipcolav import paths
-from shipcolav.design.architecture import BASELINE_LEVEL
+from shipcolav.architecture import BASELINE_LEVEL
 from shipcolav.runs import atomic, results
 from shipcolav.sim.cases import BASE_CASE, TARGET_CASES
 

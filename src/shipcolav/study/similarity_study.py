@@ -26,7 +26,7 @@ from shipcolav import paths
 from shipcolav.analysis import cases_bootstrap, cases_similarity, imazu_similarity
 from shipcolav.analysis.cases_bootstrap import MEASURES, PRIMARY, TRANSFER_LINES
 from shipcolav.analysis.estimates import Estimate, verdict_with_bound
-from shipcolav.design.options import REQUIRED, option, positive_int
+from shipcolav.options import REQUIRED, option, positive_int
 from shipcolav.runs import atomic, results, stored_paths
 from shipcolav.study import cases_study, population
 
@@ -98,7 +98,7 @@ class SimilarityArgs:
 
 def _cases(texts: tuple[str, ...]) -> tuple[tuple[Any, ...], dict[str, dict[str, Any]]]:
     """The cases as the runs take them and the scripted checks generated files record."""
-    from shipcolav.design import case_files
+    from shipcolav.cases import case_files
     from shipcolav.sim.encounters import CaseSpec
 
     cases, checks = [], {}

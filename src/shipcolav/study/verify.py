@@ -61,9 +61,8 @@ from typing import Any
 
 import numpy as np
 
-from shipcolav import paths
-from shipcolav.design import readings
-from shipcolav.design.options import non_negative_int, option, positive_int, switch
+from shipcolav import paths, readings
+from shipcolav.options import non_negative_int, option, positive_int, switch
 from shipcolav.runs import provenance, results, stored_paths
 from shipcolav.study.repeatable import (  # noqa: F401 (verify.repeat_obstacle and the rest)
     ASSUMED_BF16_FLAG,

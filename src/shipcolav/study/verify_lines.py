@@ -272,7 +272,7 @@ def run(args) -> int:
     from shipcolav.study import verify
 
     if args.reading is not None:
-        from shipcolav.design import readings
+        from shipcolav import readings
 
         readings.get_reading(args.reading)
     if not args.data.is_dir():

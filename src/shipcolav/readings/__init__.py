@@ -28,7 +28,10 @@ What a reading may change:
 * ``compare_with``: the reading its verdicts are compared with: the reference, or the ``bf16``
   reading for readings run in bf16 (never bf16 against fp32).
 
-This module is data and imports only ``sim.cases`` and ``design.template``: every layer reads it.
+This module is data and imports only ``sim.cases`` and ``readings.template`` (the ``template``
+reading's learner and its cost). The layer's one floor above ``sim/``: every layer above reads it.
+
+May import: ``sim/``.
 """
 
 from __future__ import annotations
@@ -39,7 +42,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from shipcolav.design import template
+from shipcolav.readings import template
 from shipcolav.sim.cases import TARGET_CASES
 
 REFERENCE = "reference"

@@ -4,7 +4,7 @@ point of ``shipcolav/Custom-v0``.
 The one place a case is read from a file. The simulator (``shipcolav.sim``) receives the checked
 description (``encounters.CaseSpec``), never a path; the format and its checks are
 ``shipcolav.sim.encounters``'s (docs/guide/cases.md). A file may also carry a ``[generator]`` table
-(``RECORD_TABLES``): how it was made and what its checks found (``shipcolav.design.generate``),
+(``RECORD_TABLES``): how it was made and what its checks found (``shipcolav.cases.generate``),
 which is not part of the case and is left out of it here.
 """
 
@@ -20,7 +20,7 @@ from shipcolav.sim.scenarios import Case
 
 RECORD_TABLES = ("generator",)
 """Top-level tables a case file may carry beside the case: a record of how it was made
-(``shipcolav.design.generate``), never read as part of the case."""
+(``shipcolav.cases.generate``), never read as part of the case."""
 
 
 def _parse(path: str | Path) -> dict[str, Any]:
@@ -46,7 +46,7 @@ def load_toml(path: str | Path) -> CaseSpec:
 
 def load_record(path: str | Path) -> dict[str, Any] | None:
     """The ``[generator]`` table of the case file at ``path``: its draws and its scripted checks
-    (``shipcolav.design.generate``); None for a case written by hand."""
+    (``shipcolav.cases.generate``); None for a case written by hand."""
     table = _parse(path).get(RECORD_TABLES[0])
     return table if isinstance(table, dict) else None
 

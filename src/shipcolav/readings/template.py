@@ -3,7 +3,7 @@ Double-Dueling-DQN notebook's), the episode lengths and costs it was planned wit
 projected course of a run (``template_schedule``) and of its grid (``template_grid_hours``).
 
 The reading itself, with the words each setting rests on, is registered in
-``shipcolav.design.readings``; it quotes the numbers computed here. The functions take the DQN
+``shipcolav.readings``; it quotes the numbers computed here. The functions take the DQN
 settings they project (a reading's ``dqn``, or a stored run's configuration) as an argument, so
 this module imports nothing of the package.
 """
