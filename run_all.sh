@@ -138,7 +138,8 @@ echo "   (a complete stored run is skipped; on a fresh clone of the paper profil
 
 # --- Step 3: figures, tables and the claims report, from the stored results --------------------
 echo "== figures, tables, claims from the stored runs -> $SHIPCOLAV_FIGURES"
-for name in fig1 fig2 fig3 fig4 fig5 fig6 fig7 fig8 table1 base_learning claims gifs layout; do
+for name in fig1 fig2 fig3 fig4 fig5 fig6 fig7 fig8 table1 base_learning claims gifs layout \
+            readings_doc; do
   echo "-- replication/$name.py"
   "$PY" "replication/$name.py"
 done

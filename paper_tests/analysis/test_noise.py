@@ -47,7 +47,7 @@ def _study(curves: dict) -> load.Study:
 @pytest.fixture
 def planted(monkeypatch):
     """A registered reading ``planted`` compared with the reference, retraining every case."""
-    change = (readings.Change("x" * 30, "y" * 50),)
+    change = ("x" * 30,)
     monkeypatch.setitem(readings.READINGS, "planted", readings.Reading("planted", "test only",
                                                                       change))
 

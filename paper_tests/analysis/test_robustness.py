@@ -33,7 +33,7 @@ def test_a_claim_is_flipped_by_each_reading_that_changes_its_verdict_against_its
     ref = _results(a="reproduced", b="inconclusive", c="not reproduced", d="reproduced")
     head_on = _results(a="reproduced", b="reproduced", c="pending", d="reproduced")
     bf16 = _results(a="reproduced", b="inconclusive", c="not reproduced", d="inconclusive")
-    change = (readings.Change("x" * 30, "y" * 50),)
+    change = ("x" * 30,)
     monkeypatch.setitem(readings.READINGS, "bf16", readings.Reading("bf16", "test only", change))
     monkeypatch.setitem(readings.READINGS, "in-bf16", readings.Reading(
         "in-bf16", "test only", change, compare_with="bf16"))

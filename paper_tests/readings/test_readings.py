@@ -1,6 +1,6 @@
-"""Readings (docs/guide/decisions.md#readings, ``shipcolav.readings``): documented, keyed by what
-they change, applied by one method (``Reading.apply``), and the ``head-on`` reading judged as the
-paper builds case 2 while every other case keeps its meaning.
+"""Readings (docs/guide/decisions.md#readings, ``shipcolav.readings``; their reasons, docs/record/readings.md):
+documented, keyed by what they change, applied by one method (``Reading.apply``), and the
+``head-on`` reading judged as the paper builds case 2 while every other case keeps its meaning.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from _grid_runs import subprocess_env
+from _scripts import load_script
 from shipcolav import paths, readings
 from shipcolav.analysis import load
 from shipcolav.runs import identity, stored_paths
@@ -23,6 +24,8 @@ from shipcolav.runs.run_config import DQNConfig, config_hash
 from shipcolav.sim import scripted
 from shipcolav.sim.cases import TARGET_CASES
 from shipcolav.sim.env import ShipEnv
+
+readings_doc = load_script("readings_doc")
 
 # --- The registry ------------------------------------------------------------------------------
 
@@ -32,11 +35,33 @@ def test_every_reading_documents_every_change() -> None:
     fields = {f.name for f in dataclasses.fields(DQNConfig)}
     for reading in readings.READINGS.values():
         assert reading.summary and reading.changes, reading.name
-        for change in reading.changes:
-            assert len(change.what) > 20 and len(change.why) > 40, (reading.name, change)
+        assert all(len(change) > 20 for change in reading.changes), reading.name
         assert set(reading.dqn) <= fields, reading.name
         json.dumps(reading.definition())  # JSON-ready: it enters the configuration hash
         assert reading.compare_with in readings.names()
+
+
+def test_the_readings_page_gives_a_reason_for_every_change_in_its_order() -> None:
+    """docs/record/readings.md: one numbered reason per change, and the generated parts (the table of
+    definitions, the template's projection) are what replication/readings_doc.py writes."""
+    page = readings_doc.PAGE.read_text(encoding="utf-8")
+    for reading in readings.READINGS.values():
+        found = readings_doc.reasons(reading.name, page)
+        assert len(found) == len(reading.changes), (reading.name, found)
+        assert all(len(reason) > 15 for reason in found), reading.name
+    for markers, block in ((readings_doc.MARKERS, readings_doc.table()),
+                           (readings_doc.PROJECTION_MARKERS, readings_doc.projection())):
+        begin, end = markers
+        assert page.split(begin, 1)[1].split(end, 1)[0].strip("\n") == block, (
+            "docs/record/readings.md is stale: run replication/readings_doc.py")
+
+
+def test_a_reading_without_its_reasons_is_found() -> None:
+    page = readings_doc.PAGE.read_text(encoding="utf-8")
+    cut = page.replace("2. [Run in bf16](#run-in-bf16).\n\n## `schedule`", "\n## `schedule`")
+    assert cut != page
+    assert len(readings_doc.reasons("exploit-early", cut)) == 1
+    assert readings_doc.reasons("nope", page) == []
 
 
 def test_an_unknown_reading_is_refused_in_one_line_naming_the_known_ones() -> None:

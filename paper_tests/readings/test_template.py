@@ -24,6 +24,7 @@ import torch
 from torch import nn
 
 from _q_tables import BATCH, ONLINE, TARGET, QTable
+from _scripts import load_script
 from shipcolav import paths, readings
 from shipcolav.agent import bf16, dqn, network, replay, transfer
 from shipcolav.agent.checkpoint import CheckpointError, load_checkpoint, write_checkpoint
@@ -36,6 +37,7 @@ from shipcolav.sim.cases import CASE_NAMES, TARGET_CASES
 from shipcolav.study import grid, grid_plan
 
 TEMPLATE = readings.READINGS["template"]
+readings_doc = load_script("readings_doc")  # docs/record/readings.md: the reading's reasons
 BF16 = bf16.bf16_unavailable()
 
 # --- The network --------------------------------------------------------------------------------
@@ -308,7 +310,7 @@ def test_the_reading_sets_every_setting_of_the_notebook() -> None:
     assert config_hash(DQNConfig()) == "ee96ef8b0f20"  # the reference keeps its identity
     with pytest.raises(ValueError, match="sets loss = 'mse'"):
         DQNConfig(reading="template", **{**TEMPLATE.dqn, "loss": "huber"})
-    text = " ".join(f"{c.what} {c.why}" for c in TEMPLATE.changes)
+    text = " ".join((*TEMPLATE.changes, *readings_doc.reasons("template")))
     for words in ("Double-Dueling-DQN.ipynb", "biases_initializer=None", "tf.split(self.conv4,2,3)",
                   "xavier_init", "8e72b7e", "doubleQ", "tf.square", "tau = 0.001",
                   "update_freq = 4",
@@ -345,7 +347,7 @@ def test_the_reading_s_numbers_are_the_measurements_and_data_s() -> None:
             template.TEMPLATE_LEARNED_EPISODE_DECISIONS[case], case
     assert (len(steps), statistics.median(steps), min(steps), max(steps)) == (
         410, 1_813.5, 1_232, 4_213)  # gradient steps of the reference runs, as the text says
-    text = " ".join(c.why for c in TEMPLATE.changes)
+    text = " ".join(readings_doc.reasons("template"))
     assert "a median of 1,814 (1,232 to 4,213) in the 410 reference runs" in text
     # ~2.1 GB when full
     assert 50_000 * replay.BYTES_PER_TRANSITION / 1e9 == pytest.approx(2.1, abs=0.05)
@@ -387,7 +389,7 @@ def test_the_registered_projection_of_the_episode_count_is_the_one_its_text_give
     hours = {cases: template.template_grid_hours(cases, TEMPLATE.dqn)
              for cases in (TARGET_CASES, TEMPLATE.registered_cases)}
     assert hours[TARGET_CASES] > 8 > hours[TEMPLATE.registered_cases]
-    text = " ".join(c.why for c in TEMPLATE.changes)
+    text = readings_doc.projection()  # docs/record/readings.md's, test_readings checks
     assert f"~{hours[TARGET_CASES]:.1f} h" in text
     assert f"~{hours[TEMPLATE.registered_cases]:.1f} h" in text
 

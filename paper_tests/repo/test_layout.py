@@ -5,8 +5,9 @@ The package is eight subpackages, lowest first (``shipcolav.SUBPACKAGES``), and 
 modules (``__init__``, ``__main__``, ``cli``, and ``paths``, ``architecture`` and ``options``,
 which every layer above ``sim/`` may read). Each subpackage's docstring says which layers below it
 it may import ("May import:"); every import of every module, including imports inside functions,
-is read with ``ast`` (no module is imported) and checked against it. ``sim/`` imports nothing outside
-itself and opens no file. docs/guide/layout.md's module map is what
+is read with ``ast`` (no module is imported) and checked against it, and no chain of imports among
+the package's modules may come back to where it started. ``sim/`` imports nothing outside itself
+and opens no file. docs/guide/layout.md's module map is what
 ``replication/layout.py`` writes.
 """
 
@@ -144,6 +145,51 @@ def test_imports_flow_one_way(name: str) -> None:
         allowed = TOP_MODULES[name] | {name}
     wrong = sorted(m for m in _imports(path) if _layer(m) not in allowed)
     assert not wrong, f"shipcolav.{name} imports {wrong}; its layer may import {sorted(allowed)}"
+
+
+def _cycle() -> list[str]:
+    """One chain of imports among the package's modules that returns to its start, or []."""
+    modules = _modules()
+    graph = {name: sorted(_imports(path) - {name}) for name, path in modules.items()}
+    state: dict[str, int] = {}  # 1: on the current path, 2: done
+    path: list[str] = []
+
+    def visit(name: str) -> list[str]:
+        state[name] = 1
+        path.append(name)
+        for nxt in graph.get(name, ()):
+            if state.get(nxt) == 1:
+                return path[path.index(nxt):] + [nxt]
+            if nxt not in state and (found := visit(nxt)):
+                return found
+        state[name] = 2
+        path.pop()
+        return []
+
+    for name in sorted(graph):
+        if name not in state and (found := visit(name)):
+            return found
+    return []
+
+
+def test_no_import_circle_in_the_package() -> None:
+    """Every import counts, those inside functions too: a circle is two modules that cannot be
+    read, or changed, one without the other."""
+    circle = _cycle()
+    assert not circle, f"import circle: {' -> '.join(circle)}"
+
+
+def test_the_circle_finder_finds_a_circle(monkeypatch: pytest.MonkeyPatch) -> None:
+    real = _imports
+    modules = _modules()
+
+    def with_a_circle(path: Path) -> set[str]:
+        found = real(path)
+        return found | {"sim.env"} if path == modules["sim.config"] else found
+
+    monkeypatch.setitem(globals(), "_imports", with_a_circle)
+    circle = _cycle()
+    assert circle and circle[0] == circle[-1] and "sim.config" in circle, circle
 
 
 FILE_CALLS = {"open", "read_text", "write_text", "read_bytes", "write_bytes", "load", "loads_file",
