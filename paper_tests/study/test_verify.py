@@ -28,7 +28,7 @@ import pytest
 from shipcolav import cli, paths
 from shipcolav.analysis import claims
 from shipcolav.runs import atomic, identity, provenance, results, stored_paths
-from shipcolav.study import grid, grid_plan, repeatable, verify, verify_claim, verify_lines
+from shipcolav.study import grid, grid_plan, verify
 
 DATA = paths.PAPER_DATA
 
@@ -356,9 +356,9 @@ def test_an_fp32_run_of_another_machine_kind_is_not_retrained_to_be_called_diffe
     # no machine record: repeats only where this CPU is known to repeat the committed fp32 runs
     del record["machine"]
     record.pop("cpu", None)
-    monkeypatch.setattr(repeatable.golden, "recorded", lambda name: None)
-    assert repeatable.fp32_repeats_here({"amx_bf16"})
-    assert not repeatable.fp32_repeats_here({"avx2"})
+    monkeypatch.setattr(verify.golden, "recorded", lambda name: None)
+    assert verify.fp32_repeats_here({"amx_bf16"})
+    assert not verify.fp32_repeats_here({"avx2"})
     assert "is not known to repeat it" in verify.repeat_obstacle(record, {"avx2"},
                                                                  fp32_repeats=False)
 
@@ -371,10 +371,10 @@ SEEDS = np.arange(10)
 def test_a_paired_difference_far_inside_the_margin_is_equivalent() -> None:
     stored = 500.0 + 80.0 * np.sin(SEEDS)  # a seed-to-seed spread the pairing removes
     here = stored + np.array([3.0, -2.0, 1.0, -4.0, 2.0, 0.5, -1.5, 2.5, -3.0, 1.5])
-    (c,) = verify_lines.adjust([verify_lines.compare_seeds("AUC", stored, here)])
-    assert c.verdict == verify_lines.EQUIVALENT and c.q_equivalence < 1e-6
+    (c,) = verify.adjust([verify.compare_seeds("AUC", stored, here)])
+    assert c.verdict == verify.EQUIVALENT and c.q_equivalence < 1e-6
     sd = float(np.std(here - stored, ddof=1))
-    assert c.mdd == pytest.approx(verify_lines.minimal_detectable_difference(sd, 10))
+    assert c.mdd == pytest.approx(verify.minimal_detectable_difference(sd, 10))
     # the noncentral-t answer lies a little above the normal approximation (z 1.96 + 0.84)
     assert 2.80 * sd / np.sqrt(10) < c.mdd < 3.4 * sd / np.sqrt(10)
 
@@ -384,12 +384,12 @@ def test_a_shift_beyond_the_margin_differs_and_a_noisy_one_is_not_decided() -> N
     shifted = stored + 150.0 + np.cos(SEEDS) * 10.0
     noisy = stored + np.array([200.0, -180.0, 150.0, -210.0, 90.0, -60.0, 170.0, -140.0,
                                30.0, 10.0])
-    differs, open_ = verify_lines.adjust([verify_lines.compare_seeds("AUC", stored, shifted),
-                                          verify_lines.compare_seeds("AUC", stored, noisy)])
-    assert differs.verdict == verify_lines.DIFFERS
-    assert open_.verdict == verify_lines.UNDECIDED and open_.mdd > 100.0
-    assert verify_lines.line_verdict([differs, open_]) == verify_lines.DIFFERS
-    assert verify_lines.line_verdict([open_, open_]) == verify_lines.UNDECIDED
+    differs, open_ = verify.adjust([verify.compare_seeds("AUC", stored, shifted),
+                                          verify.compare_seeds("AUC", stored, noisy)])
+    assert differs.verdict == verify.DIFFERS
+    assert open_.verdict == verify.UNDECIDED and open_.mdd > 100.0
+    assert verify.line_verdict([differs, open_]) == verify.DIFFERS
+    assert verify.line_verdict([open_, open_]) == verify.UNDECIDED
 
 
 def test_benjamini_hochberg_runs_over_every_p_value_that_enters() -> None:
@@ -400,30 +400,30 @@ def test_benjamini_hochberg_runs_over_every_p_value_that_enters() -> None:
     close = stored + 55.0 + 50.0 * alternating  # equivalent alone: TOST p about 0.012
     noisy = [stored + k * np.array([200.0, -180.0, 150.0, -210.0, 90.0, -60.0, 170.0, -140.0,
                                     30.0, 10.0]) for k in (2.0, 2.2, 2.4, 2.6, 2.8)]
-    raw = [verify_lines.compare_seeds("AUC", stored, here) for here in (close, *noisy)]
-    adjusted = verify_lines.adjust(raw)
+    raw = [verify.compare_seeds("AUC", stored, here) for here in (close, *noisy)]
+    adjusted = verify.adjust(raw)
     ps = [p for c in raw for p in (c.p_difference, c.p_equivalence)]
     expected = multipletests(ps, method="fdr_bh")[1]
     got = [q for c in adjusted for q in (c.q_difference, c.q_equivalence)]
     assert got == pytest.approx(list(expected))
     assert raw[0].p_equivalence < 0.05
-    assert verify_lines.adjust([raw[0]])[0].verdict == verify_lines.EQUIVALENT
+    assert verify.adjust([raw[0]])[0].verdict == verify.EQUIVALENT
     # among the twelve p-values that enter together it is no longer decided
-    assert adjusted[0].verdict == verify_lines.UNDECIDED, adjusted[0]
+    assert adjusted[0].verdict == verify.UNDECIDED, adjusted[0]
     assert adjusted[0].q_equivalence > raw[0].p_equivalence
 
 
 def test_identical_seeds_are_equivalent_and_a_constant_offset_is_tested_by_the_margin() -> None:
-    same = verify_lines.compare_seeds("AUC", SEEDS * 1.0, SEEDS * 1.0)
+    same = verify.compare_seeds("AUC", SEEDS * 1.0, SEEDS * 1.0)
     assert (same.p_difference, same.p_equivalence, same.mdd) == (1.0, 0.0, 0.0)
-    far = verify_lines.compare_seeds("AUC", SEEDS * 1.0, SEEDS + 150.0)
+    far = verify.compare_seeds("AUC", SEEDS * 1.0, SEEDS + 150.0)
     assert (far.p_difference, far.p_equivalence) == (0.0, 1.0)
     with pytest.raises(ValueError, match="one value per seed"):
-        verify_lines.compare_seeds("AUC", [1.0, 2.0], [1.0])
+        verify.compare_seeds("AUC", [1.0, 2.0], [1.0])
 
 
-def _line(root: str, level: str, precision: str) -> verify_lines.StoredLine:
-    return verify_lines.StoredLine(root, "case2", "finetune", level, (), precision)
+def _line(root: str, level: str, precision: str) -> verify.StoredLine:
+    return verify.StoredLine(root, "case2", "finetune", level, (), precision)
 
 
 def test_lines_are_drawn_seeded_among_those_this_cpu_can_train() -> None:
@@ -431,19 +431,19 @@ def test_lines_are_drawn_seeded_among_those_this_cpu_can_train() -> None:
              (("", "fp32"), ("readings/bf16", "bf16"), ("readings/head-on", "fp32"))
              for level in ("1", "2", "3", "4")]
     no_bf16 = "this CPU (AMD EPYC) has neither AMX-BF16 nor AVX512-BF16"
-    drawn = verify_lines.draw(lines, 3, 5, no_bf16)
+    drawn = verify.draw(lines, 3, 5, no_bf16)
     assert len(drawn) == 3 and all(x.precision == "fp32" for x in drawn)
-    assert drawn == verify_lines.draw(lines, 3, 5, no_bf16)  # seeded
-    assert any(verify_lines.draw(lines, 3, s, no_bf16) != drawn for s in range(6, 12))
-    assert len(verify_lines.draw(lines, 50, 0, no_bf16)) == 8  # all that can be trained
-    assert any(x.precision == "bf16" for x in verify_lines.draw(lines, 12, 0, None))
+    assert drawn == verify.draw(lines, 3, 5, no_bf16)  # seeded
+    assert any(verify.draw(lines, 3, s, no_bf16) != drawn for s in range(6, 12))
+    assert len(verify.draw(lines, 50, 0, no_bf16)) == 8  # all that can be trained
+    assert any(x.precision == "bf16" for x in verify.draw(lines, 12, 0, None))
     with pytest.raises(ValueError, match="no line of the 4 stored can be trained"):
-        verify_lines.draw(lines[4:8], 1, 0, no_bf16)
+        verify.draw(lines[4:8], 1, 0, no_bf16)
 
 
 @pytest.mark.data
 def test_the_stored_lines_group_every_seed_of_a_configuration() -> None:
-    lines = {line.label: line for line in verify_lines.stored_lines(DATA)}
+    lines = {line.label: line for line in verify.stored_lines(DATA)}
     line = lines["readings/bf16/extra_seeds/runs/case2/finetune/layers=3"]
     assert [r.name for r in line.runs] == [f"seed={s}" for s in range(10, 30)]
     assert line.precision == "bf16" and lines["runs/case1/finetune/layers=3"].precision == "fp32"
@@ -454,41 +454,41 @@ def test_the_stored_lines_group_every_seed_of_a_configuration() -> None:
 def test_a_claim_reads_exactly_its_lines_runs() -> None:
     from shipcolav.analysis import load
 
-    claim = verify_claim.find_claim("5.1.1-e.case2")
-    runs = verify_claim.claim_runs(load.load_reading("reference"), claim)
+    claim = verify.find_claim("5.1.1-e.case2")
+    runs = verify.claim_runs(load.load_reading("reference"), claim)
     assert {(ln.case, ln.method, ln.level) for ln in runs} == {("case2", "finetune", "4"),
                                                                 ("case2", "finetune", "3")}
     for line, paths_ in runs.items():
         assert [p.relative_to(DATA).as_posix() for p in paths_] == [
             f"runs/{line.case}/{line.method}/layers={line.level}/seed={s}" for s in range(10)]
-    head_on = verify_claim.claim_runs(load.load_reading("head-on"),
-                                      verify_claim.find_claim("5.1.2-c"))
+    head_on = verify.claim_runs(load.load_reading("head-on"),
+                                      verify.find_claim("5.1.2-c"))
     assert all(p.is_relative_to(DATA / "readings/head-on/runs")
                for paths_ in head_on.values() for p in paths_)  # the reading's own case 2
     with pytest.raises(ValueError, match="unknown claim 'nope'"):
-        verify_claim.find_claim("nope")
+        verify.find_claim("nope")
 
 
 def test_a_claim_s_checks_are_measured_on_the_curves_given() -> None:
-    claim = verify_claim.find_claim("5.1.1-e.case2")
+    claim = verify.find_claim("5.1.1-e.case2")
     rng = np.random.default_rng(0)
     lines = claims.required_lines([claim])
     far = {ln: rng.normal(1000.0 if ln.level == "4" else 0.0, 5.0, (10, 40)) for ln in lines}
-    results_ = verify_claim.evaluate_here(claim, far)
+    results_ = verify.evaluate_here(claim, far)
     assert len(results_) == len(claim.checks)
     swapped = {ln: far[other] for ln, other in zip(lines, lines[::-1], strict=True)}
     verdicts = [r.verdict for r in results_]
-    assert verdicts != [r.verdict for r in verify_claim.evaluate_here(claim, swapped)]
-    assert verify_claim.projection([], 2, 0.02) == 0.0
+    assert verdicts != [r.verdict for r in verify.evaluate_here(claim, swapped)]
+    assert verify.projection([], 2, 0.02) == 0.0
 
 
 def test_the_projection_is_decisions_times_the_time_per_decision_over_the_jobs(stored) -> None:
     runs = [stored / run for run in RUNS]
-    decisions = verify_lines.stored_decisions(runs)
+    decisions = verify.stored_decisions(runs)
     assert decisions > 0
-    assert verify_claim.projection(runs, 2, 0.5) == pytest.approx(decisions * 0.5 / 2)
-    assert verify_claim.projection(runs[:1], 8, 0.5) == pytest.approx(
-        verify_lines.stored_decisions(runs[:1]) * 0.5)
+    assert verify.projection(runs, 2, 0.5) == pytest.approx(decisions * 0.5 / 2)
+    assert verify.projection(runs[:1], 8, 0.5) == pytest.approx(
+        verify.stored_decisions(runs[:1]) * 0.5)
 
 
 @pytest.mark.parametrize(("argv", "message"), [

@@ -42,38 +42,165 @@ run of its name records is "cannot repeat here: made on <kind>, stored on <kind>
 side without a ``machine`` record is of unknown kind and compared byte for byte.
 
 Where no run of the sample can repeat here, a last line says so and names the checks that answer
-on any CPU: ``--lines N`` (``shipcolav.study.verify_lines``: N lines' seeds retrained and
-compared by distribution) and ``--claim ID`` (``shipcolav.study.verify_claim``: the runs one
-claim reads retrained, and its verdict recomputed).
+on any CPU: ``--lines N`` (N lines' seeds retrained and compared by distribution) and
+``--claim ID`` (the runs one claim reads retrained, and its verdict recomputed), both below.
 
 Exit status: 0 when every run is the same, 1 when any differs, 3 when none differs but some could
 not be repeated here, 2 for bad input (one ``error:`` line). ``--lines`` and ``--claim`` give their
-own (their modules' docstrings).
+own (below).
+
+**``--lines N``: stored lines retrained here and tested seed by seed, by distribution.** Bit for
+bit, a run repeats only on kernels that sum and round as those that made it (above); elsewhere
+the honest check is a statistical one. ``verify --lines N
+[--reading R] [--seed S] [--jobs J]`` draws N lines (results root, case, method, level: every seed
+of one configuration, ``stored_lines``) by ``numpy.random.default_rng(S)`` among those this CPU can
+train (``trainable``: an fp32 line anywhere, a bf16 line only where ``bf16.bf16_unavailable`` is
+None), retrains every stored seed of each in a temporary folder, transfer runs from the stored base
+network their runs started from (``Retrainer``, ``bitwise=False``: no repeat rule, no
+greedy.json), J runs at once by joblib (default: the number of cores), one torch thread each.
+
+Per line and per statistic, the package's own per-seed statistics (``study_statistics.auc``, the
+mean reward over all episodes; ``study_statistics.final_mean``, over the last 20 %, as
+``result.json``'s ``final_mean_reward``), here against stored (``compare_seeds``):
+
+* a test for a difference: the **paired** t-test by seed (``scipy.stats.ttest_rel``). A seed
+  fixes the network's initial weights, the replay's draws, epsilon's draws and the episodes'
+  start; retrained on another CPU the same seed starts from the same network and the same first
+  episode, and only the kernels' rounding separates the two runs, so the pair shares the seed's
+  luck and the paired test removes that seed-to-seed spread (Welch would leave it in);
+* TOST for equivalence within ``study_statistics.EQUIVALENCE_MARGIN`` (±100 reward units, the
+  margin the bf16 criterion registered, docs/guide/performance.md), paired likewise
+  (``statsmodels.stats.weightstats.ttost_paired``);
+* Benjamini-Hochberg (``statsmodels.stats.multitest.multipletests``, ``fdr_bh``) over every
+  p-value that enters, both tests of both statistics of every line drawn (``adjust``); a q below
+  ``ALPHA`` rejects;
+* the minimal detectable difference: the paired difference the t-test detects with power
+  ``POWER`` at ``ALPHA`` from the SD of the per-seed differences and n
+  (``statsmodels.stats.power.TTestPower``, the noncentral t).
+
+A statistic is *equivalent* where TOST rejects (whether or not the t-test does: a difference inside
+the registered margin is the margin's business), *differs* where the t-test rejects and TOST does
+not, *not decided* otherwise. A line is equivalent where both statistics are, differs where
+either does, else not decided; a line whose runs cannot be retrained (``Differs``: another
+configuration hash or base network) differs. One output line per line, then a summary. Exit status
+0 unless a line differs (1); bad input (N < 1, an unknown reading, no line this CPU can train) is
+one ``error:`` line, exit status 2.
+
+**``--claim ID``: the runs one claim reads retrained here, and its verdict recomputed.** A claim
+(claims version 2, ``paper_claims.CLAIMS_V2``, the version of data/claims_v2.csv and of the
+robustness rule) reads the lines its checks name (``claims.required_lines``); under a reading
+(``--reading``, default the reference) each line's runs are those ``load.load_reading`` loads: the
+reading's own for the cases it retrains, the reference's for the others (``claim_runs``). Every
+one of them is retrained in a temporary folder, transfer runs from the stored base network they
+started from (``retrain_all``: ``Retrainer`` with ``bitwise=False``, joblib, one torch thread
+each), and the claim's checks are measured on the retrained curves by the same
+code as on the stored ones (``claims.evaluate_check``, ``study_statistics.combine``). Each check
+is printed with its estimate (a difference of means, or Spearman's rho), its CI and p-value and
+its verdict, stored and here; then the claim's verdict, stored and here.
+
+Before training it prints how many runs that is and the projected time (``projection``): the
+time per decision measured on this CPU by a calibration run (the claim's first run's
+configuration for ``CALIBRATION_EPISODES`` episodes with learning from decision
+``batch_size``, so every decision pays a gradient step, as nearly all of a stored run's do) times
+the runs' stored decision counts (result.json's ``decisions``), divided by the runs trained at
+once. The calibration runs alone, so on cores shared with other work the projection is a lower
+bound (measured on a 2-core AVX2 EPYC at load 5-7: 191 ms per decision calibrated, 320-385 ms per
+decision in each of 2 jobs). It refuses (an ``error:`` line, exit status 2) when that exceeds
+``LONG_S`` unless ``--long`` is given. Exit status 0 when the verdict made here is the stored one,
+1 when it is another.
 """
 
 from __future__ import annotations
 
+import json
+import math
+import os
 import tempfile
 import time
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from shipcolav import paths, readings
+from shipcolav.analysis import claims, load, paper_claims, study_statistics
+from shipcolav.analysis.claims import CheckResult, Claim, Line
+from shipcolav.analysis.study_statistics import ALPHA, EQUIVALENCE_MARGIN, auc, final_mean
 from shipcolav.options import non_negative_int, option, positive_int, switch
 from shipcolav.runs import provenance, results, stored_paths
-from shipcolav.study.repeatable import (  # noqa: F401 (verify.repeat_obstacle and the rest)
-    ASSUMED_BF16_FLAG,
-    BF16_FLAGS,
-    LIBRARIES,
-    _record,
-    fp32_repeats_here,
-    machine_label,
-    repeat_obstacle,
-)
+from shipcolav.study import golden
 
+# --- Whether a run can repeat bit for bit here ---------------------------------------------------
+LIBRARIES = ("torch", "numpy", "gymnasium", "pygame")
+"""The libraries whose versions must be the run's (config.json's ``versions``)."""
+
+BF16_FLAGS = provenance.BF16_INSTRUCTIONS
+ASSUMED_BF16_FLAG = "amx_bf16"
+"""The bf16 instructions of a stored bf16 run that records no CPU (module docstring)."""
+
+
+machine_label = provenance.kind_label
+"""A machine kind in words (``provenance.kind_label``)."""
+
+
+def _record(run: Path) -> dict[str, Any]:
+    return json.loads((run / results.CONFIG_FILE).read_text(encoding="utf-8"))
+
+
+def fp32_repeats_here(flags: set[str]) -> bool:
+    """Whether this CPU's fp32 kernels are known to repeat the stored fp32 runs made elsewhere
+    (module docstring): no golden replay of its own, and the Intel Xeon's AMX-BF16."""
+    return golden.recorded("fp32") is None and ASSUMED_BF16_FLAG in flags
+
+
+
+def repeat_obstacle(record: dict[str, Any], flags: set[str], fp32_repeats: bool = True
+                    ) -> str | None:
+    """Why the run of config.json ``record`` cannot repeat bit for bit here; None if it can.
+    ``fp32_repeats`` False: this CPU's fp32 kernels are not known to repeat the committed runs
+    (``fp32_repeats_here``), so an fp32 run made on another CPU kind cannot either; one that
+    records this machine kind (``machine``) or this CPU (``cpu``) can."""
+    from importlib import metadata
+
+    for lib in LIBRARIES:
+        made = (record.get("versions") or {}).get(lib)
+        try:
+            here = metadata.version(lib)
+        except metadata.PackageNotFoundError:
+            here = None
+        if made is not None and made != here:
+            return f"trained with {lib} {made}, this is {lib} {here}"
+    cpu = record.get("cpu")
+    if record["config"].get("precision", "fp32") != "bf16":
+        machine = record.get("machine")
+        if machine is not None and machine != provenance.machine_kind():
+            return (f"fp32 run made on {machine_label(machine)}; this is "
+                    f"{machine_label(provenance.machine_kind())}")
+        if fp32_repeats or machine is not None or cpu == provenance.cpu_info():
+            return None
+        made = provenance.cpu_label(cpu) if cpu is not None else "a CPU it does not record"
+        if golden.recorded("fp32") is not None:
+            return (f"fp32 run made on {made}; this CPU's fp32 kernels sum otherwise than the "
+                    f"committed runs' (its own golden replay is in {golden.FILE.name})")
+        return (f"fp32 run made on {made}; this CPU kind "
+                f"({machine_label(provenance.machine_kind())}) is not known to repeat it (the "
+                "stored fp32 runs repeat on the Intel Xeon with AMX-BF16)")
+    if cpu is None:
+        needed, source = ASSUMED_BF16_FLAG, "made on the project's AMX-BF16 Xeon (not recorded)"
+    else:
+        needed = provenance.bf16_kernels(cpu) or ASSUMED_BF16_FLAG
+        source = f"made on {cpu.get('model') or 'a CPU'} with {BF16_FLAGS[needed]}"
+    if needed in flags:
+        return None
+    has = [BF16_FLAGS[f] for f in BF16_FLAGS if f in flags]
+    return (f"bf16 run {source} needs {BF16_FLAGS[needed]}; this CPU has "
+            + (f"{' and '.join(has)} only (other kernels, other rounding)" if has else
+               "neither AMX-BF16 nor AVX512-BF16"))
+
+
+# --- Bit for bit: stored runs retrained and compared byte for byte -------------------------------
 SAME, DIFFERS, CANNOT = "same", "differs", "cannot repeat here"
 
 
@@ -279,6 +406,389 @@ def choose(runs: list[Path], sample: int | None, seed: int) -> list[Path]:
     return [runs[i] for i in sorted(int(i) for i in picked)]
 
 
+# --- --lines N: stored lines retrained and tested seed by seed, by distribution ------------------
+POWER = 0.8
+"""The power at which ``minimal_detectable_difference`` is given."""
+STATISTICS = (("AUC", auc), ("last-20 %", final_mean))
+"""The per-seed statistics compared, by the names the output gives them."""
+EQUIVALENT, UNDECIDED = "equivalent", "not decided"
+"""A line's verdicts by distribution, besides ``DIFFERS``."""
+
+
+@dataclass(frozen=True)
+class StoredLine:
+    """Every stored seed of one configuration of one results root."""
+
+    root: str
+    """The results root relative to ``data/`` ("" for the reference)."""
+    case: str
+    method: str
+    level: str
+    runs: tuple[Path, ...]
+    precision: str
+
+    @property
+    def label(self) -> str:
+        return (f"{self.root}/" if self.root else "") + (
+            f"runs/{self.case}/{self.method}/layers={self.level}")
+
+
+def stored_lines(data: Path, reading: str | None = None) -> list[StoredLine]:
+    """The lines of ``stored_runs(data, reading)``: its runs grouped by configuration
+    folder, seeds in increasing order, sorted by label."""
+
+    groups: dict[Path, list[Path]] = {}
+    for run in stored_runs(data, reading):
+        groups.setdefault(run.parent, []).append(run)
+    out = []
+    for folder, runs in groups.items():
+        runs.sort(key=lambda r: int(r.name.removeprefix("seed=")))
+        root = folder.parent.parent.parent.parent.relative_to(data).as_posix()
+        precision = _record(runs[0])["config"].get("precision", "fp32")
+        out.append(StoredLine("" if root == "." else root, folder.parent.parent.name,
+                              folder.parent.name, folder.name.removeprefix("layers="),
+                              tuple(runs), precision))
+    return sorted(out, key=lambda line: line.label)
+
+
+def trainable(line: StoredLine, bf16_missing: str | None) -> bool:
+    """Whether this CPU can train ``line``: fp32 always, bf16 where ``bf16_missing`` (the reason
+    of ``bf16.bf16_unavailable``) is None."""
+    return line.precision != "bf16" or bf16_missing is None
+
+
+def draw(lines: Sequence[StoredLine], n: int, seed: int, bf16_missing: str | None
+         ) -> list[StoredLine]:
+    """``n`` of the trainable ``lines`` (all, if fewer) drawn by ``default_rng(seed)`` without
+    replacement, in label order. Raises ValueError when none is trainable."""
+    pool = [line for line in lines if trainable(line, bf16_missing)]
+    if not pool:
+        raise ValueError(f"no line of the {len(lines)} stored can be trained on this CPU "
+                         f"({bf16_missing}; every one is bf16)")
+    picked = np.random.default_rng(seed).choice(len(pool), size=min(n, len(pool)), replace=False)
+    return [pool[i] for i in sorted(int(i) for i in picked)]
+
+
+# --- The statistics ------------------------------------------------------------------------------
+
+
+def minimal_detectable_difference(sd: float, n: int, alpha: float = ALPHA,
+                                  power: float = POWER) -> float:
+    """The smallest mean paired difference a two-sided paired t-test of ``n`` pairs whose
+    differences have SD ``sd`` detects with ``power`` at ``alpha`` (statsmodels' TTestPower,
+    solved for the standardised effect, times ``sd``); NaN for fewer than two pairs."""
+    from statsmodels.stats.power import TTestPower
+
+    if n < 2 or not math.isfinite(sd):
+        return math.nan
+    if sd == 0.0:
+        return 0.0
+    effect = TTestPower().solve_power(effect_size=None, nobs=n, alpha=alpha, power=power,
+                                      alternative="two-sided")
+    return float(effect) * sd
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One statistic of one line, here against stored, seed by seed; ``q_*`` are the p-values
+    after Benjamini-Hochberg (``adjust``), equal to the raw ones before."""
+
+    statistic: str
+    stored: tuple[float, ...]
+    here: tuple[float, ...]
+    p_difference: float
+    p_equivalence: float
+    mdd: float
+    q_difference: float = math.nan
+    q_equivalence: float = math.nan
+
+    @property
+    def mean_stored(self) -> float:
+        return float(np.mean(self.stored))
+
+    @property
+    def mean_here(self) -> float:
+        return float(np.mean(self.here))
+
+    @property
+    def verdict(self) -> str:
+        """EQUIVALENT, DIFFERS or UNDECIDED from the adjusted p-values (module docstring)."""
+        if self.q_equivalence < ALPHA:
+            return EQUIVALENT
+        return DIFFERS if self.q_difference < ALPHA else UNDECIDED
+
+
+def compare_seeds(statistic: str, stored: Sequence[float], here: Sequence[float],
+                  margin: float = EQUIVALENCE_MARGIN) -> Comparison:
+    """The paired t-test and the paired TOST within ±``margin`` of ``here`` - ``stored`` (one
+    value per seed, the same seeds in the same order), and the minimal detectable difference."""
+    from scipy import stats
+    from statsmodels.stats.weightstats import ttost_paired
+
+    a, b = np.asarray(here, dtype=float), np.asarray(stored, dtype=float)
+    if a.shape != b.shape or a.ndim != 1:
+        raise ValueError(f"paired samples need one value per seed each, got {a.shape}, {b.shape}")
+    diff = a - b
+    sd = float(np.std(diff, ddof=1)) if len(diff) > 1 else math.nan
+    if len(diff) < 2:
+        p_diff = p_eq = math.nan
+    elif sd == 0.0:  # every pair differs by the same amount: no spread to test against
+        p_diff = 1.0 if diff[0] == 0.0 else 0.0
+        p_eq = 0.0 if abs(diff[0]) < margin else 1.0
+    else:
+        p_diff = float(stats.ttest_rel(a, b).pvalue)
+        p_eq = float(ttost_paired(a, b, -margin, margin)[0])
+    return Comparison(statistic, tuple(map(float, b)), tuple(map(float, a)), p_diff, p_eq,
+                      minimal_detectable_difference(sd, len(diff)), p_diff, p_eq)
+
+
+def adjust(comparisons: Sequence[Comparison]) -> list[Comparison]:
+    """``comparisons`` with ``q_difference`` and ``q_equivalence`` by Benjamini-Hochberg over all
+    their p-values together (a NaN one enters as 1: it rejects nothing)."""
+    from statsmodels.stats.multitest import multipletests
+
+    if not comparisons:
+        return []
+    raw = [p if math.isfinite(p) else 1.0
+           for c in comparisons for p in (c.p_difference, c.p_equivalence)]
+    q = multipletests(raw, alpha=ALPHA, method="fdr_bh")[1]
+    return [replace(c, q_difference=float(q[2 * i]), q_equivalence=float(q[2 * i + 1]))
+            for i, c in enumerate(comparisons)]
+
+
+def line_verdict(comparisons: Sequence[Comparison]) -> str:
+    """A line's verdict from its statistics' (module docstring)."""
+    verdicts = [c.verdict for c in comparisons]
+    if DIFFERS in verdicts:
+        return DIFFERS
+    return EQUIVALENT if verdicts and all(v == EQUIVALENT for v in verdicts) else UNDECIDED
+
+
+def describe(comparison: Comparison) -> str:
+    """One statistic's part of a line's output."""
+    c = comparison
+    return (f"{c.statistic} stored {c.mean_stored:.1f}, here {c.mean_here:.1f} "
+            f"({c.mean_here - c.mean_stored:+.1f}; paired t q {c.q_difference:.3g}, TOST q "
+            f"{c.q_equivalence:.3g}; detectable {c.mdd:.1f})")
+
+
+# --- Retraining ----------------------------------------------------------------------------------
+
+
+def retrain_curve(stored: str, work: str) -> np.ndarray | str:
+    """Retrain the stored run ``stored`` into the folder ``work`` on one torch thread
+    (``Retrainer``, ``bitwise=False``); its rewards, or why it could not be retrained
+    (a ``CannotRepeat`` or ``Differs`` message)."""
+    import torch
+
+
+    torch.set_num_threads(1)
+    folder = Path(work)
+    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        run = Retrainer(folder, cpu_flags(), bitwise=False).retrain(Path(stored))
+    except (CannotRepeat, Differs) as exc:
+        return f"{Path(stored).name}: {exc}"
+    return rewards(run)
+
+
+def retrain_all(runs: Sequence[Path], jobs: int) -> list[np.ndarray | str]:
+    """``retrain_curve`` of every run, ``jobs`` at once (joblib), in a temporary folder."""
+    from joblib import Parallel, delayed
+
+    with tempfile.TemporaryDirectory(prefix="shipcolav-verify-lines-") as work:
+        tasks = (delayed(retrain_curve)(str(run), str(Path(work) / str(i)))
+                 for i, run in enumerate(runs))
+        if jobs == 1:
+            return [task[0](*task[1], **task[2]) for task in tasks]
+        return list(Parallel(n_jobs=jobs)(tasks))
+
+
+def default_jobs(jobs: int | None) -> int:
+    return jobs if jobs is not None else (os.cpu_count() or 1)
+
+
+def stored_decisions(runs: Sequence[Path]) -> int:
+    """The decisions the stored runs took (their result.json's ``decisions``)."""
+    return sum(int(json.loads((run / results.RESULT_FILE).read_text(encoding="utf-8"))
+                   ["decisions"]) for run in runs)
+
+
+def rewards(run: Path) -> np.ndarray:
+    """A run's per-episode rewards (its curve.csv)."""
+    return results.read_curve(run / results.CURVE_FILE)["reward"]
+
+
+def run_lines(args) -> int:
+    """``verify --lines N``: draw, retrain, test, print (module docstring)."""
+    from shipcolav.agent.bf16 import bf16_unavailable
+
+    if args.reading is not None:
+        from shipcolav import readings
+
+        readings.get_reading(args.reading)
+    if not args.data.is_dir():
+        raise ValueError(f"--data {args.data} is not a directory")
+    lines = stored_lines(args.data, args.reading)
+    if not lines:
+        raise ValueError(f"--data {args.data} holds no complete run")
+    missing = bf16_unavailable()
+    chosen = draw(lines, args.lines, args.seed, missing)
+    jobs = default_jobs(args.jobs)
+    runs = [run for line in chosen for run in line.runs]
+    pool = sum(trainable(x, missing) for x in lines)
+    print(f"retraining every seed of {len(chosen)} of the {pool} lines this CPU can train "
+          f"({len(runs)} runs, {stored_decisions(runs):,} stored "
+          f"decisions, {jobs} at once; numpy default_rng({args.seed})) on "
+          f"{machine_label(provenance.machine_kind())}", flush=True)
+    start = time.perf_counter()
+    curves = retrain_all(runs, jobs)
+    took = time.perf_counter() - start
+    comparisons: list[Comparison] = []
+    failures: dict[int, list[str]] = {}
+    at = 0
+    for i, line in enumerate(chosen):
+        made = curves[at:at + len(line.runs)]
+        at += len(line.runs)
+        failures[i] = [m for m in made if isinstance(m, str)]
+        if failures[i]:
+            continue
+        for name, statistic in STATISTICS:
+            kept = [statistic(rewards(r)[None, :])[0] for r in line.runs]
+            new = [statistic(np.asarray(c)[None, :])[0] for c in made]
+            comparisons.append(compare_seeds(name, kept, new))
+    adjusted = iter(adjust(comparisons))
+    verdicts = []
+    for i, line in enumerate(chosen):
+        head = f"{line.label} ({len(line.runs)} seeds, {line.precision}): "
+        if failures[i]:
+            verdicts.append(DIFFERS)
+            print(head + f"{DIFFERS} (not retrained as stored: {failures[i][0]})", flush=True)
+            continue
+        mine = [next(adjusted) for _ in STATISTICS]
+        verdicts.append(line_verdict(mine))
+        print(head + f"{verdicts[-1]}: " + "; ".join(describe(c) for c in mine), flush=True)
+    counts = ", ".join(f"{verdicts.count(v)} {v}" for v in (EQUIVALENT, DIFFERS, UNDECIDED))
+    print(f"{counts} of {len(chosen)} lines (paired by seed; Benjamini-Hochberg over "
+          f"{2 * len(comparisons)} p-values; margin ±{EQUIVALENCE_MARGIN:.0f}; {took:.0f} s)",
+          flush=True)
+    return 1 if DIFFERS in verdicts else 0
+
+
+# --- --claim ID: one claim's runs retrained, its verdict recomputed ------------------------------
+LONG_S = 3600.0
+"""Beyond this projection (seconds) ``--claim`` asks for ``--long``."""
+CALIBRATION_EPISODES = 12
+
+
+def find_claim(claim_id: str) -> Claim:
+    """The claim of version 2 with id ``claim_id``; ValueError naming some known ids."""
+    for claim in paper_claims.CLAIMS_V2:
+        if claim.id == claim_id:
+            return claim
+    known = ", ".join(c.id for c in paper_claims.CLAIMS_V2[:4])
+    raise ValueError(f"unknown claim {claim_id!r} (claims version 2 has "
+                     f"{len(paper_claims.CLAIMS_V2)}: {known}, ...)")
+
+
+def claim_runs(loaded: load.Study, claim: Claim) -> dict[Line, tuple[Path, ...]]:
+    """Each line ``claim`` reads -> its runs' directories in ``loaded``, in seed order."""
+    return {line: tuple(run.path for run in loaded.runs[(line.case, line.method, line.level)])
+            for line in claims.required_lines([claim])}
+
+
+def per_decision_here(run: Path) -> float:
+    """Seconds per decision of a short run of ``run``'s configuration trained here (module
+    docstring), the base network from the stored one."""
+    import torch
+
+    from shipcolav.agent import dqn
+    from shipcolav.runs.run_config import DQNConfig
+
+    torch.set_num_threads(1)
+    record = json.loads((run / results.CONFIG_FILE).read_text(encoding="utf-8"))
+    with tempfile.TemporaryDirectory(prefix="shipcolav-verify-calibrate-") as work:
+        config = dict(record["config"])
+        if config.get("checkpoint") is not None:
+            config["checkpoint"] = Retrainer(Path(work), set(), bitwise=False
+                                                    ).checkpoint(run, record)
+        config.update(episodes=CALIBRATION_EPISODES, learning_starts=config["batch_size"],
+                      torch_threads=1)
+        made = dqn.train(DQNConfig.from_dict(config), Path(work) / "run", progress=False)
+        result = json.loads((made / results.RESULT_FILE).read_text(encoding="utf-8"))
+    return result["wall_time_s"] / max(1, result["decisions"])
+
+
+def projection(runs: Sequence[Path], jobs: int, per_decision: float) -> float:
+    """Projected seconds to retrain ``runs`` ``jobs`` at once at ``per_decision`` seconds each."""
+    return per_decision * stored_decisions(runs) / max(1, min(jobs, len(runs)))
+
+
+def _measured(result: CheckResult) -> str:
+    if result.result is None:
+        return result.verdict
+    estimate = (result.result.rho if isinstance(result.result, study_statistics.Trend)
+                else result.result.estimate)
+    low, high = result.ci
+    return (f"{result.verdict} (estimate {estimate:+.3g}, CI [{low:+.3g}, {high:+.3g}], "
+            f"p {result.p_value:.3g})")
+
+
+def evaluate_here(claim: Claim, curves: Mapping[Line, np.ndarray]) -> list[CheckResult]:
+    """``claim``'s checks measured on ``curves`` (line -> rewards, ``(n_seeds, n_episodes)``)."""
+    def per_seed(line: Line, statistic: str) -> np.ndarray:
+        return study_statistics.STATISTICS[statistic](curves[line])
+    return [claims.evaluate_check(check, per_seed) for check in claim.checks]
+
+
+def run_claim(args) -> int:
+    """``verify --claim ID`` (module docstring)."""
+
+    claim = find_claim(args.claim)
+    reading = args.reading or "reference"
+    loaded = load.load_reading(reading, reference_root=args.data)
+    by_line = claim_runs(loaded, claim)
+    runs = [run for line_runs in by_line.values() for run in line_runs]
+    precisions = {_record(r)["config"].get("precision", "fp32") for r in runs}
+    if "bf16" in precisions:
+        from shipcolav.agent.bf16 import bf16_unavailable
+
+        if (missing := bf16_unavailable()) is not None:
+            raise ValueError(f"claim {claim.id} under reading {reading} reads bf16 runs: "
+                             f"{missing}")
+    jobs = default_jobs(args.jobs)
+    per_decision = per_decision_here(runs[0])
+    projected = projection(runs, jobs, per_decision)
+    print(f"claim {claim.id} (reading {reading}) reads {len(by_line)} lines, {len(runs)} runs "
+          f"({stored_decisions(runs):,} stored decisions): projected "
+          f"{projected / 60:.1f} min on this CPU at {jobs} at once ({per_decision * 1000:.1f} ms "
+          "per decision measured here)", flush=True)
+    if projected > LONG_S and not args.long:
+        raise ValueError(f"claim {claim.id} is projected at {projected / 3600:.1f} h on this CPU; "
+                         "add --long to retrain it anyway")
+    start = time.perf_counter()
+    made = retrain_all(runs, jobs)
+    took = time.perf_counter() - start
+    failed = [m for m in made if isinstance(m, str)]
+    if failed:
+        print(f"claim {claim.id}: {len(failed)} runs not retrained as stored, first: {failed[0]}")
+        return 1
+    curves, at = {}, 0
+    for line, line_runs in by_line.items():
+        curves[line] = np.stack(made[at:at + len(line_runs)])
+        at += len(line_runs)
+    stored = claims.evaluate(loaded, [claim])[0]
+    here = evaluate_here(claim, curves)
+    for i, (kept, new) in enumerate(zip(stored.checks, here, strict=True), 1):
+        print(f"check {i} ({kept.check.statistic}): {kept.check.description}: stored "
+              f"{_measured(kept)}; here {_measured(new)}", flush=True)
+    verdict = study_statistics.combine(c.verdict for c in here)
+    print(f"claim {claim.id}: stored {stored.verdict}, here {verdict} ({len(runs)} runs "
+          f"retrained in {took:.0f} s)", flush=True)
+    return 0 if verdict == stored.verdict else 1
+
+
+# --- The command ---------------------------------------------------------------------------------
 @dataclass(frozen=True, kw_only=True)
 class VerifyArgs:
     """Retrain a random sample of the stored runs (base runs and every reading included) in a
@@ -303,7 +813,7 @@ class VerifyArgs:
                                   "with the stored runs of the same name", metavar="DIR")
     lines: int | None = option(None, "check by distribution on any CPU: retrain every seed of N "
                                "lines drawn at random that this CPU can train, and test them "
-                               "against the stored seeds (shipcolav.study.verify_lines)",
+                               "against the stored seeds (by distribution)",
                                parse=positive_int, metavar="N", one_of="how many")
     claim: str | None = option(None, "retrain the runs claim ID reads (claims version 2, as "
                                "5.1.1-c) and recompute its verdict beside the stored one",
@@ -331,11 +841,9 @@ def run(args: VerifyArgs) -> int:
     if (args.lines is not None or args.claim is not None) and args.against is not None:
         raise ValueError("--lines and --claim retrain here; --against retrains nothing")
     if args.lines is not None:
-        from shipcolav.study import verify_lines
-        return verify_lines.run(args)
+        return run_lines(args)
     if args.claim is not None:
-        from shipcolav.study import verify_claim
-        return verify_claim.run(args)
+        return run_claim(args)
     stored = _runs_of(args.data, args.reading, "--data")
     sample = None if args.all else args.sample
     outcomes: list[Outcome] = []
