@@ -22,11 +22,11 @@ from shipcolav import paths
 from shipcolav.agent.checkpoint import prepare_config
 from shipcolav.runs import identity, results
 from shipcolav.runs.run_config import config_hash
-from shipcolav.study import grid_plan
+from shipcolav.study import grid_plan, reproduce
 
 pytestmark = pytest.mark.data  # every test here reads the committed runs
 
-FREEZE = paths.PAPER_DATA / "base" / "FREEZE.json"
+FREEZE = reproduce.FREEZE
 
 
 def _stored_runs() -> list[grid_plan.RunSpec]:
@@ -54,8 +54,8 @@ def test_the_freeze_is_recorded_beside_the_base_network() -> None:
 
 
 def test_the_simulator_behaves_as_at_the_freeze() -> None:
-    stored = _freeze()["behaviour_fingerprint"]
-    differences = identity.fingerprint_differences(stored, identity.behaviour_fingerprint())
+    _freeze()
+    differences = reproduce.freeze_differences()
     assert not differences, (
         "the simulator no longer does what it did when the stored runs were made:\n  "
         + "\n  ".join(differences[:20]))

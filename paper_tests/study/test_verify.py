@@ -688,3 +688,18 @@ def test_fresh_smoke_retrains_every_run_and_compares_it(tmp_path) -> None:
                 "passed without a bitwise check")
         print(note, file=sys.stderr)
         warnings.warn(note, stacklevel=1)  # shown in pytest's summary, captured or not
+
+
+def test_the_reproduction_surface_names_the_checks_this_machine_gets() -> None:
+    """``shipcolav.study.reproduce``: the machine kind first, then one line per golden replay,
+    bitwise or not as ``golden.expected`` decides, and verify's rule for fp32 runs."""
+    from shipcolav.study import golden, reproduce
+
+    lines = reproduce.checks_here()
+    assert lines[0] == f"machine kind: {provenance.kind_label(provenance.machine_kind())}"
+    for name in golden.REPLAYS:
+        (line,) = [x for x in lines if x.startswith(f"golden replay {name}: ")]
+        assert ("cannot run here" in line) == (golden.expected(name) is None), line
+    (rule,) = [x for x in lines if x.startswith("verify: ")]
+    assert ("by distribution" in rule) != verify.fp32_repeats_here(verify.cpu_flags()), rule
+    assert reproduce.repeat_obstacle is verify.repeat_obstacle
