@@ -5,9 +5,9 @@ Rows: the ten configurations of every target case (baseline; finetuning 1-4 conv
 4 conv + 2 fc; feature extraction 1-4 conv). Columns: the network's six layers, input to output.
 Each cell: randomly initialised, copied from the base network and trained on, or copied and
 frozen. Drawn from ``shipcolav.architecture.CONFIGURATIONS`` and ``architecture.layer_roles``,
-which paper_tests/study/test_study.py checks against the network's ``TRANSFER_LEVELS`` and against what
-``transfer.build_network`` copies and freezes. Needs no results. Writes figures/fig3.png and
-figures/fig3.pdf.
+which paper_tests/study/test_study.py checks against the network's ``TRANSFER_LEVELS`` and
+against what ``transfer.build_network`` copies and freezes. Needs no results. Writes
+figures/fig3.png and figures/fig3.pdf.
 
     python replication/fig3.py [--figures DIR]
 """

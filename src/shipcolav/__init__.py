@@ -12,8 +12,9 @@ The package is layered, lowest first (``SUBPACKAGES``; docs/guide/layout.md draw
 simulator), ``cases`` (case files and the encounter generator), ``readings`` (the readings of the
 paper's unknowns), ``runs`` (a run on disk), ``agent`` (the learner), ``analysis`` (the stored
 study judged), ``study`` (the grid, and the checks that a run reproduces) and ``report`` (figures
-and watching). Each subpackage's docstring says what it may import; ``paper_tests/repo/test_layout.py``
-checks every import against it, and that no import circle closes. At the top sit ``cli`` (the
+and watching). Each subpackage's docstring says what it may import;
+``paper_tests/repo/test_layout.py`` checks every import against it, and that no import circle
+closes. At the top sit ``cli`` (the
 command line), ``__main__``, and three modules that import nothing above ``sim/`` and that every
 layer above ``sim/`` may read: ``paths`` (where files are), ``architecture`` (the network's layer
 names, the transfer configurations and their words) and ``options`` (a command's options,

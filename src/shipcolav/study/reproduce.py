@@ -5,7 +5,7 @@ what it needs (docs/guide/reproducing.md).
    runs were made. Scripted and seeded random episodes in every case give the returns, outcomes,
    actions and frames recorded in ``FREEZE`` (``identity.behaviour_fingerprint``), and a run's
    configuration hash (``config_hash``) reads every declared simulator constant and DQN setting,
-   so a stored run whose inputs moved is named stale. Any CPU (``paper_tests/test_freeze.py``).
+   so a stored run whose inputs moved is named stale. Any CPU (``paper_tests/data/test_freeze.py``).
 2. **The machine kind** (``machine_kind``, ``kind_label``): which kernels a run's bits come from
    (vendor, family, model, stepping, the instruction sets torch effectively runs on). Every run
    records it, and it decides which of the checks below can be bitwise here.
@@ -65,7 +65,7 @@ def checks_here() -> list[str]:
     """Which checks this machine gets, one line each (what ``docs/guide/reproducing.md`` tabulates)."""
     kind = machine_kind()
     lines = [f"machine kind: {kind_label(kind)}",
-             "freeze: any CPU (python -m pytest paper_tests/test_freeze.py)"]
+             "freeze: any CPU (python -m pytest paper_tests/data/test_freeze.py)"]
     for name in golden.REPLAYS:
         if golden.recorded(name) is not None:
             how = "bitwise, against this CPU kind's recorded replay"
