@@ -1,6 +1,7 @@
 """docs/record/readings.md's generated parts, from the readings' definitions
-(``shipcolav.readings``): the table of every reading with what each of its changes sets, and the ``template`` reading's
-projection (``shipcolav.readings.template``) that its episode count and its cost rule rest on.
+(``shipcolav.readings``): the table of every reading with what each of its changes sets, and the
+``template`` reading's projection (``shipcolav.readings.template``) that its episode count and its
+cost rule rest on.
 The reasons themselves, change by change, are the page's prose. Needs no results.
 
 Rewrites the blocks between ``MARKERS`` and ``PROJECTION_MARKERS`` in docs/record/readings.md;

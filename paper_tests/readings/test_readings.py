@@ -1,6 +1,7 @@
-"""Readings (docs/guide/decisions.md#readings, ``shipcolav.readings``; their reasons, docs/record/readings.md):
-documented, keyed by what they change, applied by one method (``Reading.apply``), and the
-``head-on`` reading judged as the paper builds case 2 while every other case keeps its meaning.
+"""Readings (docs/guide/decisions.md#readings, ``shipcolav.readings``; their reasons,
+docs/record/readings.md): documented, keyed by what they change, applied by one method
+(``Reading.apply``), and the ``head-on`` reading judged as the paper builds case 2 while every
+other case keeps its meaning.
 """
 
 from __future__ import annotations
@@ -42,8 +43,9 @@ def test_every_reading_documents_every_change() -> None:
 
 
 def test_the_readings_page_gives_a_reason_for_every_change_in_its_order() -> None:
-    """docs/record/readings.md: one numbered reason per change, and the generated parts (the table of
-    definitions, the template's projection) are what replication/readings_doc.py writes."""
+    """docs/record/readings.md: one numbered reason per change, and the generated parts (the
+    table of definitions, the template's projection) are what replication/readings_doc.py
+    writes."""
     page = readings_doc.PAGE.read_text(encoding="utf-8")
     for reading in readings.READINGS.values():
         found = readings_doc.reasons(reading.name, page)

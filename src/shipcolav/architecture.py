@@ -62,7 +62,8 @@ METHOD_LEVELS: dict[str, tuple[str, ...]] = {
 CONFIGURATIONS: tuple[tuple[str, str], ...] = tuple(
     (method, level) for method in METHODS for level in METHOD_LEVELS[method]
 )
-"""The ten (method, level) configurations of every target case (docs/guide/decisions.md#the-study)."""
+"""The ten (method, level) configurations of every target case
+(docs/guide/decisions.md#the-study)."""
 
 METHOD_LABELS = {"baseline": "baseline", "finetune": "finetuning",
                  "feature_extraction": "feature extraction"}

@@ -1,9 +1,9 @@
 """Readings: named, pre-registered sets of changes to the frozen reference.
 
-Why readings exist, and the rule they follow, are in docs/guide/decisions.md#readings; why each reading
-changes what it changes, change by change, with the paper's words and the measurements each
-change rests on, is docs/record/readings.md. This module holds the definitions: a reading's name, its
-one-line summary, what each change sets, and the values it runs with.
+Why readings exist, and the rule they follow, are in docs/guide/decisions.md#readings; why each
+reading changes what it changes, change by change, with the paper's words and the measurements
+each change rests on, is docs/record/readings.md. This module holds the definitions: a reading's
+name, its one-line summary, what each change sets, and the values it runs with.
 
 The paper leaves much unsaid, so the reference configuration (frozen at the commit in
 ``data/base/FREEZE.json``) is one reading of it among several. A ``Reading`` changes the reference

@@ -62,7 +62,7 @@ def portable_differences() -> list[str]:
 
 
 def checks_here() -> list[str]:
-    """Which checks this machine gets, one line each (what ``docs/guide/reproducing.md`` tabulates)."""
+    """Which checks this machine gets, one line each (docs/guide/reproducing.md tabulates them)."""
     kind = machine_kind()
     lines = [f"machine kind: {kind_label(kind)}",
              "freeze: any CPU (python -m pytest paper_tests/data/test_freeze.py)"]
