@@ -45,7 +45,7 @@ def _sha256(path: Path) -> str:
 def zero_shot() -> dict[str, dict[str, object]]:
     """Situation -> the base network's greedy episode (fp32 arithmetic), with Imazu's stored
     bf16 one beside it."""
-    from shipcolav.design import case_files
+    from shipcolav.cases import case_files
     from shipcolav.study import cases_measures, probing
 
     net = probing.load_network(population.BASE)
