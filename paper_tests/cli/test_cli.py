@@ -28,12 +28,11 @@ import torch
 import shipcolav
 from _checkpoints import STALE_HASH, broken_checkpoints
 from _grid_runs import subprocess_env
-from shipcolav import cli
+from shipcolav import cli, options
 from shipcolav.agent import checkpoint as checkpoint_module
 from shipcolav.agent.checkpoint import write_checkpoint
 from shipcolav.agent.network import layer_parameters
 from shipcolav.agent.transfer import build_network
-from shipcolav.design import options
 from shipcolav.runs import results
 from shipcolav.runs.run_config import DQNConfig, config_hash
 from shipcolav.sim.config import constants_table

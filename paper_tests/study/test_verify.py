@@ -602,7 +602,7 @@ def test_the_paper_profile_s_fresh_plan_rebuilds_every_stored_results_root(tmp_p
     """``run_all.sh --fresh`` (paper) runs ``shipcolav.study.fresh``: one step per results root
     that verify draws from, each a command the CLI accepts, writing into that root under DIR; a
     reading on the reference's base transfers from DIR's own base, never the committed one."""
-    from shipcolav.design import readings
+    from shipcolav import readings
     from shipcolav.study import fresh
 
     assert "-m shipcolav.study.fresh --out" in (REPO / "run_all.sh").read_text(encoding="utf-8")
