@@ -48,7 +48,7 @@ import sys
 import time
 from pathlib import Path
 
-from shipcolav.design import case_files
+from shipcolav.cases import case_files
 from shipcolav.report import plotting, watch
 from shipcolav.runs import stored_rollout
 from shipcolav.runs.results import GREEDY_FILE, run_dir
