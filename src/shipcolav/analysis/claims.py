@@ -18,6 +18,13 @@ their measured verdicts, for the reader. A claim whose lines are all complete ge
 
 **Not run** (a reading that leaves cases out, ``Study.omitted``): a check that reads such a case
 will never be measured under that reading, so it is "not run", not pending, and so is its claim.
+
+**Within the margin** (not registered; ``margin_status``): "inconclusive" holds two answers, a
+difference shown to lie within the equivalence margin and one still undecided. An inconclusive
+claim is *within the margin* when every one of its inconclusive checks is a difference whose
+90 % CI lies inside ±``EQUIVALENCE_MARGIN`` (TOST, ``shown_equivalent``), else *undecided*; a
+trend has no margin, so a claim with an inconclusive trend check is undecided. The registered
+verdict is unchanged: this only says which of the two an inconclusive verdict is.
 """
 
 from __future__ import annotations
@@ -273,6 +280,29 @@ def evaluate(loaded: load.Study, claims: Sequence[Claim]) -> list[ClaimResult]:
         checks = tuple(measure(c) for c in claim.checks)
         out.append(ClaimResult(claim, checks, study_statistics.combine(c.verdict for c in checks)))
     return out
+
+
+WITHIN_MARGIN = "within the margin"
+UNDECIDED = "undecided"
+MARGIN_LABEL = "within the margin (not registered)"
+"""How the tables head the column of ``margin_status``: it is no part of the registered rule."""
+
+
+def shown_equivalent(tr: CheckResult, margin: float = study_statistics.EQUIVALENCE_MARGIN
+                     ) -> bool:
+    """Whether a measured difference check lies within ±``margin`` by TOST (its 90 % CI inside
+    the margin); a trend, or a check not measured, never does."""
+    return (isinstance(tr.result, Contrast)
+            and study_statistics.verdict(tr.result, "equivalent", margin) == "reproduced")
+
+
+def margin_status(cr: ClaimResult) -> str | None:
+    """An inconclusive claim's answer (module docstring): ``WITHIN_MARGIN`` when every one of its
+    inconclusive checks is ``shown_equivalent``, else ``UNDECIDED``; None for any other verdict."""
+    if cr.verdict != "inconclusive":
+        return None
+    open_checks = [tr for tr in cr.checks if tr.verdict == "inconclusive"]
+    return WITHIN_MARGIN if all(shown_equivalent(tr) for tr in open_checks) else UNDECIDED
 
 
 def required_lines(claims: Sequence[Claim]) -> list[Line]:
