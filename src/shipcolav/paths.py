@@ -35,6 +35,12 @@ CLAIMS: Path = DATA / "claims.csv"
 REPORT: Path = REPO_ROOT / "REPORT.md" if DATA == PAPER_DATA.resolve() else DATA / "REPORT.md"
 
 
+def report_page(name: str, report: Path | None = None) -> Path:
+    """The appendix page ``name`` of ``report`` (default ``REPORT``): REPORT.md's detail sections
+    are pages in ``docs/report/`` beside it, each written by the script that owns it."""
+    return (REPORT if report is None else report).parent / "docs" / "report" / f"{name}.md"
+
+
 def profile_data(profile: str) -> Path:
     """Results root of a grid profile: data/ for the paper profile, data/{profile} otherwise, so
     a quick or smoke run never mixes with the paper's results."""
