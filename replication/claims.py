@@ -3,9 +3,10 @@
 
 Loads the grid's runs through ``shipcolav.analysis.load.load_study``, evaluates
 ``shipcolav.analysis.paper_claims.CLAIMS`` and writes ``{data}/claims.csv`` (one row per check,
-atomically) and the claims section of REPORT.md: a header (profile, seeds, episodes, how many of the
-grid's runs are in data/, the freeze commit, the rule) and the table. Only the part of REPORT.md
-between the two ``MARKERS`` is replaced.
+atomically) and REPORT.md's appendix of version 1 (``docs/report/claims_v1.md``): a header
+(profile, seeds, episodes, how many of the grid's runs are in data/, the freeze commit, the rule)
+and the table; version 2's every check goes to ``docs/report/claims_v2_checks.md``. Only the part
+of a page between its markers is replaced.
 
 The grid takes hours and is resumed across sessions, so by default the table is written for
 whatever part of it is finished (``load_study(partial=True)``): a line of Figs. 7-8 lacking any
@@ -17,10 +18,13 @@ makes a missing run an error too (exit 1, nothing written). Rerun the script whe
 are committed: ``paper_tests/data/test_claims.py`` checks data/claims.csv against data/runs.
 
 With the paper's own data complete it also writes, over every reading with runs, REPORT.md's
-robustness section, data/robustness.csv (``shipcolav.analysis.robustness``; the classes beyond seed
-noise of ``shipcolav.analysis.noise``, docs/record/robustness_rule.md), data/robustness_null.json
-(each reading's null of flips: minutes, recomputed only when its inputs change) and the README's
-Result table.
+answer (version 2's verdict per claim and reading, its class beyond seed noise and, not
+registered, whether an inconclusive verdict lies within the margin: ``claims.margin_status``),
+the robustness appendix (``docs/report/robustness.md``), data/robustness.csv
+(``shipcolav.analysis.robustness``; the classes beyond seed noise of ``shipcolav.analysis.noise``,
+docs/record/robustness_rule.md), data/robustness_null.json (each reading's null of flips: minutes,
+recomputed only when its inputs change) and the README's Result table. REPORT.md's list of
+appendices is written from ``sections.APPENDICES``.
 
     python replication/claims.py [--data DIR] [--strict]
 """
@@ -205,7 +209,8 @@ def outcome_table(loaded: load.Study) -> str:
 
 def report_section(loaded: load.Study, results: list[claims.ClaimResult], data: Path,
                    n_base: int | None = None) -> str:
-    """REPORT.md's generated section: the header, the claims table and where each line ends."""
+    """The version-1 appendix's generated section (``docs/report/claims_v1.md``): the header,
+    the claims table and where each line ends."""
     return (header(loaded, results, data, n_base) + "\n\n" + claim_tables.markdown_table(results)
             + "\n\n" + outcome_table(loaded))
 
@@ -215,14 +220,15 @@ MARKERS_V2 = ("<!-- claims_v2: begin (written by replication/claims.py) -->",
 
 
 def report_section_v2(results: list[claims.ClaimResult]) -> str:
-    """REPORT.md's version-2 section: counts, structure notes and the table."""
+    """The version-2 appendix (``docs/report/claims_v2_checks.md``): counts, structure notes
+    and the table of every check."""
     counts = claim_tables.summary(results)
     return "\n".join([
         "## Claims, version 2",
         "",
-        "Version 1 (above) is kept as it was. Version 2 re-reads §5 and §6 as a reviewer would, "
-        "fixed before any reading's runs existed (`shipcolav.analysis.paper_claims.CLAIMS_V2`): it "
-        "adds the "
+        "Version 1 ([claims_v1.md](docs/report/claims_v1.md)) is kept as it was. Version 2 "
+        "re-reads §5 and §6 as a reviewer would, fixed before any reading's runs existed "
+        "(`shipcolav.analysis.paper_claims.CLAIMS_V2`): it adds the "
         "paper's central finding (5.2-a: the gain of transfer over the baseline falls as "
         "similarity falls, case 2 > case 3 > case 4, at the deeper levels; 5.2-b: most at the "
         "deepest) and §5.2.1's case 2 vs case 3 comparison (5.2.1-j), and re-reads 5.2.2-a "
@@ -312,10 +318,11 @@ def null_table(analysis: noise.Analysis) -> str:
 def robustness_section(by_reading: dict[str, load.Study],
                        results: dict[str, list[claims.ClaimResult]],
                        analysis: noise.Analysis) -> str:
-    """REPORT.md's robustness section: which readings have runs, the claim x reading table of
-    version-2 verdicts, each claim's flip class (``shipcolav.analysis.robustness``) and its class
-    beyond seed noise (``shipcolav.analysis.noise``, docs/record/robustness_rule.md), and each
-    reading's null of flips."""
+    """The robustness appendix (``docs/report/robustness.md``): which readings have runs, the
+    claim x reading table of version-2 verdicts, each claim's flip class
+    (``shipcolav.analysis.robustness``) and its class beyond seed noise
+    (``shipcolav.analysis.noise``, docs/record/robustness_rule.md), and each reading's null of
+    flips."""
     rows = robustness.classify(results)
     names = list(results)
     counts = robustness.counts(rows)
@@ -428,19 +435,10 @@ def _ids(ids: list[str]) -> str:
 
 
 def readme_result(results: dict[str, list[claims.ClaimResult]], analysis: noise.Analysis) -> str:
-    """The README's Result section: one row per reading (claims version 2 per verdict, and the
-    claims it changes beyond seed noise), then what holds and what fails whatever the reading,
-    and the central finding under each reading; every word that is not framing from the data."""
-    verdicts = [v for v in study_statistics.VERDICTS
-                if any(claim_tables.summary(rs)[v] for rs in results.values())]
-    rows = []
-    for name, rs in results.items():
-        counts = claim_tables.summary(rs)
-        pair = analysis.pairs.get(name)
-        changed = ("compared with nothing" if pair is None else
-                   f"{sum(c.status == noise.CHANGED for c in analysis.changes[name])} of "
-                   f"{len(pair.claims)} (against `{pair.against}`)")
-        rows.append([f"`{name}`", *(counts[v] for v in verdicts), changed])
+    """The README's Result section: one row per reading (claims version 2 per verdict, those
+    within the margin, and the claims it changes beyond seed noise: ``counts_table``), then what
+    holds and what fails whatever the reading, and the central finding under each reading;
+    every word that is not framing from the data."""
     reference = {cr.claim.id: cr.verdict for cr in results[readings.REFERENCE]}
     robust = [c for c, k in analysis.classes.items() if k.klass == noise.ROBUST]
     holds = [c for c in robust if reference[c] == "reproduced"]
@@ -455,13 +453,107 @@ def readme_result(results: dict[str, list[claims.ClaimResult]], analysis: noise.
         f"The {n} claims of §5 ([`REPORT.md`](REPORT.md), version 2), under each reading of the "
         "paper's gaps:",
         "",
-        markdown.table(["reading", *verdicts, "changed beyond noise"], rows),
+        counts_table(results, analysis),
         "",
+        f"Within the margin (not registered): an inconclusive claim whose every inconclusive "
+        f"check is a difference shown to lie within ±{study_statistics.EQUIVALENCE_MARGIN:g} "
+        "(REPORT.md, the answer). "
         f"Reproduced in `reference` and changed by no reading beyond seed noise "
         f"([docs/record/robustness_rule.md](docs/record/robustness_rule.md)): {_ids(holds)}. "
         f"Not reproduced and changed by none: {_ids(fails)}. The central finding, {CENTRAL} "
         "(transfer gains "
         f"less as the cases grow less alike), is {where}.",
+    ])
+
+
+MARKERS_ANSWER = ("<!-- answer: begin (written by replication/claims.py) -->",
+                  "<!-- answer: end -->")
+
+
+def counts_table(results: dict[str, list[claims.ClaimResult]], analysis: noise.Analysis) -> str:
+    """Per reading: claims version 2 per verdict, beside "inconclusive" how many of those lie
+    within the margin (not registered), and the claims changed beyond seed noise."""
+    verdicts = [v for v in study_statistics.VERDICTS
+                if any(claim_tables.summary(rs)[v] for rs in results.values())]
+    header = [*verdicts, claims.MARGIN_LABEL] if "inconclusive" not in verdicts else [
+        *verdicts[:verdicts.index("inconclusive") + 1], claims.MARGIN_LABEL,
+        *verdicts[verdicts.index("inconclusive") + 1:]]
+    rows = []
+    for name, rs in results.items():
+        counts = claim_tables.summary(rs)
+        counts[claims.MARGIN_LABEL] = sum(claims.margin_status(cr) == claims.WITHIN_MARGIN
+                                          for cr in rs)
+        pair = analysis.pairs.get(name)
+        changed = ("compared with nothing" if pair is None else
+                   f"{sum(c.status == noise.CHANGED for c in analysis.changes[name])} of "
+                   f"{len(pair.claims)} (against `{pair.against}`)")
+        rows.append([f"`{name}`", *(counts[v] for v in header), changed])
+    return markdown.table(["reading", *header, "changed beyond noise"], rows)
+
+
+def margin_cell(by_reading: dict[str, claims.ClaimResult]) -> str:
+    """One claim's readings where it is inconclusive, split by ``claims.margin_status``: "within:
+    reference, bf16; undecided: schedule" ("all": every reading that measures it); empty where it
+    is inconclusive in none."""
+    status = {name: claims.margin_status(cr) for name, cr in by_reading.items()}
+    measured = [n for n, cr in by_reading.items() if cr.verdict != study_statistics.NOT_RUN]
+    parts = []
+    for label in (claims.WITHIN_MARGIN, claims.UNDECIDED):
+        names = [n for n in measured if status[n] == label]
+        if names:
+            parts.append(f"{label.split()[0]}: {'all' if names == measured else ', '.join(names)}")
+    return "; ".join(parts)
+
+
+def answer_section(results: dict[str, list[claims.ClaimResult]],
+                   analysis: noise.Analysis) -> str:
+    """REPORT.md's answer: per reading the counts (``counts_table``), then per claim of version 2
+    its verdict under each reading, its class beyond seed noise and, not registered, which of
+    its inconclusive verdicts lie within the margin (``margin_cell``)."""
+    names = list(results)
+    by_claim: dict[str, dict[str, claims.ClaimResult]] = {}
+    for name, rs in results.items():
+        for cr in rs:
+            by_claim.setdefault(cr.claim.id, {})[name] = cr
+    margin = f"±{study_statistics.EQUIVALENCE_MARGIN:g}"
+    rows = [[claim_id, *(by[n].verdict if n in by else "not run" for n in names),
+             analysis.classes[claim_id].label, margin_cell(by)]
+            for claim_id, by in by_claim.items()]
+    n = len(results[readings.REFERENCE])
+    return "\n".join([
+        "## The answer: the claims of §5 under each reading",
+        "",
+        f"The {n} claims of version 2 "
+        "([every check](docs/report/claims_v2_checks.md)), each under every reading of the "
+        "paper's gaps ([how the readings differ](docs/report/robustness.md)), with the "
+        "registered verdict rule; the **robustness class** is the class beyond seed noise of "
+        "[docs/record/robustness_rule.md](docs/record/robustness_rule.md). The last column is "
+        "**not registered**: it splits \"inconclusive\" into a difference shown to lie within the "
+        f"{margin} margin (**within**: every inconclusive check of the claim is a difference "
+        f"whose 90 % CI lies inside {margin}, by two one-sided tests) and one still "
+        "**undecided** (any other inconclusive check; a trend has no margin), naming the "
+        "readings where the claim is inconclusive (\"all\": every reading). The verdicts "
+        "themselves stay as registered.",
+        "",
+        counts_table(results, analysis),
+        "",
+        markdown.table(["claim", *names, "robustness class", claims.MARGIN_LABEL], rows),
+    ])
+
+
+MARKERS_APPENDICES = ("<!-- appendices: begin (written by replication/claims.py) -->",
+                      "<!-- appendices: end -->")
+
+
+def appendices_section(report: Path) -> str:
+    """REPORT.md's list of its appendices (``sections.APPENDICES``), each linked."""
+    return "\n".join([
+        "## Appendices",
+        "",
+        "Every detail section, each a page written by the script that owns it:",
+        "",
+        *(f"- [{title}]({paths.report_page(name, report).relative_to(report.parent).as_posix()})"
+          f" (`{script}`)" for name, (title, script) in sections.APPENDICES.items()),
     ])
 
 
@@ -476,10 +568,14 @@ def reading_results(root: Path) -> tuple[dict[str, load.Study],
 # --- Hand-written prose around tables made from the runs ----------------------------------------
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
-PROSE = {"report_intro": "REPORT.md", "results": "docs/record/results.md"}
+PROSE = {"report_intro": "docs/report/claims_v1.md", "report_caveats": "REPORT.md",
+         "results": "docs/record/results.md"}
 """Template (``replication/templates/{name}.md``) -> the file it is rendered into, between the
-markers ``prose_markers(name)``; only for the paper profile's data (README and docs/ show the
-paper's results, never a quick run's)."""
+markers ``prose_markers(name)``; the report's two for any results root (beside its REPORT.md),
+the others only for the paper profile's data (README and docs/ show the paper's results, never a
+quick run's)."""
+REPORT_PROSE = {"report_intro": "claims_v1", "report_caveats": None}
+"""The report's templates: the appendix page each is rendered into (None: REPORT.md itself)."""
 
 
 def prose_markers(name: str) -> tuple[str, str]:
@@ -488,12 +584,13 @@ def prose_markers(name: str) -> tuple[str, str]:
 
 
 def prose_targets(data: Path) -> dict[str, Path]:
-    """Each template's target file for results root ``data``: REPORT.md is ``paths.REPORT``; the
-    README and docs/ only for the paper's own data/."""
-    targets = {"report_intro": paths.REPORT}
+    """Each template's target file for results root ``data``: the report's beside
+    ``paths.REPORT`` (``REPORT_PROSE``); the README and docs/ only for the paper's own data/."""
+    targets = {name: paths.REPORT if page is None else paths.report_page(page)
+               for name, page in REPORT_PROSE.items()}
     if data.resolve() == paths.PAPER_DATA.resolve():
         targets.update({name: paths.REPO_ROOT / file for name, file in PROSE.items()
-                        if file != "REPORT.md"})
+                        if name not in REPORT_PROSE})
     return targets
 
 
@@ -531,9 +628,21 @@ def main(argv: list[str] | None = None) -> None:
     results_v2 = claims.evaluate(loaded, paper_claims.CLAIMS_V2)
     atomic_write_text(csv_path, csv_text(results))
     atomic_write_text(args.data / "claims_v2.csv", csv_text(results_v2, version=2))
-    sections.update_section(paths.REPORT, report_section(loaded, results, args.data, n_base),
+    for name, text in texts.items():
+        target = prose_targets(args.data)[name]
+        if name in REPORT_PROSE:
+            page = REPORT_PROSE[name]
+            if page is None:
+                sections.update_section(target, text, prose_markers(name))
+            else:
+                sections.update_page(page, text, prose_markers(name))
+            continue
+        if prose_markers(name)[0] not in target.read_text("utf-8"):
+            sys.exit(f"claims: {target} lacks the markers of {name}")
+        sections.update_section(target, text, prose_markers(name))
+    sections.update_page("claims_v1", report_section(loaded, results, args.data, n_base),
                          MARKERS)
-    sections.update_section(paths.REPORT, report_section_v2(results_v2), MARKERS_V2)
+    sections.update_page("claims_v2_checks", report_section_v2(results_v2), MARKERS_V2)
     if args.data.resolve() == paths.PAPER_DATA.resolve() and loaded.complete:
         try:
             by_reading, per_reading = reading_results(args.data)
@@ -545,18 +654,16 @@ def main(argv: list[str] | None = None) -> None:
                                   csv_text(reading_claims, version=2))
         analysis = noise_analysis(by_reading, per_reading, args.data / NULL_FILE)
         atomic_write_text(args.data / "robustness.csv", robustness_csv(per_reading, analysis))
-        sections.update_section(paths.REPORT, robustness_section(by_reading, per_reading, analysis),
+        sections.update_section(paths.REPORT, answer_section(per_reading, analysis),
+                                MARKERS_ANSWER)
+        sections.update_page("robustness", robustness_section(by_reading, per_reading, analysis),
                              MARKERS_ROBUSTNESS)
         if loaded.grid.profile == "paper":
             readme = paths.REPO_ROOT / "README.md"
             if MARKERS_README[0] not in readme.read_text(encoding="utf-8"):
                 sys.exit(f"claims: {readme} lacks the markers {MARKERS_README[0]}")
             sections.update_section(readme, readme_result(per_reading, analysis), MARKERS_README)
-    for name, text in texts.items():
-        target = prose_targets(args.data)[name]
-        if name != "report_intro" and prose_markers(name)[0] not in target.read_text("utf-8"):
-            sys.exit(f"claims: {target} lacks the markers of {name}")
-        sections.update_section(target, text, prose_markers(name))
+    sections.update_section(paths.REPORT, appendices_section(paths.REPORT), MARKERS_APPENDICES)
     counts = claim_tables.summary(results)
     print(f"wrote {csv_path} and {paths.REPORT} from {grid_progress(loaded, n_base)}: "
           + ", ".join(f"{v} {k}" for k, v in counts.items()))

@@ -2,12 +2,13 @@
 people look.
 
 Reads the study's runs under ``data/imazu/`` and its measures ``data/imazu/similarity.json``
-(``shipcolav.analysis.imazu_similarity``), and writes REPORT.md's Imazu section (between
-``MARKERS``: the table of situations with their similarity, descriptors and gains, the verdicts of
-hypotheses (a) and (b), the partial correlation beside them, the secondary measures and the
-sensitivity analyses), ``figures/imazu_similarity_gain.png`` (gain against similarity, one panel
-per line and measure, 22 points each, the paper's four cases marked apart) and README's one
-sentence (between ``README_MARKERS``), all generated from the analysis.
+(``shipcolav.analysis.imazu_similarity``), and writes REPORT.md's Imazu appendix
+(``docs/report/imazu_study.md``, between ``MARKERS``: the table of situations with their
+similarity, descriptors and gains, the verdicts of hypotheses (a) and (b), the partial
+correlation beside them, the secondary measures and the sensitivity analyses), its verdicts in
+REPORT.md itself (``REPORT_MARKERS``), ``figures/imazu_similarity_gain.png`` (gain against
+similarity, one panel per line and measure, 22 points each, the paper's four cases marked apart)
+and README's one sentence (between ``README_MARKERS``), all generated from the analysis.
 
 When a finished baseline's network is not yet in similarity.json and its model.pt is here, the
 measures are brought up to date first (``python -m shipcolav.study.imazu_measures``, in its own
@@ -34,13 +35,17 @@ from shipcolav.analysis import imazu_cpu_check, load, similarity, similarity_mea
 from shipcolav.analysis import imazu_similarity as imazu
 from shipcolav.analysis.estimates import Estimate
 from shipcolav.report import markdown, plotting
-from shipcolav.report.sections import update_section
+from shipcolav.report.sections import update_page, update_section
 from shipcolav.runs import results
 
 MARKERS = ("<!-- imazu_study: begin (written by replication/imazu_study.py) -->",
            "<!-- imazu_study: end -->")
 README_MARKERS = ("<!-- readme_imazu_study: begin (written by replication/imazu_study.py) -->",
                   "<!-- readme_imazu_study: end -->")
+REPORT_MARKERS = ("<!-- imazu_verdicts: begin (written by replication/imazu_study.py) -->",
+                  "<!-- imazu_verdicts: end -->")
+PAGE = "imazu_study"
+"""The appendix of REPORT.md that holds the section (``sections.APPENDICES``)."""
 FIGURE = "imazu_similarity_gain"
 MEASURE_NAMES = {"cka": "CKA at the transferred layer", "zero_shot": "zero-shot return, normalised",
                  "agreement": "action agreement"}
@@ -95,19 +100,40 @@ def verdict_sentence(a: imazu.Analysis) -> str:
         return (f"The pre-registered similarity study over Imazu's 22 situations "
                 f"([docs/record/imazu_study.md](docs/record/imazu_study.md)) is under way: "
                 f"{a.n_runs} of {a.n_expected} runs, {len(a.situations)} of 22 situations "
-                "measured; its "
-                f"verdicts on (a) and (b) are **{PENDING}** until every run is in (REPORT.md, "
-                "\"The Imazu similarity study\", shows the interim intervals).")
+                f"measured; its verdicts on (a) and (b) are **{PENDING}** until every run is in "
+                "([docs/report/imazu_study.md](docs/report/imazu_study.md) shows the interim "
+                "intervals).")
     return (f"Over Imazu's 22 situations "
             f"([docs/record/imazu_study.md](docs/record/imazu_study.md), {a.n_runs} of "
             f"{a.n_expected} runs), hypothesis (a), that the deep lines' "
             f"gain over the baseline rises with the similarity of the situation to the base "
             f"case ({MEASURE_NAMES[imazu.PRIMARY]}), is **{r.a.verdict}** (mean Spearman rho "
             f"{fmt_est(r.a)}), and (b), that this dependence is stronger than for the shallow "
-            f"control, is **{r.b.verdict}** (difference {fmt_est(r.b)}); REPORT.md, \"The Imazu "
-            "similarity study\"." + ("" if not imazu_cpu_check.several_cpus(a) else
-                                     " Its runs were made on two CPUs, which REPORT compares "
-                                     "([docs/record/imazu_study_cpu.md](docs/record/imazu_study_cpu.md))."))
+            f"control, is **{r.b.verdict}** (difference {fmt_est(r.b)}); "
+            "[docs/report/imazu_study.md](docs/report/imazu_study.md)."
+            + ("" if not imazu_cpu_check.several_cpus(a) else
+               " Its runs were made on two CPUs, which that appendix compares "
+               "([docs/record/imazu_study_cpu.md](docs/record/imazu_study_cpu.md))."))
+
+
+def report_verdicts(a: imazu.Analysis | None, n_expected: int = imazu.N_RUNS) -> str:
+    """REPORT.md's lines on the study: its runs, (a) and (b) per measure and the figure (None:
+    not run yet)."""
+    head = ["### Imazu's 22 situations (registered)", ""]
+    if a is None:
+        return "\n".join([*head, f"**Not run: 0 of {n_expected} runs.** Registered in "
+                           "[docs/record/imazu_study.md](docs/record/imazu_study.md) before any "
+                           "run."])
+    return "\n".join([
+        *head,
+        f"**{a.n_runs} of {a.n_expected} runs.** Registered in "
+        "[docs/record/imazu_study.md](docs/record/imazu_study.md) before its runs: (a) the deep "
+        "lines' gain over the baseline rises with the situation's similarity to the base case; "
+        "(b) more than the shallow control's ([every line, situation and sensitivity "
+        "analysis](docs/report/imazu_study.md)).",
+        "", *hypotheses(a.primary, complete=a.complete), "",
+        f"![Gain against similarity over Imazu's situations](figures/{FIGURE}.png)",
+    ])
 
 
 def layer_mean(s: imazu.Situation, layer: str) -> float:
@@ -392,7 +418,8 @@ def main(argv: list[str] | None = None) -> int:
         loaded = imazu.load_runs(args.data)
         if loaded.n_runs == 0:
             text, sentence = not_run_texts()
-            update_section(args.report, text, MARKERS)
+            update_page(PAGE, text, MARKERS, args.report)
+            update_section(args.report, report_verdicts(None), REPORT_MARKERS)
             update_section(args.readme, sentence, README_MARKERS)
             print(f"imazu_study: not run: 0 of {imazu.N_RUNS} runs under {args.data}; wrote "
                   "the 'not run' section and sentence, no figure")
@@ -410,12 +437,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"imazu_study: {exc}", file=sys.stderr)
         return 1
     written = figure(a, paper, args.figures)
-    update_section(args.report, section(a, check), MARKERS)
+    update_page(PAGE, section(a, check), MARKERS, args.report)
+    update_section(args.report, report_verdicts(a), REPORT_MARKERS)
     update_section(args.readme, verdict_sentence(a), README_MARKERS)
     primary = a.primary.measures[imazu.PRIMARY]
     a_v, b_v = (primary.a.verdict, primary.b.verdict) if a.complete else (PENDING, PENDING)
     print(f"imazu_study: {a.n_runs} of {a.n_expected} runs; (a) {a_v}, (b) {b_v}; wrote "
-          f"{args.report.name}, "
+          f"{args.report.name}, {PAGE}.md, "
           f"{args.readme.name}, " + ", ".join(p.name for p in written))
     return 0
 

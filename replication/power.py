@@ -1,8 +1,9 @@
 """Power, thirty seeds and the statistic as a sensitivity.
 
 Reads the stored runs (the reference, every reading with runs, and the ``bf16`` reading's extra
-seeds under ``data/readings/bf16/extra_seeds/`` once they exist) and writes two sections of
-REPORT.md, each between its ``MARKERS``:
+seeds under ``data/readings/bf16/extra_seeds/`` once they exist) and writes two appendices of
+REPORT.md (``docs/report/power.md``, ``docs/report/sensitivity.md``), each between its
+``MARKERS``:
 
 * **Power**: for every claim of version 2 inconclusive in the reference, the seeds per line that
   would decide it and that would show equivalence within the margin, at the observed effect
@@ -201,7 +202,7 @@ def equivalent_at(result: claims.CheckResult) -> str:
     """Whether a check still inconclusive is equivalent within the margin (TOST)."""
     if not isinstance(result.result, study_statistics.Contrast):
         return "n/a"
-    return "yes" if study_statistics.verdict(result.result, "equivalent") == "reproduced" else "no"
+    return "yes" if claims.shown_equivalent(result) else "no"
 
 
 def thirty_seed_rows(ids: Sequence[str], lines: Sequence[Line],
@@ -361,7 +362,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--register", action="store_true",
                         help="write docs/record/thirty_seeds.md (once) instead of REPORT's "
-                             "sections")
+                             "appendices")
     args = parser.parse_args(argv)
     try:
         _, _, powers = reference_power()
@@ -382,8 +383,8 @@ def main(argv: list[str] | None = None) -> None:
                    statistic_section(per_reading, by_reading))
     except (load.StudyDataError, OSError, ValueError) as exc:
         sys.exit(f"power: {exc}")
-    sections.update_section(paths.REPORT, written[0], MARKERS)
-    sections.update_section(paths.REPORT, written[1], MARKERS_STATISTIC)
+    sections.update_page("power", written[0], MARKERS)
+    sections.update_page("sensitivity", written[1], MARKERS_STATISTIC)
 
 
 if __name__ == "__main__":

@@ -2,7 +2,8 @@
 
 Reads ``data/similarity/measures.json`` (written by ``python -m shipcolav.study.probing measure``
 from the regenerated, verified baseline networks; see ``shipcolav.study.probing``) and the stored
-runs, and writes the Similarity section of REPORT.md (between ``MARKERS``) and the figures:
+runs, and writes REPORT.md's similarity appendix (``docs/report/similarity_pairs.md``, between
+``MARKERS``), the verdicts in REPORT.md itself (``MARKERS_REPORT``) and the figures:
 
 * ``figures/similarity_cka.png``: linear CKA per layer and case, base network vs the case's
   baselines, with the ceiling (two base-case seeds) and the floor (two initialisations);
@@ -37,6 +38,8 @@ from shipcolav.report import markdown, plotting, sections
 from shipcolav.runs import results
 from shipcolav.sim.cases import BASE_CASE, TARGET_CASES, case_in_text, case_label
 
+MARKERS_REPORT = ("<!-- similarity_verdicts: begin (written by replication/similarity.py) -->",
+                  "<!-- similarity_verdicts: end -->")
 MARKERS = ("<!-- similarity: begin (written by replication/similarity.py) -->",
            "<!-- similarity: end -->")
 LAYER_LABELS = {"conv1": "conv1", "conv2": "conv2", "conv3": "conv3", "conv4": "conv4",
@@ -306,7 +309,7 @@ def section(m: similarity_measures.Measures, loaded: load.Study,
             by_reading: dict[str, load.Study],
             subsets: dict[str, similarity_measures.Measures] | None = None
             ) -> tuple[str, dict[str, similarity.SimilarityGain]]:
-    """The Similarity section of REPORT.md and the similarity-gain results per reading;
+    """REPORT.md's similarity appendix and the similarity-gain results per reading;
     ``subsets``: the measures with CKA on parts of the probe sets (``PROBE_SUBSETS``)."""
     btable, behaviours = behaviour_table(m)
     ctable, ckas = cka_table(m)
@@ -401,6 +404,26 @@ def section(m: similarity_measures.Measures, loaded: load.Study,
     return "\n".join(parts), sgs
 
 
+def report_verdicts(sgs: dict[str, similarity.SimilarityGain]) -> str:
+    """REPORT.md's lines on the four cases: the reference's verdict, each other reading's, and
+    the figure (the measures and every line: the appendix)."""
+    others = "; ".join(f"`{name}`: **{sg.verdict}**" for name, sg in sgs.items()
+                       if name != "reference")
+    return "\n".join([
+        "### The paper's four cases",
+        "",
+        "Per transfer line, Spearman's rho over the four cases of its AUC gain over the "
+        "baseline against the CKA of the deepest layer it transfers, between the base network "
+        "and the case's baselines ([the measures, every line and the sensitivity "
+        "analyses](docs/report/similarity_pairs.md)).",
+        "",
+        verdict_lines(sgs["reference"]),
+        f"- **Other readings** (their gains, the reference's similarity): {others}.",
+        "",
+        "![Similarity against gain](figures/similarity_gain.png)",
+    ])
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = plotting.arguments(__doc__, data=False)  # the paper's data/ and its readings
     parser.add_argument("--partial", action="store_true",
@@ -429,8 +452,9 @@ def main(argv: list[str] | None = None) -> None:
             written += figure_gain(sg, f"similarity_gain_{name}",
                                    f"Reading {name}: its gains against the reference's CKA",
                                    args.figures)
-    sections.update_section(paths.REPORT, text, MARKERS)
-    print(f"wrote the Similarity section of {paths.REPORT} and "
+    sections.update_page("similarity_pairs", text, MARKERS)
+    sections.update_section(paths.REPORT, report_verdicts(sgs), MARKERS_REPORT)
+    print(f"wrote {paths.report_page('similarity_pairs')}, the verdicts in {paths.REPORT} and "
           + ", ".join(p.name for p in written if p.suffix == ".png"))
 
 

@@ -15,7 +15,8 @@ with the rliable library (pinned in environment.lock), from the stored runs:
 * "all cases": the four cases as rliable's tasks (scores ``(10 seeds, 4 cases)``), the bootstrap
   stratified by case.
 
-Writes figures/summary.png (.pdf) and the summary section of REPORT.md (between ``MARKERS``).
+Writes figures/summary.png (.pdf) and REPORT.md's appendix ``docs/report/rliable.md`` (between
+``MARKERS``).
 
     python replication/summary.py [--figures DIR]
 """
@@ -220,8 +221,8 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(f"summary: {exc}")
     text, iqm, poi = section(loaded, m)
     written = figure(iqm, poi, args.figures)
-    sections.update_section(paths.REPORT, text, MARKERS)
-    print(f"wrote the summary section of {paths.REPORT} and {written[0].name}")
+    sections.update_page("rliable", text, MARKERS)
+    print(f"wrote {paths.report_page('rliable')} and {written[0].name}")
 
 
 if __name__ == "__main__":

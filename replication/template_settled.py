@@ -8,7 +8,8 @@ runs meet it, and the median and fewest decisions at epsilon 0.1
 (``template.template_settled_decisions`` over result.json's ``decisions``). A run that falls short
 stays in the study: the definition is not changed after its data exist.
 
-Writes ``data/readings/template/settled.csv`` and REPORT.md's "Template: the settled phase".
+Writes ``data/readings/template/settled.csv`` and REPORT.md's appendix "Template: the settled
+phase" (``docs/report/template.md``).
 
     python replication/template_settled.py [--data DIR]
 """
@@ -63,7 +64,7 @@ def csv_text(rows: list[dict[str, object]]) -> str:
 
 
 def section(rows: list[dict[str, object]]) -> str:
-    """REPORT.md's section: per case, runs, runs meeting the promise, median and fewest."""
+    """The appendix's section: per case, runs, runs meeting the promise, median and fewest."""
     promise = readings.READINGS[READING].dqn["exploration_decisions"]
     lines = [
         "## Template: the settled phase, measured on the stored runs",
@@ -103,7 +104,7 @@ def main(argv: list[str] | None = None) -> None:
                  f"{readings.results_root(READING, args.data)}")
     atomic.atomic_write_text(readings.results_root(READING, args.data) / CSV_NAME,
                               csv_text(rows))
-    sections.update_section(paths.REPORT, section(rows), MARKERS)
+    sections.update_page("template", section(rows), MARKERS)
     print(f"template_settled: {len(rows)} runs, {sum(not r['meets'] for r in rows)} short")
 
 

@@ -19,6 +19,7 @@ import pytest
 
 from _fake_study import write_base, write_run
 from _scripts import load_script
+from shipcolav import paths
 from shipcolav.analysis import cases_bootstrap as imazu_bootstrap
 from shipcolav.analysis import estimates, imazu_similarity, load, similarity
 from shipcolav.analysis import similarity_measures as sm
@@ -31,6 +32,7 @@ from shipcolav.analysis.imazu_similarity import (
     Situation,
     SituationMeasures,
 )
+from shipcolav.report import sections
 from shipcolav.runs import atomic, results
 from shipcolav.runs.run_config import config_hash
 
@@ -308,8 +310,10 @@ def test_with_no_run_the_script_says_not_run_and_writes_no_figure(tmp_path):
     assert script.main(["--data", str(tmp_path / "none"), "--figures", str(tmp_path / "fig"),
                         "--report", str(report), "--readme", str(readme)]) == 0
     text = report.read_text(encoding="utf-8")
-    assert "kept" in text and script.MARKERS[0] in text
+    assert "kept" in text and script.REPORT_MARKERS[0] in text
     assert "Not run: 0 of 660 runs" in text
+    page = paths.report_page(script.PAGE, report).read_text(encoding="utf-8")
+    assert script.MARKERS[0] in page and "Not run: 0 of 660 runs" in page
     assert "is not run: 0 of 660 runs" in readme.read_text(encoding="utf-8")
     assert not (tmp_path / "fig").exists()
 
@@ -347,20 +351,22 @@ def test_the_section_and_sentence_carry_the_verdicts(written, tmp_path):
 
 @pytest.mark.data
 def test_report_and_readme_say_what_the_runs_give_now():
-    """REPORT's section and README's sentence are what replication/imazu_study.py writes from
-    data/imazu/ now (rerun it when runs land)."""
-    from shipcolav import paths
+    """REPORT's verdicts, its appendix and README's sentence are what
+    replication/imazu_study.py writes from data/imazu/ now (rerun it when runs land)."""
     from shipcolav.analysis import imazu_cpu_check
 
     if imazu_similarity.load_runs().n_runs == 0:
         section, sentence = script.not_run_texts()
+        verdicts = script.report_verdicts(None)
     else:
         a = imazu_similarity.analyse()
         section = script.section(a, imazu_cpu_check.compare())
         sentence = script.verdict_sentence(a)
-    report = paths.REPORT.read_text(encoding="utf-8")
+        verdicts = script.report_verdicts(a)
     readme = (paths.REPO_ROOT / "README.md").read_text(encoding="utf-8")
-    assert f"{script.MARKERS[0]}\n{section}\n{script.MARKERS[1]}" in report
+    assert sections.block(paths.report_page(script.PAGE), script.MARKERS) == sections.on_page(
+        script.PAGE, section)
+    assert sections.block(paths.REPORT, script.REPORT_MARKERS) == verdicts
     assert f"{script.README_MARKERS[0]}\n{sentence}\n{script.README_MARKERS[1]}" in readme
 
 

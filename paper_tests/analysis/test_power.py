@@ -17,6 +17,7 @@ from shipcolav import cli, paths
 from shipcolav.analysis import claims, load, paper_claims, power
 from shipcolav.analysis.claims import Line
 from shipcolav.analysis.study_statistics import ALPHA, Contrast, compare, verdict
+from shipcolav.report import sections
 from shipcolav.runs import atomic, results
 from shipcolav.study import grid, grid_plan
 
@@ -245,21 +246,21 @@ def test_thirty_seeds_read_seeds_0_to_29_of_the_registered_lines_or_are_pending(
 @pytest.mark.data
 @pytest.mark.slow
 def test_report_sections_are_current():
-    """REPORT's Power and Statistic sensitivity sections are what replication/power.py writes
+    """REPORT's Power and Statistic sensitivity appendices are what replication/power.py writes
     from data/ now (rerun it when runs land)."""
     from shipcolav.analysis import robustness
 
     script = load_script("power")
-    text = paths.REPORT.read_text(encoding="utf-8")
     _, _, powers = script.reference_power()
     ids, lines = script.read_registration(script.REGISTRATION.read_text(encoding="utf-8"))
     by_reading = robustness.load_readings(robustness.readings_with_runs())
     per_reading = {n: claims.evaluate(s, paper_claims.CLAIMS_V2) for n, s in by_reading.items()}
     verdicts = {n: {cr.claim.id: cr.verdict for cr in r} for n, r in per_reading.items()}
-    for markers, section in ((script.MARKERS, script.power_section(powers, ids, lines, verdicts)),
-                             (script.MARKERS_STATISTIC,
-                              script.statistic_section(per_reading, by_reading))):
-        assert f"{markers[0]}\n{section}\n{markers[1]}" in text
+    for page, markers, section in (
+            ("power", script.MARKERS, script.power_section(powers, ids, lines, verdicts)),
+            ("sensitivity", script.MARKERS_STATISTIC,
+             script.statistic_section(per_reading, by_reading))):
+        assert sections.block(paths.report_page(page), markers) == sections.on_page(page, section)
 
 
 def test_the_stated_registration_commit_is_the_one_that_added_the_registration():

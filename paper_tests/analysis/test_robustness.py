@@ -10,7 +10,7 @@ import pytest
 from _scripts import load_script
 from shipcolav import paths, readings
 from shipcolav.analysis import paper_claims, robustness
-from shipcolav.report import claim_tables
+from shipcolav.report import claim_tables, sections
 
 
 @dataclass(frozen=True)
@@ -86,8 +86,8 @@ def _claims_script():
 
 @pytest.mark.data
 def test_the_stored_robustness_table_is_what_data_gives() -> None:
-    """data/robustness.csv and REPORT.md's robustness section, recomputed from data/ and
-    data/readings/ (a reading still training counts its finished lines only, as the script)."""
+    """data/robustness.csv, REPORT.md's answer and its robustness appendix, recomputed from data/
+    and data/readings/ (a reading still training counts its finished lines only, as the script)."""
     script = _claims_script()
     by_reading, per_reading = script.reading_results(paths.PAPER_DATA)
     # the nulls of flips (minutes) are read from data/robustness_null.json, which must hold the
@@ -97,10 +97,11 @@ def test_the_stored_robustness_table_is_what_data_gives() -> None:
     stored = (paths.PAPER_DATA / "robustness.csv").read_text(encoding="utf-8")
     assert stored == script.robustness_csv(per_reading, analysis), (
         "data/robustness.csv is stale: rerun python replication/claims.py")
-    begin, end = script.MARKERS_ROBUSTNESS
-    text = paths.REPORT.read_text(encoding="utf-8")
-    section = text.split(begin, 1)[1].split(end, 1)[0].strip("\n")
-    assert section == script.robustness_section(by_reading, per_reading, analysis)
+    section = sections.block(paths.report_page("robustness"), script.MARKERS_ROBUSTNESS)
+    assert section == sections.on_page(
+        "robustness", script.robustness_section(by_reading, per_reading, analysis))
+    assert sections.block(paths.REPORT, script.MARKERS_ANSWER) == script.answer_section(
+        per_reading, analysis), "REPORT.md's answer is stale: rerun python replication/claims.py"
     begin, end = script.MARKERS_README
     readme = (paths.REPO_ROOT / "README.md").read_text(encoding="utf-8")
     result = readme.split(begin, 1)[1].split(end, 1)[0].strip("\n")
@@ -170,3 +171,62 @@ def test_run_hours_sum_each_reading_s_own_runs(tmp_path) -> None:
     assert robustness.run_hours("schedule", tmp_path) == (0.0, 0)
     hours, runs = robustness.run_hours("reference")
     assert runs == 410 and hours > 1.0  # the stored paper profile
+
+
+@pytest.mark.data
+def test_within_the_margin_follows_its_rule_on_the_stored_runs() -> None:
+    """The column labelled "within the margin (not registered)", recomputed from the stored runs
+    by its definition, here from each check's 90 % CI rather than through the verdict rule: an
+    inconclusive claim is within the margin when every inconclusive check is a difference whose
+    90 % CI lies inside ±margin, undecided otherwise (always where a trend check is
+    inconclusive); REPORT's answer and README's counts say the same."""
+    from shipcolav.analysis import claims, study_statistics
+    from shipcolav.analysis.study_statistics import Contrast, Trend
+
+    script = _claims_script()
+    _, per_reading = script.reading_results(paths.PAPER_DATA)
+    margin = study_statistics.EQUIVALENCE_MARGIN
+    seen, status, verdict = set(), {}, {}
+    for name, results in per_reading.items():
+        for cr in results:
+            status[(cr.claim.id, name)] = got = claims.margin_status(cr)
+            verdict[(cr.claim.id, name)] = cr.verdict
+            if cr.verdict != "inconclusive":
+                assert got is None, (cr.claim.id, name)
+                continue
+            open_checks = [tr for tr in cr.checks if tr.verdict == "inconclusive"]
+            inside = all(isinstance(tr.result, Contrast)
+                         and -margin < tr.result.ci(0.90)[0] and tr.result.ci(0.90)[1] < margin
+                         for tr in open_checks)
+            assert got == (claims.WITHIN_MARGIN if inside else claims.UNDECIDED), (
+                cr.claim.id, name)
+            if any(isinstance(tr.result, Trend) for tr in open_checks):
+                assert got == claims.UNDECIDED
+                seen.add("trend")
+            seen.add(got)
+    assert {claims.WITHIN_MARGIN, claims.UNDECIDED, "trend"} <= seen  # the data hold all three
+    names = list(per_reading)
+    answer = sections.block(paths.REPORT, script.MARKERS_ANSWER).splitlines()
+    header = next(ln for ln in answer if ln.startswith("| claim |"))
+    assert header.rstrip(" |").endswith(claims.MARGIN_LABEL)
+    rows = [ln.strip("| ").split(" | ") for ln in answer if ln.startswith("| 5")]
+    assert len(rows) == len(per_reading[readings.REFERENCE])
+    for cells in rows:
+        claim_id, cell = cells[0], cells[-1] if len(cells) == len(names) + 3 else ""
+        shown = dict(part.split(": ", 1) for part in cell.split("; ") if part)
+        measured = [n for n in names if verdict[(claim_id, n)] != "not run"]
+        for word, expected in (("within", claims.WITHIN_MARGIN),
+                               ("undecided", claims.UNDECIDED)):
+            listed = (measured if shown.get(word) == "all"
+                      else shown.get(word, "").split(", ") if word in shown else [])
+            assert [n for n in names if status[(claim_id, n)] == expected] == listed, (
+                claim_id, word)
+    readme = sections.block(paths.REPO_ROOT / "README.md", script.MARKERS_README).splitlines()
+    head = next(ln for ln in readme if ln.startswith("| reading |")).strip("| ").split(" | ")
+    column = head.index(claims.MARGIN_LABEL)
+    for line in readme:
+        if line.startswith("| `"):
+            cells = line.strip("| ").split(" | ")
+            name = cells[0].strip("`")
+            assert int(cells[column]) == sum(status[(cr.claim.id, name)] == claims.WITHIN_MARGIN
+                                             for cr in per_reading[name])

@@ -20,6 +20,7 @@ from _fake_study import write_study
 from _scripts import load_script
 from shipcolav import paths
 from shipcolav.analysis import cka, estimates, load, similarity, similarity_measures
+from shipcolav.report import sections
 from shipcolav.sim.cases import TARGET_CASES
 
 REPO = paths.REPO_ROOT
@@ -237,11 +238,9 @@ def test_the_stored_probe_set_and_untrained_cka_recompute():
 # --- The report sections, recomputed --------------------------------------------------------------
 
 
-def _block(markers: tuple[str, str]) -> str:
-    text = paths.REPORT.read_text(encoding="utf-8")
-    begin, end = markers
-    assert begin in text and end in text, f"REPORT.md has no section between {markers}"
-    return text.split(begin, 1)[1].split(end, 1)[0].strip("\n")
+def _block(markers: tuple[str, str], page: str | None = None) -> str:
+    """The stored section between ``markers``: on appendix ``page``, or in REPORT.md itself."""
+    return sections.block(paths.REPORT if page is None else paths.report_page(page), markers)
 
 
 @pytest.mark.data
@@ -255,8 +254,11 @@ def test_the_similarity_section_is_what_the_data_give():
     subsets = {name: similarity_measures.read_measures(MEASURES, subset=name)
                for name in similarity_measures.PROBE_SUBSETS}
     text, sgs = script.section(m, loaded, robustness.load_readings(names), subsets)
-    assert _block(script.MARKERS) == text, (
-        "REPORT.md's Similarity section differs from the data: rerun replication/similarity.py")
+    assert _block(script.MARKERS, "similarity_pairs") == sections.on_page(
+        "similarity_pairs", text), (
+        "REPORT.md's similarity appendix differs from the data: rerun replication/similarity.py")
+    assert _block(script.MARKERS_REPORT) == script.report_verdicts(sgs), (
+        "REPORT.md's similarity verdicts differ from the data: rerun replication/similarity.py")
     assert sgs["reference"].verdict in (estimates.SUPPORTED, estimates.CONTRADICTED,
                                         estimates.UNDECIDED)
 
@@ -267,5 +269,5 @@ def test_the_summary_section_is_what_the_data_give():
     script = load_script("summary")
     text, _, _ = script.section(load.load_study(paths.PAPER_DATA, partial=True),
                                 similarity_measures.read_measures(MEASURES))
-    assert _block(script.MARKERS) == text, (
-        "REPORT.md's summary section differs from the data: rerun replication/summary.py")
+    assert _block(script.MARKERS, "rliable") == sections.on_page("rliable", text), (
+        "REPORT.md's rliable appendix differs from the data: rerun replication/summary.py")

@@ -24,7 +24,7 @@ from _fake_study import write_greedy, write_study
 from _scripts import load_script
 from shipcolav import architecture, paths
 from shipcolav.analysis import claims, load, paper_claims, study_statistics
-from shipcolav.report import claim_tables
+from shipcolav.report import claim_tables, sections
 from shipcolav.sim.cases import TARGET_CASES
 
 REPO = Path(__file__).resolve().parents[2]
@@ -146,8 +146,8 @@ def test_the_report_script_writes_the_table_and_keeps_the_rest_of_the_report(tmp
     script = load_script("claims")
     script.main(["--data", str(data)])
     script.main(["--data", str(data)])  # a rerun replaces its section, nothing else
-    text = report.read_text()
-    assert text.startswith("# Report\n\nWritten by hand.\n")
+    assert report.read_text().startswith("# Report\n\nWritten by hand.\n")
+    text = paths.report_page("claims_v1", report).read_text()  # its appendix, beside it
     assert text.count(script.MARKERS[0]) == 1 and text.count(script.MARKERS[1]) == 1
     assert "profile **quick**" in text and "2 seeds per configuration" in text
     assert "Not the paper profile" in text and "`abc123`" in text
@@ -282,7 +282,7 @@ def test_the_report_script_writes_a_partial_grid_and_says_so(tmp_path, monkeypat
     monkeypatch.setattr(paths, "REPORT", report)
     script = load_script("claims")
     script.main(["--data", str(data)])
-    text = report.read_text()
+    text = paths.report_page("claims_v1", report).read_text()
     # 4 cases x 10 configurations x 3 seeds, 58 finished; no base run in this fake data/.
     assert "58 of 123 runs (58 of 120 target-case runs: case1 30 of 30, case2 28 of 30, " \
            "case3 0 of 30, case4 0 of 30; 0 of 3 base-case runs) are in data/" in text
@@ -351,17 +351,14 @@ def test_the_stored_claims_table_matches_the_stored_runs_number_for_number():
 
 @pytest.mark.data
 def test_report_md_holds_the_claims_section_the_stored_runs_give():
-    """The generated part of REPORT.md (between the markers) is what replication/claims.py writes
-    from the stored runs now: header, claims table and where each line ends, character for
-    character."""
+    """The generated part of REPORT.md's version-1 appendix (docs/report/claims_v1.md, between
+    the markers) is what replication/claims.py writes from the stored runs now: header, claims
+    table and where each line ends, character for character."""
     script = load_script("claims")
     loaded = load.load_study(paths.DATA, partial=True)
     results = claims.evaluate(loaded, paper_claims.CLAIMS)
-    expected = script.report_section(loaded, results, paths.DATA)
-    text = paths.REPORT.read_text(encoding="utf-8")
-    begin, end = script.MARKERS
-    assert begin in text and end in text, f"{paths.REPORT} lacks the claims markers"
-    section = text.split(begin, 1)[1].split(end, 1)[0].strip("\n")
+    expected = sections.on_page("claims_v1", script.report_section(loaded, results, paths.DATA))
+    section = sections.block(paths.report_page("claims_v1"), script.MARKERS)
     if section != expected:
         import difflib
 
@@ -372,7 +369,7 @@ def test_report_md_holds_the_claims_section_the_stored_runs_give():
 
 
 @pytest.mark.data
-@pytest.mark.parametrize("name", ["report_intro", "results"])
+@pytest.mark.parametrize("name", ["report_intro", "report_caveats", "results"])
 def test_the_hand_written_prose_holds_the_tables_and_facts_the_stored_runs_give(name):
     """The hand-written paragraphs of REPORT.md and docs/ stand around tables made from the
     stored runs (``replication/_tables.py``) and a few facts of the grid, placed by
@@ -382,6 +379,8 @@ def test_the_hand_written_prose_holds_the_tables_and_facts_the_stored_runs_give(
     results = claims.evaluate(loaded, paper_claims.CLAIMS)
     target = script.prose_targets(paths.DATA)[name]
     expected = script.render_prose(name, loaded, results, paths.DATA)
+    if script.REPORT_PROSE.get(name):  # an appendix: its links written for its folder
+        expected = sections.on_page(script.REPORT_PROSE[name], expected)
     begin, end = script.prose_markers(name)
     text = target.read_text(encoding="utf-8")
     assert begin in text and end in text, f"{target.name} lacks the markers of {name}"
@@ -397,7 +396,7 @@ COUNTS = re.compile(r"(?<![\w.-])\d+(?:[.,]\d+)*\s*"
 """A count, share or run time typed in a template's own words ("3 of 10", "38 claims", "44 %")."""
 
 
-@pytest.mark.parametrize("name", ["report_intro", "results"])
+@pytest.mark.parametrize("name", ["report_intro", "report_caveats", "results"])
 def test_the_templates_type_no_verdict_and_no_count(name):
     """A template's own words name a verdict only in quotes (the term, as in \"reproduced\"
     means), and type no count, share or run time: those come from a placeholder."""
@@ -484,7 +483,96 @@ def test_the_stored_version_2_table_matches_the_stored_runs_number_for_number():
              if not _same_cell(stored[key][column], recomputed[key][column])]
     assert not stale, f"{path} is stale in {stale[:5]}: rerun python replication/claims.py"
     script = load_script("claims")
-    begin, end = script.MARKERS_V2
+    section = sections.block(paths.report_page("claims_v2_checks"), script.MARKERS_V2)
+    expected = script.report_section_v2(claims.evaluate(loaded, paper_claims.CLAIMS_V2))
+    assert section == sections.on_page("claims_v2_checks", expected)
+
+
+# --- Within the margin (not registered) ----------------------------------------------------------
+
+A, B, C = (claims.Line("case1", "finetune", lv) for lv in ("1", "2", "3"))
+
+
+def _claim_of(*checks: tuple[str, tuple], samples: dict) -> claims.ClaimResult:
+    """A claim of the checks ``(relation, lines)`` measured on per-seed ``samples``
+    (line -> array), its verdict combined as ``claims.evaluate`` combines it."""
+    built = []
+    for relation, lines in checks:
+        terms = tuple(((1.0, ln),) for ln in lines)
+        built.append(claims.Check("auc", relation, terms))
+    measured = tuple(claims.evaluate_check(k, lambda ln, _stat: samples[ln]) for k in built)
+    claim = claims.Claim("5.1-z", "constructed", tuple(built))
+    return claims.ClaimResult(claim, measured,
+                              study_statistics.combine(tr.verdict for tr in measured))
+
+
+def test_within_the_margin_needs_every_inconclusive_check_shown_equivalent():
+    """Inconclusive by the registered rule, then split: a difference whose 90 % CI lies inside
+    ±100 is within the margin; a wide one, or any trend check, leaves the claim undecided; a
+    decided claim has no such status."""
+    rng = np.random.default_rng(0)
+    tight = {A: 500 + rng.normal(0, 5, 10), B: 501 + rng.normal(0, 5, 10),
+             C: 499 + rng.normal(0, 5, 10)}
+    wide = {A: 500 + rng.normal(0, 300, 10), B: 500 + rng.normal(0, 300, 10), C: tight[C]}
+    far = {A: tight[A] + 400, B: tight[B], C: tight[C]}
+
+    close = _claim_of(("greater", (A, B)), samples=tight)
+    assert close.verdict == "inconclusive" and claims.shown_equivalent(close.checks[0])
+    assert claims.margin_status(close) == claims.WITHIN_MARGIN
+
+    loose = _claim_of(("greater", (A, B)), samples=wide)
+    assert loose.verdict == "inconclusive" and not claims.shown_equivalent(loose.checks[0])
+    assert claims.margin_status(loose) == claims.UNDECIDED
+
+    # a decided check beside an equivalent one: only the inconclusive checks are read
+    mixed = _claim_of(("greater", (A, B)), ("greater", (A, C)), samples=far)
+    assert [tr.verdict for tr in mixed.checks] == ["reproduced", "reproduced"]
+    assert claims.margin_status(mixed) is None  # reproduced: no status
+    half = _claim_of(("greater", (A, C)), ("greater", (B, C)), samples=far)
+    assert [tr.verdict for tr in half.checks] == ["reproduced", "inconclusive"]
+    assert claims.margin_status(half) == claims.WITHIN_MARGIN
+
+    # a trend has no margin: flat levels, inconclusive, and still undecided
+    trend = _claim_of(("greater", (A, B)), ("increasing", (A, B, C)), samples=tight)
+    assert [tr.verdict for tr in trend.checks] == ["inconclusive", "inconclusive"]
+    assert claims.shown_equivalent(trend.checks[0]) and not claims.shown_equivalent(
+        trend.checks[1])
+    assert claims.margin_status(trend) == claims.UNDECIDED
+
+    # a claim the rule decides against has no status either
+    against = _claim_of(("less", (A, B)), samples=far)
+    assert against.verdict == "not reproduced" and claims.margin_status(against) is None
+
+
+def test_the_margin_cell_names_the_readings_each_way():
+    script = load_script("claims")
+    rng = np.random.default_rng(1)
+    tight = {A: 500 + rng.normal(0, 5, 10), B: 501 + rng.normal(0, 5, 10), C: np.zeros(10)}
+    wide = {A: 500 + rng.normal(0, 300, 10), B: 500 + rng.normal(0, 300, 10), C: np.zeros(10)}
+    far = {A: tight[A] + 400, B: tight[B], C: np.zeros(10)}
+    within, undecided, decided = (_claim_of(("greater", (A, B)), samples=s)
+                                  for s in (tight, wide, far))
+    assert script.margin_cell({"r1": within, "r2": undecided, "r3": decided}) == (
+        "within: r1; undecided: r2")
+    assert script.margin_cell({"r1": within, "r2": within}) == "within: all"
+    assert script.margin_cell({"r1": decided}) == ""
+
+
+@pytest.mark.data
+def test_report_is_the_answer_and_its_appendices_hold_the_rest():
+    """REPORT.md holds the answer, the similarity verdicts, the key figures and the caveats in
+    at most about 4,000 words; every detail section is an appendix page in docs/report/, each
+    one of ``sections.APPENDICES``, linked from REPORT and linking back."""
     text = paths.REPORT.read_text(encoding="utf-8")
-    section = text.split(begin, 1)[1].split(end, 1)[0].strip("\n")
-    assert section == script.report_section_v2(claims.evaluate(loaded, paper_claims.CLAIMS_V2))
+    assert len(text.split()) <= 4000
+    script = load_script("claims")
+    for markers in (script.MARKERS_ANSWER, script.prose_markers("report_caveats"),
+                    script.MARKERS_APPENDICES):
+        assert sections.block(paths.REPORT, markers)
+    folder = paths.report_page("x").parent
+    assert sorted(p.stem for p in folder.glob("*.md")) == sorted(sections.APPENDICES)
+    for name in sections.APPENDICES:
+        assert f"(docs/report/{name}.md)" in text, name
+        assert "[REPORT.md](../../REPORT.md)" in paths.report_page(name).read_text("utf-8")
+    for moved in (script.MARKERS, script.MARKERS_V2, script.MARKERS_ROBUSTNESS):
+        assert moved[0] not in text  # a detail section lives in its appendix only

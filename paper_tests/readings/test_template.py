@@ -32,6 +32,7 @@ from shipcolav.agent.network import TemplateQNetwork, layer_parameters
 from shipcolav.analysis import load
 from shipcolav.architecture import N_ACTIONS, TRANSFER_LEVELS
 from shipcolav.readings import template
+from shipcolav.report import sections
 from shipcolav.runs.run_config import DQNConfig, config_hash
 from shipcolav.sim.cases import CASE_NAMES, TARGET_CASES
 from shipcolav.study import grid, grid_plan
@@ -411,9 +412,8 @@ def test_the_stored_runs_settled_phase_is_reported() -> None:
     stored = (readings.results_root("template", paths.PAPER_DATA) / script.CSV_NAME).read_text(
         encoding="utf-8")
     assert stored == script.csv_text(rows)
-    report = paths.REPORT.read_text(encoding="utf-8")
-    begin, end = script.MARKERS
-    assert report.split(begin, 1)[1].split(end, 1)[0].strip("\n") == script.section(rows)
+    assert sections.block(paths.report_page("template"), script.MARKERS) == sections.on_page(
+        "template", script.section(rows))
     by_case = {}
     for row in csv.DictReader(stored.splitlines()):
         by_case.setdefault(row["case"], []).append(int(row["settled"]))

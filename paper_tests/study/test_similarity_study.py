@@ -18,6 +18,7 @@ import pytest
 from _scripts import load_script
 from shipcolav import cli, paths
 from shipcolav.analysis import cases_similarity, imazu_similarity
+from shipcolav.report import sections
 from shipcolav.runs import results
 
 BAD = {
@@ -153,14 +154,15 @@ def test_every_stored_imazu_run_is_complete_for_the_general_study():
 @pytest.mark.data
 def test_the_general_analysis_of_data_imazu_is_the_stored_one():
     """The study's analysis recomputed by the general code from the command's spec is what
-    REPORT's Imazu section and README's sentence hold."""
+    REPORT's Imazu appendix and verdicts and README's sentence hold."""
     from shipcolav.analysis import imazu_cpu_check
 
     script = load_script("imazu_study")
     a = cases_similarity.analyse(imazu_similarity.ROOT, _imazu_spec().design())
-    report = paths.REPORT.read_text(encoding="utf-8")
     readme = (paths.REPO_ROOT / "README.md").read_text(encoding="utf-8")
     section = script.section(a, imazu_cpu_check.compare())
-    assert f"{script.MARKERS[0]}\n{section}\n{script.MARKERS[1]}" in report
+    assert sections.block(paths.report_page(script.PAGE), script.MARKERS) == sections.on_page(
+        script.PAGE, section)
+    assert sections.block(paths.REPORT, script.REPORT_MARKERS) == script.report_verdicts(a)
     sentence = script.verdict_sentence(a)
     assert f"{script.README_MARKERS[0]}\n{sentence}\n{script.README_MARKERS[1]}" in readme
