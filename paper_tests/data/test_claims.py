@@ -570,9 +570,11 @@ def test_report_is_the_answer_and_its_appendices_hold_the_rest():
                     script.MARKERS_APPENDICES):
         assert sections.block(paths.REPORT, markers)
     folder = paths.report_page("x").parent
-    assert sorted(p.stem for p in folder.glob("*.md")) == sorted(sections.APPENDICES)
+    pages = {p.stem for p in folder.glob("*.md")}
+    assert set(sections.APPENDICES) <= pages
     for name in sections.APPENDICES:
-        assert f"(docs/report/{name}.md)" in text, name
         assert "[REPORT.md](../../REPORT.md)" in paths.report_page(name).read_text("utf-8")
+    for name in pages:  # every page there, the population study's included, linked from REPORT
+        assert f"(docs/report/{name}.md)" in text, name
     for moved in (script.MARKERS, script.MARKERS_V2, script.MARKERS_ROBUSTNESS):
         assert moved[0] not in text  # a detail section lives in its appendix only
