@@ -37,6 +37,9 @@ from shipcolav import readings
 from shipcolav.analysis import claims, load, robustness, study_statistics
 
 RULE = "docs/record/robustness_rule.md"
+RULE_KEY = "docs/robustness_rule.md"
+"""The rule as ``inputs_sha256`` names it: the page where it was registered. The page has moved
+since; a move changes no rule, so the stored nulls' digests stay as they were made."""
 NULL_REPLICATES = 2000
 """B, the replicates of the null of flips per reading (the rule)."""
 TREND_RESAMPLES = 2000
@@ -183,7 +186,7 @@ def null_summary(p: Pair, flips: np.ndarray) -> Null:
 
 def inputs_sha256(p: Pair, replicates: int = NULL_REPLICATES) -> str:
     """A digest of everything ``null_flips`` reads: when it is unchanged, so is the null."""
-    h = hashlib.sha256(f"{RULE} {NULL_SEED} {replicates} {p.reading} {p.against}".encode())
+    h = hashlib.sha256(f"{RULE_KEY} {NULL_SEED} {replicates} {p.reading} {p.against}".encode())
     for c in p.claims:
         h.update(c.id.encode())
     for k in _lines(p.claims):
