@@ -46,6 +46,12 @@ LINE_NAMES = {("finetune", "1"): "finetuning 1 conv (shallow control)",
               ("feature_extraction", "3"): "feature extraction 3 conv",
               ("feature_extraction", "4"): "feature extraction 4 conv"}
 REGISTRATION = "[docs/record/population_study.md](docs/record/population_study.md)"
+REPORT_TITLE = "### A population of generated situations (registered)"
+ANSWERS = ("Once complete, this study answers the paper's similarity question: it is trained on "
+           f"one CPU kind, over {population.GENERATED} generated situations and Imazu's "
+           f"{len(population.IMAZU)} distinct ones, with an "
+           "equivalence bound that lets (b) be decided either way. The Imazu study above stays "
+           "as registered, its verdicts unchanged.")
 
 
 def _f(x: float | None, d: int = 2) -> str:
@@ -60,7 +66,7 @@ def _est(e: dict[str, Any]) -> str:
 
 
 def not_run() -> tuple[str, str, str]:
-    """The page, README's sentence and REPORT's block while no run exists."""
+    """The page, README's sentence and (the same) REPORT's sentence while no run exists."""
     page = "\n".join([
         "# The population study: results", "",
         f"**Not run: 0 of {N_RUNS} runs** under `data/population/`. The study is pre-registered "
@@ -190,11 +196,15 @@ def main(argv: list[str] | None = None) -> int:
     summary = (json.loads(args.analysis.read_text(encoding="utf-8"))
                if args.analysis.exists() else None)
     if summary is None or summary["n_runs"] == 0:
-        text, readme, report = not_run()
+        text, readme, _ = not_run()
+        figure_line = ""
     else:
         text, readme = page(summary), sentence(summary)
-        report = readme
         figure(summary, args.figures)
+        figure_line = f"\n\n![Gain against similarity over the population](figures/{FIGURE}.png)"
+    report = (f"{REPORT_TITLE}\n\n{readme} Its results page: "
+              "[docs/report/population_study.md](docs/report/population_study.md). "
+              f"{ANSWERS}{figure_line}")
     args.page.parent.mkdir(parents=True, exist_ok=True)
     atomic.atomic_write_text(args.page, text)
     update_section(args.readme, readme, README_MARKERS)

@@ -77,3 +77,19 @@ def test_a_complete_analysis_gives_its_verdicts_groups_and_figure(tmp_path, monk
         assert f"| {name} |" in text
     assert f"**{summary['verdicts']['a']}**" in readme.read_text()
     assert (tmp_path / f"{writer.FIGURE}.png").stat().st_size > 0
+
+
+@pytest.mark.data
+def test_the_committed_texts_are_what_the_writer_makes_from_the_stored_data(tmp_path):
+    from shipcolav.report import sections
+
+    readme, report = tmp_path / "README.md", tmp_path / "REPORT.md"
+    readme.write_bytes((paths.REPO_ROOT / "README.md").read_bytes())
+    report.write_bytes(paths.REPORT.read_bytes())
+    page = tmp_path / "page.md"
+    assert writer.main(["--page", str(page), "--figures", str(tmp_path), "--readme",
+                        str(readme), "--report", str(report)]) == 0
+    assert page.read_text() == writer.PAGE.read_text()
+    assert readme.read_text() == (paths.REPO_ROOT / "README.md").read_text()
+    assert sections.block(report, writer.REPORT_MARKERS) == sections.block(
+        paths.REPORT, writer.REPORT_MARKERS)

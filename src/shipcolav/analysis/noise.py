@@ -37,9 +37,10 @@ from shipcolav import readings
 from shipcolav.analysis import claims, load, robustness, study_statistics
 
 RULE = "docs/record/robustness_rule.md"
-RULE_KEY = "docs/robustness_rule.md"
-"""The rule as ``inputs_sha256`` names it: the page where it was registered. The page has moved
-since; a move changes no rule, so the stored nulls' digests stay as they were made."""
+RULE_KEY = RULE.replace("docs/record/", "docs/")
+"""The rule as ``inputs_sha256`` names it: its page's path when it was registered, before the
+record pages moved into docs/record/. A move changes no rule, so the stored nulls' digests stay
+as they were made."""
 NULL_REPLICATES = 2000
 """B, the replicates of the null of flips per reading (the rule)."""
 TREND_RESAMPLES = 2000
