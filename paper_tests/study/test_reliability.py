@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import os
 import random
+import shutil
 import signal
 import subprocess
 import time
@@ -254,15 +255,17 @@ def test_one_configuration_and_seed_give_one_result_alone_or_in_the_grid(tmp_pat
     assert {k for k in base_sd if base_sd[k].equal(fe_sd[k])} == set(frozen)
 
 
-def test_a_rerun_that_only_skips_keeps_the_record_of_the_grid_that_trained(tmp_path):
+def test_a_rerun_that_only_skips_keeps_the_record_of_the_grid_that_trained(tmp_path,
+                                                                          smoke_base_grid):
     """grid.json is the record of the invocation that made the runs (its wall time and counts,
     which the report quotes): rerunning the finished grid skips every run and leaves the file
-    byte for byte; a rerun that trains again (a run removed) writes its own."""
+    byte for byte; a rerun that trains again (a run removed) writes its own. The finished grid is
+    conftest's smoke base grid (the same runs ``grid --profile smoke --cases base`` trains)."""
     from shipcolav import cli
 
     out = tmp_path / "out"
+    shutil.copytree(smoke_base_grid, out)
     argv = ["grid", "--profile", "smoke", "--out", str(out), "--jobs", "1", "--cases", "base"]
-    assert cli.main(argv) == 0
     first = (out / results.GRID_FILE).read_bytes()
     assert json.loads(first)["counts"]["done"] > 0
     assert cli.main(argv) == 0

@@ -117,12 +117,10 @@ DAMAGE = {
 
 
 @pytest.fixture(scope="module")
-def pristine_base_run(tmp_path_factory) -> Path:
-    """A smoke-profile base run trained by the grid (in this process, one job)."""
-    out = tmp_path_factory.mktemp("pristine")
-    summary = grid.run_grid("smoke", out, jobs=1, cases=("base",), progress=False)
-    assert summary["counts"]["done"] == 1
-    return out
+def pristine_base_run(smoke_base_grid) -> Path:
+    """A smoke-profile base run trained by the grid (conftest's, shared; each test copies it)."""
+    assert json.loads((smoke_base_grid / results.GRID_FILE).read_text())["counts"]["done"] == 1
+    return smoke_base_grid
 
 
 REDONE_FAST = ("truncated_curve", "config_hash_mismatch")
