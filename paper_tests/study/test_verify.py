@@ -232,8 +232,12 @@ def test_a_bf16_run_on_a_cpu_without_bf16_kernels_cannot_repeat(stored, tmp_path
 
 
 def test_a_fresh_grid_compared_against_the_stored_one(stored, tmp_path, capsys) -> None:
+    """--against compares two results roots run by run: a copy of the fixture's grid at another
+    root (what run_all.sh --fresh leaves, its base named relative to that root) is the same, a
+    planted byte differs. That retraining gives those bytes is the golden tests' (same seed, same
+    run) and, for the whole smoke grid, test_fresh_smoke_retrains_every_run_and_compares_it."""
     fresh = tmp_path / "fresh"
-    _smoke_grid(fresh)  # what run_all.sh --fresh does, on the smoke grid of the fixture
+    shutil.copytree(stored, fresh)
     status, lines = _verify(capsys, "--against", fresh, "--data", stored)
     assert status == 0 and [f"{run}: same" for run in RUNS] == lines[1:4], lines
     curve = fresh / RUNS[0] / "curve.csv"
