@@ -17,7 +17,10 @@ from shipcolav.sim import case_checks, encounters, imazu
 from shipcolav.sim.colregs import Encounter
 from shipcolav.sim.encounters import CaseError, CaseSpec
 
-N, SEED = 5, 1
+N, SEED = 3, 4
+"""Seed 4's first three situations: one of three target ships, one of one and one of two, each
+checked in about a second (some three-ship situations take a quarter of a minute to check, and
+the fast tier is for every behaviour at its smallest size)."""
 
 
 def _generate(out: Path, capsys, *extra: str) -> tuple[int, str]:
@@ -58,6 +61,8 @@ def test_the_same_seed_gives_the_same_files_byte_for_byte_on_any_jobs(generated,
 def test_each_file_loads_and_records_its_draws_and_checks(generated) -> None:
     files = _case_files(generated)
     assert len(files) == N
+    counts = {len(case_files.load_toml(path).target_ships) for path in files}
+    assert counts == set(generate.SHIP_COUNTS), counts  # every number of target ships drawn
     for index, path in enumerate(files, start=1):
         spec = case_files.load_toml(path)
         record = case_files.load_record(path)
