@@ -15,9 +15,9 @@
 #   --tests    set up, then run the test suite (pytest paper_tests, the 25 slowest tests listed
 #              at the end) and exit with its status; CI runs this
 #   --fast     with --tests: only the tests marked neither slow nor data (pytest -m "not slow and
-#              not data"): the simulator, learner, statistics and scripts on tiny inputs, under
-#              2 minutes on 2 cores, spread over --jobs test processes (pytest-xdist, -n); the
-#              data tests check the committed runs and reports, the slow ones train
+#              not data"): the simulator, learner, statistics and scripts on tiny inputs, in
+#              minutes, spread over --jobs test processes (pytest-xdist, -n); the data tests
+#              check the committed runs and reports, the slow ones train
 #   --fresh    retrain the profile's grid from scratch into DIR (a new or empty folder; no stored
 #              run reused, the paper profile's base network too) and, for the paper profile, every
 #              reading the clone stores (DIR/readings/NAME), then compare every run with the stored
