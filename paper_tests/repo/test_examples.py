@@ -83,9 +83,11 @@ SMOKE: dict[str, Smoke] = {
         "python -m shipcolav verify --against data/smoke --data data/smoke",
         "DIR: the stored smoke runs against themselves"),
     ".venv/bin/python -m shipcolav verify --lines 2": Smoke(
-        "python -m shipcolav verify --help", "52 min of retraining; only its options here"),
+        "python -m shipcolav verify --lines 1 --data data/smoke --jobs 1", "52 min of retraining "
+        "-> one stored smoke line (one seed: not decided, with nothing to test)"),
     ".venv/bin/python -m shipcolav verify --claim 5.1.1-e.case2 --long": Smoke(
-        "python -m shipcolav verify --help", "over an hour of retraining; only its options here"),
+        "python -m shipcolav verify --claim 5.1.1-e.case2 --data data/smoke --jobs 1",
+        "the claim's 20 runs (over an hour) -> its 2 stored smoke runs"),
     # training and evaluating
     ".venv/bin/python -m shipcolav train --case base --seed 0 --episodes 400 --out runs": Smoke(
         "python -m shipcolav train --case base --seed 0 --episodes 2 --out runs --no-progress",
@@ -146,16 +148,17 @@ SMOKE: dict[str, Smoke] = {
         "--precision fp32 --out my_study --jobs 1", "five seeds of 400 episodes -> one of 2"),
     "python -m shipcolav study similarity --cases imazu-01 imazu-02 ... imazu-22 --seeds 1-5 "
     "--precision bf16 --out data/imazu": Smoke(
-        "python -m shipcolav study similarity --help", "the registered study (bf16, 660 runs) "
-        "into the stored data/imazu; the command above runs the same code at smoke size"),
+        "python -m shipcolav study similarity --cases imazu-01 imazu-02 --seeds 1 --episodes 2 "
+        "--precision fp32 --out imazu --jobs 1", "the registered study (660 bf16 runs, stored "
+        "in data/imazu) -> two of its situations, one seed of 2 episodes in fp32 (any CPU), "
+        "into the workspace"),
     "python -m shipcolav study population --jobs 2": Smoke(
-        "python -m shipcolav study population --help", "the registered population study (bf16, "
-        "81 situations of 30 runs); the similarity command above runs its code at smoke size"),
-    # the registered Imazu study: bf16 only, hours, written into data/imazu and REPORT.md
-    ".venv/bin/python -m shipcolav.study.imazu_study --profile registered --jobs 2": Smoke(
-        "python -m shipcolav.study.imazu_study --help", "660 bf16 runs (hours; a bf16 CPU)"),
-    ".venv/bin/python -m shipcolav.study.imazu_study --profile cpu_check --jobs 2": Smoke(
-        "python -m shipcolav.study.imazu_study --help", "the CPU check's bf16 runs (hours)"),
+        "python -m shipcolav study population --status", "the registered population study "
+        "(2,430 bf16 runs, hours) -> its --status: the runs in, their CPU kind and whether this "
+        "CPU may train the rest; the similarity commands above train its code at smoke size"),
+    # the registered Imazu study: every run is stored, so it resumes to nothing and writes nothing
+    ".venv/bin/python -m shipcolav.study.imazu_study --profile registered --jobs 2": AS_IS,
+    ".venv/bin/python -m shipcolav.study.imazu_study --profile cpu_check --jobs 2": AS_IS,
     ".venv/bin/python -m shipcolav.study.imazu_measures": Smoke(
         "python -m shipcolav.study.imazu_measures --out imazu", "an empty root in the workspace: "
         "the stored networks are not committed"),
@@ -163,11 +166,14 @@ SMOKE: dict[str, Smoke] = {
         "python -m shipcolav.study.imazu_measures --out imazu/cpu_check", "the same, in the "
         "workspace"),
     ".venv/bin/python replication/imazu_study.py": Smoke(
-        "python replication/imazu_study.py --help", "rewrites REPORT.md and README.md from "
-        "data/imazu (minutes); only its options here"),
+        "cp {repo}/README.md {repo}/REPORT.md . && python replication/imazu_study.py "
+        "--figures figures --report REPORT.md --readme README.md", "rewrites the committed "
+        "README.md, REPORT.md and its appendix -> copies of them in the workspace"),
     "python -m shipcolav.study.golden --record": Smoke(
-        "python -m shipcolav.study.golden --help", "records into the committed "
-        "data/golden_replays.json; only its options here"),
+        "python -m shipcolav.study.golden --record --only fp32 --into golden_replays.json",
+        "records into the committed data/golden_replays.json -> a file of the workspace; the fp32 "
+        "replay only (bf16 needs a bf16 CPU); exit 2 from a checkout with uncommitted changes, "
+        "where recording is refused", (0, 2)),
 }
 """Every shell command of README.md and docs/guide/, as the page shows it (continuations joined,
 comments dropped), -> the form that runs here."""

@@ -231,6 +231,17 @@ def test_recording_from_a_dirty_tree_is_refused(monkeypatch, capsys):
     assert "clean checkout" in capsys.readouterr().err
 
 
+def test_into_records_a_trial_into_another_file_than_the_committed_one(monkeypatch, tmp_path,
+                                                                         capsys):
+    path = _planted(monkeypatch, tmp_path, same_as_committed=False)
+    monkeypatch.setattr(provenance, "git_commit", lambda: ("abc", False))
+    before = golden.FILE.read_bytes()
+    assert golden.main(["--record", "--only", "fp32", "--into", str(path)]) == 0
+    assert golden.recorded("fp32", path) is not None and golden.FILE.read_bytes() == before
+    assert capsys.readouterr().out.startswith("fp32: recorded this CPU's replay")
+    assert golden.main(["--record", "--into", str(tmp_path)]) == 2  # a folder: refused
+
+
 def test_the_committed_digests_are_the_committed_files():
     assert golden.committed("fp32") == golden.digests(golden.REPLAYS["fp32"])
     stored = json.loads((golden.REPLAYS["bf16"] / results.RESULT_FILE).read_text(encoding="utf-8"))

@@ -117,6 +117,31 @@ def test_the_kind_rule_check_finds_mixed_unrecorded_and_misfiled_runs(fake_root)
     assert any("somewhere-else" in p for p in problems)
 
 
+def test_status_says_whether_this_cpu_may_train_the_rest(fake_root, monkeypatch):
+    from shipcolav.agent import bf16
+
+    x, y = _machine(2), _machine(9)
+    _run(fake_root, x)  # the study's first run fixes its kind
+    monkeypatch.setattr(bf16, "bf16_unavailable", lambda: None)
+    assert similarity_study.may_train(fake_root, x, 5).endswith(
+        "may train it: python -m shipcolav study population --jobs 2")
+    assert similarity_study.may_train(fake_root, x, 0).endswith("has nothing left to train")
+    assert "may not train it" in (other := similarity_study.may_train(fake_root, y, 5))
+    assert "--apart" in other
+    monkeypatch.setattr(bf16, "bf16_unavailable", lambda: "this CPU has no bf16")
+    assert similarity_study.may_train(fake_root, x, 5).endswith(
+        "may not train it: this CPU has no bf16")
+
+
+@pytest.mark.slow
+def test_status_counts_the_runs_in_and_the_kind_they_were_trained_on(fake_root):
+    _run(fake_root, _machine(2))  # a configuration without a result: not complete
+    head, kind, _ = similarity_study.population_status(fake_root)
+    assert head.endswith(f"0 of 2430 runs complete under {fake_root}, 2430 to train")
+    assert kind == "trained on: AuthenticAMD family 26 model 2 stepping 0 (oneDNN " \
+                   "AVX512_CORE_BF16, ATen AVX512)"
+
+
 @pytest.mark.data
 def test_every_stored_run_of_the_study_is_of_one_cpu_kind():
     assert population.kind_problems() == []

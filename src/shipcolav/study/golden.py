@@ -22,6 +22,7 @@ test skips in one line that names the kind and says how to record it, and the po
 (``shipcolav.study.portable``), which needs no recorded replay, guards the learner there.
 
     python -m shipcolav.study.golden --record   # retrain both here and record this CPU's replays
+    python -m shipcolav.study.golden --record --only fp32 --into /tmp/replays.json  # a trial
 """
 
 from __future__ import annotations
@@ -173,13 +174,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--record", action="store_true", required=True,
                         help="retrain both replays here and record this CPU's digests")
     parser.add_argument("--only", choices=sorted(REPLAYS), help="one replay only")
+    parser.add_argument("--into", type=Path, default=FILE, metavar="FILE",
+                        help=f"the replays file recorded into (default: the committed {FILE.name}"
+                             "; another file to try the recording without touching it)")
     args = parser.parse_args(argv)
     commit, dirty = provenance.git_commit()
     if commit is None or dirty:
         print(f"error: record from a clean checkout of a commit (commit {commit}, dirty {dirty})",
               file=sys.stderr)
         return 2
-    for name, outcome in record((args.only,) if args.only else tuple(REPLAYS), commit).items():
+    if args.into.exists() and not args.into.is_file():
+        print(f"error: --into {args.into} is not a file", file=sys.stderr)
+        return 2
+    names = (args.only,) if args.only else tuple(REPLAYS)
+    for name, outcome in record(names, commit, args.into).items():
         print(f"{name}: {outcome}")
     return 0
 

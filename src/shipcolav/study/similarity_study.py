@@ -15,6 +15,7 @@ measures every situation whose runs are all complete (``cases_measures.measure``
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -26,7 +27,7 @@ from shipcolav import paths
 from shipcolav.analysis import cases_bootstrap, cases_similarity, imazu_similarity
 from shipcolav.analysis.cases_bootstrap import MEASURES, PRIMARY, TRANSFER_LINES
 from shipcolav.analysis.estimates import Estimate, verdict_with_bound
-from shipcolav.options import REQUIRED, option, positive_int
+from shipcolav.options import REQUIRED, option, positive_int, switch
 from shipcolav.runs import atomic, results, stored_paths
 from shipcolav.study import cases_study, population
 
@@ -281,6 +282,38 @@ class PopulationArgs:
                          "study's (data/population/other_kinds/KIND)")
     jobs: int = option(1, "runs trained in parallel (default: 1)", parse=positive_int,
                        metavar="J")
+    status: bool = switch("train nothing: print how many of the study's runs are in, the CPU "
+                          "kind they were trained on, and whether this CPU may train the rest")
+
+
+def population_status(out: Path) -> list[str]:
+    """``study population --status``: the study's runs under ``out`` and whether this CPU may
+    train the rest (``may_train``)."""
+    from shipcolav.runs import provenance
+
+    cases, checks = _cases(population.case_arguments())
+    have, left = cases_study.todo(dataclasses.replace(POPULATION, cases=cases, checks=checks), out)
+    kinds = population.stored_kinds(out)
+    study_kind = (", ".join(provenance.kind_label(json.loads(k)) if k != "null" else "none recorded"
+                            for k in sorted(kinds)) or "none yet: the first run fixes it")
+    where = out.relative_to(paths.REPO_ROOT) if out.is_relative_to(paths.REPO_ROOT) else out
+    return [f"{population.NAME}: {len(have)} of {len(have) + len(left)} runs complete under "
+            f"{where}, {len(left)} to train", f"trained on: {study_kind}",
+            may_train(out, provenance.machine_kind(), len(left))]
+
+
+def may_train(out: Path, here: dict[str, Any], left: int) -> str:
+    """Whether this CPU (machine kind ``here``) may train the ``left`` runs of the population
+    study still missing under ``out``: it needs bf16, and the CPU-kind rule
+    (``population.kind_error``) must let it."""
+    from shipcolav.agent.bf16 import bf16_unavailable
+    from shipcolav.runs import provenance
+
+    why = bf16_unavailable() or population.kind_error(out, here)
+    may = (f"may not train it: {why}" if why is not None else
+           "may train it: python -m shipcolav study population --jobs 2" if left else
+           "has nothing left to train")
+    return f"this CPU ({provenance.kind_label(here)}) {may}"
 
 
 def run_population(args: PopulationArgs) -> int:
@@ -289,6 +322,9 @@ def run_population(args: PopulationArgs) -> int:
 
     out = (population.OTHER_KINDS / population.kind_slug(provenance.machine_kind())
            if args.apart else population.ROOT)
+    if args.status:
+        print("\n".join(population_status(out)))
+        return 0
     return run(SimilarityArgs(cases=population.case_arguments(), seeds="1-5", out=out,
                               precision="bf16", jobs=args.jobs))
 
