@@ -12,12 +12,12 @@
 #   --profile  paper (default): the paper's grid; quick: every figure, reduced seeds and episodes
 #              (minutes, into data/quick); smoke: the tiny end-to-end check CI runs
 #   --jobs     parallel training runs (default: the number of cores; one torch thread each)
-#   --tests    set up, then run the test suite (pytest paper_tests, the 25 slowest tests listed
-#              at the end) and exit with its status; CI runs this
+#   --tests    set up, then run the test suite (pytest paper_tests, spread over --jobs test
+#              processes by pytest-xdist, -n; the 25 slowest tests listed at the end) and exit
+#              with its status; CI runs this
 #   --fast     with --tests: only the tests marked neither slow nor data (pytest -m "not slow and
 #              not data"): the simulator, learner, statistics and scripts on tiny inputs, in
-#              minutes, spread over --jobs test processes (pytest-xdist, -n); the data tests
-#              check the committed runs and reports, the slow ones train
+#              minutes; the data tests check the committed runs and reports, the slow ones train
 #   --fresh    retrain the profile's grid from scratch into DIR (a new or empty folder; no stored
 #              run reused, the paper profile's base network too) and, for the paper profile, every
 #              reading the clone stores (DIR/readings/NAME), then compare every run with the stored
@@ -95,15 +95,14 @@ PY=.venv/bin/python
 
 if [ "$tests" = 1 ]; then
   status=0
-  selection=()
-  if [ "$fast" = 1 ]; then
-    # spread over --jobs processes (pytest-xdist; --jobs 1: in this process), a file's tests in
-    # one process so its module fixtures are made once. The fast tests write only under their
-    # own temporary folders, so any split of the files gives the same results.
-    workers=$jobs; [ "$jobs" -gt 1 ] || workers=0
-    selection=(-m "not slow and not data" -n "$workers" --dist loadfile)
-  fi
-  "$PY" -m pytest paper_tests --durations=25 ${selection[@]+"${selection[@]}"} || status=$?
+  # spread over --jobs processes (pytest-xdist; --jobs 1: in this process), a file's tests in one
+  # process so its module fixtures are made once. Every test writes only under its own temporary
+  # folder (the one shared fixture, a trained smoke grid, under a file lock), so any split of the
+  # files gives the same results.
+  workers=$jobs; [ "$jobs" -gt 1 ] || workers=0
+  selection=(-n "$workers" --dist loadfile)
+  [ "$fast" = 0 ] || selection+=(-m "not slow and not data")
+  "$PY" -m pytest paper_tests --durations=25 "${selection[@]}" || status=$?
   exit "$status"
 fi
 
