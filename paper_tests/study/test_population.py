@@ -128,6 +128,9 @@ def test_status_says_whether_this_cpu_may_train_the_rest(fake_root, monkeypatch)
     assert similarity_study.may_train(fake_root, x, 0).endswith("has nothing left to train")
     assert "may not train it" in (other := similarity_study.may_train(fake_root, y, 5))
     assert "--apart" in other
+    apart = fake_root / "other_kinds" / population.kind_slug(y)
+    assert similarity_study.may_train(apart, y, 5).endswith(
+        "may train it: python -m shipcolav study population --apart --jobs 2")
     monkeypatch.setattr(bf16, "bf16_unavailable", lambda: "this CPU has no bf16")
     assert similarity_study.may_train(fake_root, x, 5).endswith(
         "may not train it: this CPU has no bf16")

@@ -310,8 +310,9 @@ def may_train(out: Path, here: dict[str, Any], left: int) -> str:
     from shipcolav.runs import provenance
 
     why = bf16_unavailable() or population.kind_error(out, here)
+    apart = " --apart" if out.resolve().parent == population.OTHER_KINDS.resolve() else ""
     may = (f"may not train it: {why}" if why is not None else
-           "may train it: python -m shipcolav study population --jobs 2" if left else
+           f"may train it: python -m shipcolav study population{apart} --jobs 2" if left else
            "has nothing left to train")
     return f"this CPU ({provenance.kind_label(here)}) {may}"
 
