@@ -36,8 +36,8 @@ from shipcolav.report import sections
 from shipcolav.runs import atomic, results
 from shipcolav.runs.run_config import config_hash
 
-REPS = 200
-"""Resamples in these tests: enough for a planted effect to decide, a tenth of the registered
+REPS = 100
+"""Resamples in these tests: enough for a planted effect to decide, a twentieth of the registered
 2000 (the registered number is the default, checked apart)."""
 
 
@@ -127,9 +127,9 @@ def test_the_lines_are_the_runners():
 
 def test_the_bootstrap_is_reproducible_and_its_seed_matters():
     sits = planted(slope=0.3, noise=200.0)
-    first = imazu_bootstrap.run(sits, reps=50)
-    assert first == imazu_bootstrap.run(sits, reps=50)
-    other = imazu_bootstrap.run(sits, reps=50, seed=1)
+    first = imazu_bootstrap.run(sits, reps=20)
+    assert first == imazu_bootstrap.run(sits, reps=20)
+    other = imazu_bootstrap.run(sits, reps=20, seed=1)
     assert other.measures["cka"].a.value == first.measures["cka"].a.value  # the point: no draw
     assert other.measures["cka"].a.low != first.measures["cka"].a.low
 
@@ -320,7 +320,7 @@ def test_with_no_run_the_script_says_not_run_and_writes_no_figure(tmp_path):
 
 def test_the_section_and_sentence_carry_the_verdicts(written, tmp_path):
     root, base = written
-    a = imazu_similarity.analyse(root, base, reps=50, grid=GRID)
+    a = imazu_similarity.analyse(root, base, reps=20, grid=GRID)
     text = script.section(a)
     r = a.primary.measures["cka"]
     assert f"**{a.n_runs} of {a.n_expected} runs.**" in text

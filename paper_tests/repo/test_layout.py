@@ -14,6 +14,7 @@ and opens no file. docs/guide/layout.md's module map is what
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -54,6 +55,7 @@ TRAINING_MODULES = {"agent.replay", "agent.dqn", "agent.bf16", "agent.transfer",
                     "cli", "__main__"}
 
 
+@functools.cache
 def _modules() -> dict[str, Path]:
     """Every module of the package by dotted name below shipcolav (``sim.env``, ``cli``)."""
     found = {p.stem: p for p in sorted(PACKAGE.glob("*.py"))}
@@ -66,6 +68,12 @@ def _modules() -> dict[str, Path]:
 def _imports(path: Path) -> set[str]:
     """The package modules ``path`` imports, by dotted name below shipcolav (a subpackage
     imported as such counts as its ``__init__``, by the subpackage's name)."""
+    return set(_parsed_imports(path))
+
+
+@functools.cache
+def _parsed_imports(path: Path) -> frozenset[str]:
+    """``_imports`` of ``path``, each file parsed once per session."""
     modules = _modules()
     tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
     found: set[str] = set()
@@ -90,7 +98,7 @@ def _imports(path: Path) -> set[str]:
                         add(full)
                     elif node.module != "shipcolav":
                         add(node.module)
-    return found
+    return frozenset(found)
 
 
 def _layer(name: str) -> str:

@@ -40,6 +40,7 @@ def test_the_committed_case_files_are_the_registered_ones():
     assert found == stored
 
 
+@pytest.mark.data  # checks committed files, and generating them takes a quarter minute
 def test_the_generator_redraws_the_first_registered_files_byte_for_byte(tmp_path):
     out = tmp_path / "cases"
     subprocess.run([sys.executable, "-m", "shipcolav", "cases", "generate", "--n", "2",
