@@ -255,6 +255,7 @@ def test_one_configuration_and_seed_give_one_result_alone_or_in_the_grid(tmp_pat
     assert {k for k in base_sd if base_sd[k].equal(fe_sd[k])} == set(frozen)
 
 
+@pytest.mark.slow  # the rerun that trains again retrains a run
 def test_a_rerun_that_only_skips_keeps_the_record_of_the_grid_that_trained(tmp_path,
                                                                           smoke_base_grid):
     """grid.json is the record of the invocation that made the runs (its wall time and counts,

@@ -123,9 +123,6 @@ def pristine_base_run(smoke_base_grid) -> Path:
     return smoke_base_grid
 
 
-REDONE_FAST = ("truncated_curve", "config_hash_mismatch")
-"""The damages whose redo runs in the fast tier (a write cut short, a foreign run); the other
-redos retrain the same way and run with the slow tests. Every damage is found fast."""
 
 
 @pytest.mark.parametrize("damage", sorted(DAMAGE))
@@ -140,8 +137,8 @@ def test_every_damage_is_found_and_named_by_the_completeness_check(tmp_path, pri
     assert str(directory) in results.incomplete_reason(directory, expected)
 
 
-@pytest.mark.parametrize("damage", [
-    d if d in REDONE_FAST else pytest.param(d, marks=pytest.mark.slow) for d in sorted(DAMAGE)])
+@pytest.mark.slow  # each redo retrains the run; every damage is found in the fast tier (above)
+@pytest.mark.parametrize("damage", sorted(DAMAGE))
 def test_the_grid_reports_and_redoes_a_damaged_run(tmp_path, pristine_base_run, damage):
     out = tmp_path / "out"
     shutil.copytree(pristine_base_run, out)
@@ -276,6 +273,7 @@ def test_a_full_disk_leaves_no_file_under_its_real_name(tmp_path, monkeypatch, w
     assert sorted(p.name for p in tmp_path.iterdir()) == ["result.json"]  # no .tmp left
 
 
+@pytest.mark.slow  # the resumed grid retrains the run
 def test_a_full_disk_fails_the_run_and_the_resumed_grid_redoes_it(tmp_path, monkeypatch, capsys):
     out = tmp_path / "out"
     write_bytes = atomic.atomic_write_bytes
