@@ -103,9 +103,13 @@ time per decision measured on this CPU by a calibration run (the claim's first r
 configuration for ``CALIBRATION_EPISODES`` episodes with learning from decision
 ``batch_size``, so every decision pays a gradient step, as nearly all of a stored run's do) times
 the runs' stored decision counts (result.json's ``decisions``), divided by the runs trained at
-once. The calibration runs alone, so on cores shared with other work the projection is a lower
-bound (measured on a 2-core AVX2 EPYC at load 5-7: 191 ms per decision calibrated, 320-385 ms per
-decision in each of 2 jobs). It refuses (an ``error:`` line, exit status 2) when that exceeds
+once. The calibration is short and runs alone, so the projection is a lower bound, and the
+output says "at least". Measured on a 2-core AVX2 EPYC: 5.1.1-e.case2 was calibrated at 66.6 ms
+per decision (projected 25.9 min at 2 jobs), while its 20 runs took 114 ms of CPU per decision (a
+whole run costs more per decision than the short calibration; why is not measured) and 91 min at
+2 jobs, idle for the first 12 min and beside a test suite after; at load 5-7 another claim
+calibrated at 191 ms per decision took 320-385 ms per decision in each of 2 jobs. It refuses (an
+``error:`` line, exit status 2) when that exceeds
 ``LONG_S`` unless ``--long`` is given. Exit status 0 when the verdict made here is the stored one,
 1 when it is another.
 """
@@ -760,12 +764,12 @@ def run_claim(args) -> int:
     per_decision = per_decision_here(runs[0])
     projected = projection(runs, jobs, per_decision)
     print(f"claim {claim.id} (reading {reading}) reads {len(by_line)} lines, {len(runs)} runs "
-          f"({stored_decisions(runs):,} stored decisions): projected "
+          f"({stored_decisions(runs):,} stored decisions): projected at least "
           f"{projected / 60:.1f} min on this CPU at {jobs} at once ({per_decision * 1000:.1f} ms "
           "per decision measured here)", flush=True)
     if projected > LONG_S and not args.long:
-        raise ValueError(f"claim {claim.id} is projected at {projected / 3600:.1f} h on this CPU; "
-                         "add --long to retrain it anyway")
+        raise ValueError(f"claim {claim.id} is projected at {projected / 3600:.1f} h or more on "
+                         "this CPU; add --long to retrain it anyway")
     start = time.perf_counter()
     made = retrain_all(runs, jobs)
     took = time.perf_counter() - start
