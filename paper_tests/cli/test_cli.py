@@ -394,8 +394,8 @@ def test_constants_prints_the_table(capsys):
     assert code == 0 and stdout.strip() == constants_table().strip()
 
 
-@pytest.mark.parametrize("entry", ["in_process",
-                                   pytest.param("python_m_shipcolav", marks=pytest.mark.slow)])
+@pytest.mark.slow  # trains two runs
+@pytest.mark.parametrize("entry", ["in_process", "python_m_shipcolav"])
 def test_a_tiny_train_evaluate_transfer_round_trip_works_end_to_end(tmp_path, capsys, entry):
     """The base run is trained in this process or through ``python -m shipcolav`` (slow); it
     prints its run directory, and the evaluation and the transfer start from its network."""

@@ -19,6 +19,7 @@ from shipcolav.study import grid_command, grid_plan
 BASE_RUN = grid_plan.RunSpec("base", "baseline", "0", 0)
 
 
+@pytest.mark.slow  # trains the smoke base runs
 def test_a_set_learning_rate_trains_runs_of_their_own_into_the_scratch_root(tmp_path,
                                                                            capsys) -> None:
     out = tmp_path / "explore"

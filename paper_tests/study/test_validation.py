@@ -126,11 +126,13 @@ def pristine_base_run(smoke_base_grid) -> Path:
 
 
 @pytest.mark.parametrize("damage", sorted(DAMAGE))
-def test_every_damage_is_found_and_named_by_the_completeness_check(tmp_path, pristine_base_run,
-                                                                   damage):
+def test_every_damage_is_found_and_named_by_the_completeness_check(tmp_path, damage):
+    """On a copy of the committed smoke base run (data/smoke): finding damage needs no retraining,
+    and any CPU reads the stored run as complete."""
     out = tmp_path / "out"
-    shutil.copytree(pristine_base_run, out)
+    stored = results.run_dir(paths.PAPER_DATA / "smoke", "base", "baseline", "0", 0)
     directory = results.run_dir(out, "base", "baseline", "0", 0)
+    shutil.copytree(stored, directory)
     expected = results.load_run(directory).config_hash
     assert results.incomplete_reason(directory, expected) is None
     DAMAGE[damage](directory)
@@ -156,6 +158,7 @@ def test_the_grid_reports_and_redoes_a_damaged_run(tmp_path, pristine_base_run, 
     results.load_run(directory)
 
 
+@pytest.mark.slow  # on the trained smoke base grid
 def test_a_damaged_greedy_rollout_is_redrawn_without_retraining(tmp_path, pristine_base_run):
     out = tmp_path / "out"
     shutil.copytree(pristine_base_run, out)

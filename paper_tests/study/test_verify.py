@@ -159,6 +159,7 @@ def _copy_as_bf16(stored, tmp_path, run: str, *, cpu_recorded: bool = True):
     return data
 
 
+@pytest.mark.slow  # on the module's grid, trained for these tests
 def test_the_smoke_grid_names_its_base_relative_to_its_root(stored) -> None:
     config = json.loads((stored / RUNS[2] / "config.json").read_text())
     assert config["config"]["checkpoint"] == "base/model.pt"
@@ -166,6 +167,7 @@ def test_the_smoke_grid_names_its_base_relative_to_its_root(stored) -> None:
     assert json.loads((stored / "grid.json").read_text())["base_checkpoint"] == "base/model.pt"
 
 
+@pytest.mark.slow  # on the module's grid, trained for these tests
 def test_unchanged_runs_are_the_same(stored, capsys) -> None:
     status, lines = _verify(capsys, "--data", stored, "--all")
     assert status == 0, lines
@@ -173,6 +175,7 @@ def test_unchanged_runs_are_the_same(stored, capsys) -> None:
     assert lines[-1].startswith("3 of 3 the same; 0 differ; 0 cannot repeat here")
 
 
+@pytest.mark.slow  # on the module's grid, trained for these tests
 def test_a_planted_byte_change_in_a_curve_is_found_with_its_episode(stored, tmp_path,
                                                                     capsys) -> None:
     data = _copy(stored, tmp_path, RUNS[1])
@@ -188,6 +191,7 @@ def test_a_planted_byte_change_in_a_curve_is_found_with_its_episode(stored, tmp_
     assert verify.curve_difference(b"h\n", b"H\n") == "curve.csv header"
 
 
+@pytest.mark.slow  # on the module's grid, trained for these tests
 def test_a_changed_greedy_episode_is_found(stored, tmp_path, capsys) -> None:
     data = _copy(stored, tmp_path, RUNS[1])
     greedy = data / RUNS[1] / "greedy.json"
@@ -196,6 +200,7 @@ def test_a_changed_greedy_episode_is_found(stored, tmp_path, capsys) -> None:
     assert status == 1 and f"{RUNS[1]}: differs (greedy.json)" in lines, lines
 
 
+@pytest.mark.slow  # on the module's grid, trained for these tests
 def test_a_transfer_whose_base_network_is_not_stored_retrains_it(stored, tmp_path,
                                                                 capsys) -> None:
     data = _copy(stored, tmp_path, RUNS[2], "base")
@@ -204,6 +209,7 @@ def test_a_transfer_whose_base_network_is_not_stored_retrains_it(stored, tmp_pat
     assert status == 0 and f"{RUNS[2]}: same" in lines, lines
 
 
+@pytest.mark.slow  # on the module's grid, trained for these tests
 def test_a_bf16_run_on_a_cpu_without_bf16_kernels_cannot_repeat(stored, tmp_path, capsys,
                                                                 monkeypatch) -> None:
     data = _copy_as_bf16(stored, tmp_path, RUNS[1], cpu_recorded=False)
@@ -231,6 +237,7 @@ def test_a_bf16_run_on_a_cpu_without_bf16_kernels_cannot_repeat(stored, tmp_path
     assert verify.repeat_obstacle(here, set(), fp32_repeats=False) is None
 
 
+@pytest.mark.slow  # on the module's grid, trained for these tests
 def test_a_fresh_grid_compared_against_the_stored_one(stored, tmp_path, capsys) -> None:
     """--against compares two results roots run by run: a copy of the fixture's grid at another
     root (what run_all.sh --fresh leaves, its base named relative to that root) is the same, a
@@ -254,6 +261,7 @@ def test_a_fresh_grid_compared_against_the_stored_one(stored, tmp_path, capsys) 
     (("--data", "{empty}/missing"), "is not a directory"),
     (("--reading", "head-on", "--data", "{stored}"), "no complete run (no readings/head-on/"),
 ])
+@pytest.mark.slow  # on the module's grid, trained for these tests
 def test_bad_input_is_one_error_line(argv, message, stored, tmp_path, capsys) -> None:
     argv = [a.format(empty=tmp_path, stored=stored) for a in argv]
     status, lines = _verify(capsys, *argv)
@@ -318,6 +326,7 @@ def _machine(family: str) -> dict:
             "isa": {"onednn": "AVX2", "aten": "AVX2"}}
 
 
+@pytest.mark.slow  # on the module's grid, trained for these tests
 def test_against_a_run_made_on_another_machine_kind_cannot_repeat(stored, tmp_path,
                                                                  capsys) -> None:
     fresh = _copy(stored, tmp_path, *RUNS)
@@ -345,6 +354,7 @@ def test_against_a_run_made_on_another_machine_kind_cannot_repeat(stored, tmp_pa
     assert f"{RUNS[2]}: differs (first differing episode 0)" in lines
 
 
+@pytest.mark.slow  # on the module's grid, trained for these tests
 def test_an_fp32_run_of_another_machine_kind_is_not_retrained_to_be_called_differs(
         stored, tmp_path, capsys, monkeypatch) -> None:
     data = _copy(stored, tmp_path, RUNS[1])
@@ -486,6 +496,7 @@ def test_a_claim_s_checks_are_measured_on_the_curves_given() -> None:
     assert verify.projection([], 2, 0.02) == 0.0
 
 
+@pytest.mark.slow  # on the module's grid, trained for these tests
 def test_the_projection_is_decisions_times_the_time_per_decision_over_the_jobs(stored) -> None:
     runs = [stored / run for run in RUNS]
     decisions = verify.stored_decisions(runs)
@@ -503,6 +514,7 @@ def test_the_projection_is_decisions_times_the_time_per_decision_over_the_jobs(s
     (("--claim", "nope"), "unknown claim 'nope'"),
     (("--lines", "2", "--claim", "5.1.1-c"), "not allowed with"),
 ])
+@pytest.mark.slow  # on the module's grid, trained for these tests
 def test_bad_input_to_the_checks_by_distribution_is_one_error_line(argv, message, stored,
                                                                    tmp_path, capsys) -> None:
     argv = [a.format(empty=tmp_path, stored=stored) for a in argv]
@@ -511,6 +523,7 @@ def test_bad_input_to_the_checks_by_distribution_is_one_error_line(argv, message
     assert status == 2 and len(errors) == 1 and message in errors[0], lines
 
 
+@pytest.mark.slow  # on the module's grid, trained for these tests
 def test_no_line_this_cpu_can_train_is_one_error_line(stored, tmp_path, capsys,
                                                       monkeypatch) -> None:
     data = _copy_as_bf16(stored, tmp_path, RUNS[1])
