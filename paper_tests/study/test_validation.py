@@ -125,14 +125,21 @@ def pristine_base_run(smoke_base_grid) -> Path:
 
 
 
-@pytest.mark.parametrize("damage", sorted(DAMAGE))
-def test_every_damage_is_found_and_named_by_the_completeness_check(tmp_path, damage):
+MODEL_DAMAGE = "truncated_model"
+"""The damage to the network, which data/smoke does not commit."""
+
+
+@pytest.mark.parametrize("damage", [pytest.param(d, marks=pytest.mark.slow) if d == MODEL_DAMAGE
+                                    else d for d in sorted(DAMAGE)])
+def test_every_damage_is_found_and_named_by_the_completeness_check(tmp_path, request, damage):
     """On a copy of the committed smoke base run (data/smoke): finding damage needs no retraining,
-    and any CPU reads the stored run as complete."""
+    and any CPU reads the stored run as complete. A damaged network, on the trained smoke grid's
+    run (which has one)."""
     out = tmp_path / "out"
-    stored = results.run_dir(paths.PAPER_DATA / "smoke", "base", "baseline", "0", 0)
+    root = (request.getfixturevalue("pristine_base_run") if damage == MODEL_DAMAGE
+            else paths.PAPER_DATA / "smoke")
     directory = results.run_dir(out, "base", "baseline", "0", 0)
-    shutil.copytree(stored, directory)
+    shutil.copytree(results.run_dir(root, "base", "baseline", "0", 0), directory)
     expected = results.load_run(directory).config_hash
     assert results.incomplete_reason(directory, expected) is None
     DAMAGE[damage](directory)
