@@ -248,6 +248,7 @@ def test_the_example_means_what_docs_cases_says() -> None:
     assert played.outcome == "goal" and not played.violated
 
 
+@pytest.mark.data  # plays the committed base network (data/base/model.pt)
 def test_evaluate_and_watch_take_a_case_file_or_an_imazu_situation(tmp_path, capsys):
     """A case of one's own, or a built-in one beyond the paper's five, is evaluated and watched as
     the paper's are; a bad name fails in one line naming it."""

@@ -58,6 +58,7 @@ def state_dict(run) -> dict[str, torch.Tensor]:
     return torch.load(run / results.MODEL_FILE, weights_only=True)["state_dict"]
 
 
+@pytest.mark.slow  # trains three tiny runs
 def test_same_seed_same_run_other_seed_other_run(tmp_path):
     first = dqn.train(TINY, tmp_path / "a", progress=False)
     again = dqn.train(TINY, tmp_path / "b", progress=False)
