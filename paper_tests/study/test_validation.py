@@ -123,8 +123,6 @@ def pristine_base_run(smoke_base_grid) -> Path:
     return smoke_base_grid
 
 
-
-
 MODEL_DAMAGE = "truncated_model"
 """The damage to the network, which data/smoke does not commit."""
 
@@ -146,7 +144,7 @@ def test_every_damage_is_found_and_named_by_the_completeness_check(tmp_path, req
     assert str(directory) in results.incomplete_reason(directory, expected)
 
 
-@pytest.mark.slow  # each redo retrains the run; every damage is found in the fast tier (above)
+@pytest.mark.slow  # each redo retrains the run; the completeness check above finds each damage
 @pytest.mark.parametrize("damage", sorted(DAMAGE))
 def test_the_grid_reports_and_redoes_a_damaged_run(tmp_path, pristine_base_run, damage):
     out = tmp_path / "out"
